@@ -1,0 +1,1 @@
+//! shaftslam: slamming of mine-shaft skips (see ARCHITECTURE.md).
