@@ -1,1 +1,15 @@
-//! shaftslam: slamming of mine-shaft skips (see ARCHITECTURE.md).
+//! shaftslam: slamming of mine-shaft skips on guides with secondary stiffening.
+//!
+//! * [`engine`] — the physics core (pure computation, model.md).
+//!
+//! See ARCHITECTURE.md for the map of the code.
+
+pub mod case;
+pub mod cli;
+pub mod engine;
+pub mod force_deflection;
+pub mod result;
+
+pub use case::{Case, InvalidCase, Limits, NormalisedCase, ENGINE_VERSION};
+pub use force_deflection::{force_deflection, ForceDeflectionCurve, ForceDeflectionRequest};
+pub use result::{simulate, SimulationError, SimulationResult};

@@ -1,1 +1,17 @@
-fn main() {}
+//! The `shaftslam` binary: `run` a case from the command line, or `serve` the HTTP API.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage: shaftslam run CASE.json|-";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("run") if args.len() == 2 => shaftslam::cli::run(&PathBuf::from(&args[1])),
+        _ => {
+            eprintln!("{USAGE}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,337 @@
+//! Guide compliance at the load point as a function of the induced axial tension.
+//!
+//! Model.md §4 reduces the guide's N nonlinear Fourier equations to one scalar unknown, the
+//! induced tension ratio `q = N/P_cr`: for a fixed `q` the guide is a *linear* beam under net
+//! compression `p − q`. Everything the force solver needs is then three numbers at the current
+//! load position `ξ`:
+//!
+//! * `g(q)`  — guide compliance at the load point, `Σ s_n² / (c_n λ_n)`, `λ_n = n² − p + q`;
+//! * `h(q)`  — `Σ n² s_n² / (c_n² λ_n²) = (96/π⁴)·(−∂g/∂q)`, so that `q = β·T̄²·h`;
+//! * `h'(q)` — its derivative, for Newton's method on the tension equation.
+//!
+//! Two representations are offered: the truncated Fourier sum of the thesis (N terms) and the
+//! exact closed form of the N → ∞ limit (the beam-column point-load solution). The closed form
+//! is evaluated through power series where it would cancel catastrophically (|p − q| small).
+
+use std::f64::consts::PI;
+
+/// `96/π⁴`: the factor relating the Fourier weights `n²/c_n`.
+pub(crate) const NINETY_SIX_OVER_PI4: f64 = 96.0 / (PI * PI * PI * PI);
+
+/// How the guide's deflected shape is represented.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GuideSeries {
+    /// The thesis' Fourier sine series truncated to this many terms (≥ 1).
+    Fourier(usize),
+    /// The exact beam-column solution (the limit N → ∞).
+    Exact,
+}
+
+/// `g`, `h` and `∂h/∂q` of one load position at one tension.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compliance {
+    /// Guide compliance at the load point (dimensionless, per unit dimensionless force).
+    pub g: f64,
+    /// `(96/π⁴)·(−∂g/∂q)`: the stretching measure `S = Σ n² ā_n²` per unit `T̄²`.
+    pub h: f64,
+    /// `∂h/∂q`.
+    pub dh_dq: f64,
+}
+
+/// The load position, with everything about it that does not depend on the tension.
+///
+/// Built once per position and reused by every Newton iteration of the tension solve.
+#[derive(Debug, Clone, Copy)]
+pub struct Station {
+    /// Fractional position within the span, in `[0, 1]`.
+    pub xi: f64,
+    /// `sin(πξ)`, the seed of the sine recurrence.
+    sin1: f64,
+    /// `cos(πξ)`.
+    cos1: f64,
+}
+
+impl Station {
+    /// A station at fractional position `xi` (clamped into `[0, 1]`).
+    pub fn new(xi: f64) -> Self {
+        let xi = xi.clamp(0.0, 1.0);
+        let (sin1, cos1) = (PI * xi).sin_cos();
+        Station { xi, sin1, cos1 }
+    }
+
+    /// `sin(nπξ)` for `n = 1..=terms`, by the Chebyshev recurrence
+    /// `s_{n+1} = 2 cos(πξ) s_n − s_{n−1}` (error grows only linearly with n).
+    pub fn sines(&self, terms: usize) -> impl Iterator<Item = f64> {
+        let two_cos = 2.0 * self.cos1;
+        let mut previous = 0.0;
+        let mut current = self.sin1;
+        (0..terms).map(move |_| {
+            let s = current;
+            let next = two_cos * current - previous;
+            previous = current;
+            current = next;
+            s
+        })
+    }
+}
+
+impl GuideSeries {
+    /// `g`, `h`, `∂h/∂q` at `station` for axial compression ratio `p` and tension ratio `q`.
+    ///
+    /// Requires `p − q < 1` (the guide has not buckled), which holds for every `q ≥ 0` when
+    /// `p < 1`.
+    #[inline]
+    pub fn compliance(&self, station: &Station, p: f64, q: f64) -> Compliance {
+        match *self {
+            GuideSeries::Fourier(terms) => fourier_compliance(station, terms, p, q),
+            GuideSeries::Exact => exact_compliance(station.xi, p - q),
+        }
+    }
+}
+
+/// Truncated Fourier sum; one division per term.
+#[inline]
+fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compliance {
+    // c_n = π⁴n²/96, so s_n²/c_n = (96/π⁴)·s_n²/n².
+    let (mut g, mut h, mut h3) = (0.0, 0.0, 0.0);
+    // λ_n = n² − p + q, written as n² + (q − p) so that p ≈ 1 keeps its digits in λ_1.
+    let shift = q - p;
+    for (index, s) in station.sines(terms).enumerate() {
+        let n = (index + 1) as f64;
+        let n2 = n * n;
+        let weight = s * s / n2; // × 96/π⁴ below
+        let inv_lambda = 1.0 / (n2 + shift);
+        let t1 = weight * inv_lambda;
+        let t2 = t1 * inv_lambda;
+        g += t1;
+        h += t2;
+        h3 += t2 * inv_lambda;
+    }
+    let k = NINETY_SIX_OVER_PI4;
+    Compliance { g: k * g, h: k * k * h, dh_dq: -2.0 * k * k * h3 }
+}
+
+/// Closed-form compliance of the exact beam-column, `net = p − q` the net compression ratio.
+///
+/// With `u = π²·net` (so `√u` is the usual `kl` of beam-column theory),
+/// `g = G(u)`, `h = (96/π²)·G'(u)`, `∂h/∂q = −96·G''(u)`.
+pub(crate) fn exact_compliance(xi: f64, net: f64) -> Compliance {
+    let u = PI * PI * net;
+    let (value, d1, d2) = if u.abs() < 1.0 {
+        exact_series(xi, u)
+    } else if u > 0.0 {
+        exact_compression(xi, u.sqrt())
+    } else {
+        exact_tension(xi, (-u).sqrt())
+    };
+    Compliance { g: value, h: 96.0 / (PI * PI) * d1, dh_dq: -96.0 * d2 }
+}
+
+/// Number of power-series terms for |u| < 1; the k-th term is below 1/(2k+4)!, so 12 terms
+/// leave less than 1e-30 relative.
+const SERIES_TERMS: usize = 12;
+
+/// `G = 48·Ñ(u)/D(u)` with both numerator and denominator entire power series in `u`:
+/// `D(u) = 2 sin√u/√u` and `Ñ_k = (−1)^k B_{k+2}(e)/(2k+4)!`, `e = 4ξ(1−ξ)`, where
+/// `B_m = (1−e)^m − 1 + m·e` obeys `B_{m+1} = (1−e)·B_m + m·e²` — a recurrence of positive
+/// terms, so the series has no cancellation even for ξ near a bunton.
+fn exact_series(xi: f64, u: f64) -> (f64, f64, f64) {
+    let e = 4.0 * xi * (1.0 - xi);
+    let one_minus_e = 1.0 - e;
+    let e2 = e * e;
+    // Coefficients of Ñ and D, then Horner for value and two derivatives.
+    let mut num = [0.0; SERIES_TERMS];
+    let mut den = [0.0; SERIES_TERMS];
+    let mut b_m = 0.0; // B_1 = 0
+    let mut factorial_odd = 1.0; // (2k+1)!
+    let mut factorial_num = 24.0; // (2k+4)!
+    let mut sign = 1.0;
+    for k in 0..SERIES_TERMS {
+        let m = (k + 1) as f64; // advance B_m → B_{m+1} = B_{k+2}
+        b_m = one_minus_e * b_m + m * e2;
+        num[k] = sign * b_m / factorial_num;
+        den[k] = 2.0 * sign / factorial_odd;
+        let kf = k as f64;
+        factorial_odd *= (2.0 * kf + 2.0) * (2.0 * kf + 3.0);
+        factorial_num *= (2.0 * kf + 5.0) * (2.0 * kf + 6.0);
+        sign = -sign;
+    }
+    let (n0, n1, n2) = horner_with_derivatives(&num, u);
+    let (d0, d1, d2) = horner_with_derivatives(&den, u);
+    quotient_with_derivatives(48.0, (n0, n1, n2), (d0, d1, d2))
+}
+
+/// Value, first and second derivative of `Σ c_k u^k`.
+fn horner_with_derivatives(coefficients: &[f64], u: f64) -> (f64, f64, f64) {
+    let (mut value, mut first, mut second) = (0.0, 0.0, 0.0);
+    for &c in coefficients.iter().rev() {
+        second = second * u + 2.0 * first;
+        first = first * u + value;
+        value = value * u + c;
+    }
+    (value, first, second)
+}
+
+/// `scale·N/D` and its first two derivatives from those of N and D (same variable).
+fn quotient_with_derivatives(
+    scale: f64,
+    (n0, n1, n2): (f64, f64, f64),
+    (d0, d1, d2): (f64, f64, f64),
+) -> (f64, f64, f64) {
+    let value = n0 / d0;
+    let first = (n1 * d0 - n0 * d1) / (d0 * d0);
+    let second = (n2 * d0 - n0 * d2) / (d0 * d0) - 2.0 * d1 * first / d0;
+    (scale * value, scale * first, scale * second)
+}
+
+/// Net compression, `θ = √u ∈ [1, π)`: `G = 24·P(θ)/R(θ)` with
+/// `P = 2 sin(θξ) sin(θη) − 2ξη θ sin θ`, `R = θ³ sin θ`, `η = 1 − ξ`.
+fn exact_compression(xi: f64, theta: f64) -> (f64, f64, f64) {
+    let eta = 1.0 - xi;
+    let (sa, ca) = (theta * xi).sin_cos();
+    let (sb, cb) = (theta * eta).sin_cos();
+    let (s, c) = theta.sin_cos();
+    let xe = xi * eta;
+    let p0 = 2.0 * sa * sb - 2.0 * xe * theta * s;
+    let p1 = 2.0 * xi * ca * sb + 2.0 * eta * sa * cb - 2.0 * xe * (s + theta * c);
+    let p2 = -2.0 * (xi * xi + eta * eta) * sa * sb + 4.0 * xe * ca * cb - 2.0 * xe * (2.0 * c - theta * s);
+    let t2 = theta * theta;
+    let r0 = t2 * theta * s;
+    let r1 = 3.0 * t2 * s + t2 * theta * c;
+    let r2 = 6.0 * theta * s + 6.0 * t2 * c - t2 * theta * s;
+    let (g, g_theta, g_theta2) = quotient_with_derivatives(24.0, (p0, p1, p2), (r0, r1, r2));
+    // u = θ²: d/du = (1/2θ) d/dθ.
+    let first = g_theta / (2.0 * theta);
+    let second = (g_theta2 - g_theta / theta) / (4.0 * t2);
+    (g, first, second)
+}
+
+/// Net tension, `θ = √(−u) ≥ 1`: `G = 24·P/R` with
+/// `P = 2ξη θ sinh θ − 2 sinh(θξ) sinh(θη)`, `R = θ³ sinh θ`. Every hyperbolic product is
+/// scaled by `e^{−θ}` (numerator and denominator alike), so huge tensions cannot overflow.
+fn exact_tension(xi: f64, theta: f64) -> (f64, f64, f64) {
+    let eta = 1.0 - xi;
+    // e^{−θ}·sinh(θξ)·sinh(θη) etc. with ξ + η = 1: products of (1 ∓ e^{−2θξ})(1 ∓ e^{−2θη})/4.
+    let ea = (-2.0 * theta * xi).exp();
+    let eb = (-2.0 * theta * eta).exp();
+    let sa_m = -(-2.0 * theta * xi).exp_m1(); // 1 − e^{−2θξ}
+    let sb_m = -(-2.0 * theta * eta).exp_m1();
+    let ss = 0.25 * sa_m * sb_m; // sinh(θξ) sinh(θη) e^{−θ}
+    let cs = 0.25 * (1.0 + ea) * sb_m; // cosh(θξ) sinh(θη) e^{−θ}
+    let sc = 0.25 * sa_m * (1.0 + eb); // sinh(θξ) cosh(θη) e^{−θ}
+    let cc = 0.25 * (1.0 + ea) * (1.0 + eb); // cosh(θξ) cosh(θη) e^{−θ}
+    let e1 = (-2.0 * theta).exp();
+    let sh = -0.5 * (-2.0 * theta).exp_m1(); // sinh θ e^{−θ}
+    let ch = 0.5 * (1.0 + e1); // cosh θ e^{−θ}
+    let xe = xi * eta;
+    let p0 = 2.0 * xe * theta * sh - 2.0 * ss;
+    let p1 = 2.0 * xe * (sh + theta * ch) - 2.0 * xi * cs - 2.0 * eta * sc;
+    let p2 = 2.0 * xe * (2.0 * ch + theta * sh) - 2.0 * (xi * xi + eta * eta) * ss - 4.0 * xe * cc;
+    let t2 = theta * theta;
+    let r0 = t2 * theta * sh;
+    let r1 = 3.0 * t2 * sh + t2 * theta * ch;
+    let r2 = 6.0 * theta * sh + 6.0 * t2 * ch + t2 * theta * sh;
+    let (g, g_theta, g_theta2) = quotient_with_derivatives(24.0, (p0, p1, p2), (r0, r1, r2));
+    // u = −θ²: d/du = −(1/2θ) d/dθ, d²/du² = (G_θθ − G_θ/θ)/(4θ²).
+    let first = -g_theta / (2.0 * theta);
+    let second = (g_theta2 - g_theta / theta) / (4.0 * t2);
+    (g, first, second)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs().max(1e-300)
+    }
+
+    /// The N → ∞ closed form must agree with a long Fourier sum. The sum's truncation error
+    /// is below Σ_{n>N} (96/π⁴)/n⁴ ≈ 0.33/N³ for g (and smaller for h), so N = 20 000 leaves
+    /// ≈ 4e-14 absolute; 1e-10 relative is far above that and far below any physics effect.
+    #[test]
+    fn exact_agrees_with_long_fourier_sum_across_branches() {
+        for &xi in &[0.05, 0.2, 0.37, 0.5, 0.81, 0.97] {
+            let station = Station::new(xi);
+            // net = p − q spans tension beyond the series edge, the series, and compression.
+            for &(p, q) in &[
+                (0.0, 0.0),
+                (0.05, 0.0),
+                (0.0, 0.09),
+                (0.5, 0.0),
+                (0.95, 0.0),
+                (0.3, 2.0),
+                (-5.0, 40.0),
+                (0.9, 0.12),
+            ] {
+                let exact = GuideSeries::Exact.compliance(&station, p, q);
+                let sum = GuideSeries::Fourier(20_000).compliance(&station, p, q);
+                assert!(
+                    relative(exact.g, sum.g) < 1e-10,
+                    "g at ξ={xi} p={p} q={q}: {} vs {}",
+                    exact.g,
+                    sum.g
+                );
+                assert!(relative(exact.h, sum.h) < 1e-9, "h at ξ={xi} p={p} q={q}: {} vs {}", exact.h, sum.h);
+                assert!(
+                    relative(exact.dh_dq, sum.dh_dq) < 1e-7,
+                    "h' at ξ={xi} p={p} q={q}: {} vs {}",
+                    exact.dh_dq,
+                    sum.dh_dq
+                );
+            }
+        }
+    }
+
+    /// At zero net axial force the exact compliance is the textbook `16ξ²(1−ξ)²` (= ξ²η²l³/3EI).
+    #[test]
+    fn exact_limit_at_zero_net_force() {
+        for &xi in &[0.1, 0.5, 0.73] {
+            let c = exact_compliance(xi, 0.0);
+            let expected = 16.0 * xi * xi * (1.0 - xi) * (1.0 - xi);
+            assert!(relative(c.g, expected) < 1e-14);
+        }
+    }
+
+    /// The branches of the closed form must join continuously at |u| = 1.
+    #[test]
+    fn exact_branches_join_at_series_edge() {
+        for &xi in &[0.15, 0.5] {
+            for &u in &[1.0f64, -1.0] {
+                let net_inside = u * (1.0 - 1e-12) / (PI * PI);
+                let net_outside = u * (1.0 + 1e-12) / (PI * PI);
+                let a = exact_compliance(xi, net_inside);
+                let b = exact_compliance(xi, net_outside);
+                assert!(relative(a.g, b.g) < 1e-12);
+                assert!(relative(a.h, b.h) < 1e-11);
+                assert!(relative(a.dh_dq, b.dh_dq) < 1e-8);
+            }
+        }
+    }
+
+    /// Huge tension must neither overflow nor lose the answer: g → (48/θ²)·ξη as θ → ∞.
+    #[test]
+    fn exact_survives_huge_tension() {
+        let c = exact_compliance(0.4, -1.0e7);
+        assert!(c.g.is_finite() && c.h.is_finite() && c.dh_dq.is_finite());
+        let theta2 = PI * PI * 1.0e7;
+        let asymptote = 48.0 / theta2 * 0.4 * 0.6;
+        assert!(relative(c.g, asymptote) < 1e-3);
+    }
+
+    #[test]
+    fn h_is_the_scaled_derivative_of_g() {
+        // h = (96/π⁴)·(−∂g/∂q), checked by central differences for both representations.
+        for series in [GuideSeries::Fourier(3), GuideSeries::Exact] {
+            let station = Station::new(0.3);
+            let (p, q, dq) = (0.4, 0.7, 1e-6);
+            let up = series.compliance(&station, p, q + dq);
+            let down = series.compliance(&station, p, q - dq);
+            let mid = series.compliance(&station, p, q);
+            let numeric_h = -NINETY_SIX_OVER_PI4 * (up.g - down.g) / (2.0 * dq);
+            let numeric_dh = (up.h - down.h) / (2.0 * dq);
+            assert!(relative(mid.h, numeric_h) < 1e-7);
+            assert!(relative(mid.dh_dq, numeric_dh) < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,352 @@
+//! Time integration of `d²Y/dτ² + T̄(Y, ξ0 + V̄s·τ) = 0` from the impact to the separation.
+//!
+//! Two methods (model.md §6):
+//!
+//! * [`adaptive`] — Dormand–Prince 5(4) with step-size control on the local error, steps
+//!   landing exactly on every span crossing (ξ through an integer, where the force law has a
+//!   kink), and the separation `Y = 0` located between steps on the interpolant and then hit
+//!   by a final step of exactly the right length. The default: converged answers.
+//! * [`newmark`] — the thesis' average-acceleration Newmark at a fixed step, each step iterated
+//!   to equilibrium, the separation found by linear interpolation of the step in which `Y`
+//!   changes sign. Faithful to UCTSTIFF, accurate to O(Δτ²) only.
+//!
+//! Both produce a [`Trajectory`]: the nodes with `Y`, `dY/dτ`, `d²Y/dτ²` and the equilibrium
+//! state at each. Work is bounded by `max_steps` (every attempted step counts) and by the
+//! number of spans the skip may travel in contact.
+
+use super::compliance::Station;
+use super::force::{ContactState, ForceLaw};
+use super::trajectory::{fractional, hermite, Node, Trajectory};
+use super::EventError;
+
+/// Counters of one integration, reported with the result.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Effort {
+    /// Steps accepted.
+    pub accepted_steps: usize,
+    /// Steps rejected by the error control (adaptive only).
+    pub rejected_steps: usize,
+    /// Force-law solves during the integration.
+    pub force_evaluations: usize,
+    /// Sum over accepted steps of the embedded error estimate relative to the solution scale
+    /// (adaptive only): a conservative estimate of the relative error of the results.
+    pub error_estimate: f64,
+}
+
+/// The bounds that keep one event's work finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Spans the corner may travel while in contact before the event is declared unended.
+    pub max_spans: f64,
+    /// Attempted steps before the event is abandoned.
+    pub max_steps: usize,
+}
+
+/// The dynamics: the force law along the corner's path.
+struct Dynamics<'a> {
+    law: &'a ForceLaw,
+    xi0: f64,
+    v_bar: f64,
+    tension_hint: f64,
+    evaluations: usize,
+}
+
+impl Dynamics<'_> {
+    #[inline]
+    fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
+        self.evaluations += 1;
+        let station = Station::new(fractional(self.xi0 + self.v_bar * tau));
+        self.law.solve(&station, displacement, &mut self.tension_hint)
+    }
+}
+
+/// Dormand–Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Nørsett & Wanner, table 5.2).
+const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+/// Fifth-order weights minus the embedded fourth-order ones: the local error estimate.
+const E: [f64; 7] =
+    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+
+/// One Dormand–Prince step from `start` of length `h`: the new node and the error estimate
+/// of displacement and velocity. The last stage is the new node's acceleration (FSAL).
+fn dormand_prince_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f64) {
+    let mut kv = [0.0; 7];
+    let mut ka = [0.0; 7];
+    kv[0] = start.velocity;
+    ka[0] = start.acceleration;
+    let mut state = start.state;
+    let (mut y, mut v) = (start.displacement, start.velocity);
+    for stage in 1..7 {
+        let (mut dy, mut dv) = (0.0, 0.0);
+        for j in 0..stage {
+            dy += A[stage][j] * kv[j];
+            dv += A[stage][j] * ka[j];
+        }
+        y = start.displacement + h * dy;
+        v = start.velocity + h * dv;
+        state = dynamics.state(start.tau + C[stage] * h, y);
+        kv[stage] = v;
+        ka[stage] = -state.skip_force;
+    }
+    let (mut ey, mut ev) = (0.0, 0.0);
+    for j in 0..7 {
+        ey += E[j] * kv[j];
+        ev += E[j] * ka[j];
+    }
+    let node = Node { tau: start.tau + h, displacement: y, velocity: v, acceleration: ka[6], state };
+    (node, h * ey, h * ev)
+}
+
+/// The impact node: no displacement, the impact velocity, no force.
+fn impact_node(law: &ForceLaw, y_dot0: f64) -> Node {
+    let station = Station::new(0.5);
+    let mut hint = 0.0;
+    let state = law.solve(&station, 0.0, &mut hint);
+    Node { tau: 0.0, displacement: 0.0, velocity: y_dot0, acceleration: 0.0, state }
+}
+
+/// The separation instant within the step `[left, right]` where `Y` goes from positive to
+/// non-positive, on the interpolant: the last sign change on a fine scan, then bisection.
+fn separation_on_interpolant(left: &Node, right: &Node) -> f64 {
+    const SCAN: usize = 16;
+    let h = right.tau - left.tau;
+    let mut lo = left.tau;
+    let mut hi = right.tau;
+    // The interpolant leaves Y = 0 upwards at an impact node, so scan from the right end for
+    // the last point still in contact.
+    for j in (0..SCAN).rev() {
+        let tau = left.tau + h * j as f64 / SCAN as f64;
+        if hermite(left, right, tau).0 > 0.0 || j == 0 {
+            lo = tau;
+            hi = left.tau + h * (j + 1) as f64 / SCAN as f64;
+            break;
+        }
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if hermite(left, right, mid).0 > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The adaptive method. `tolerance` is the local relative error per step.
+pub fn adaptive(
+    law: &ForceLaw,
+    xi0: f64,
+    v_bar: f64,
+    y_dot0: f64,
+    tolerance: f64,
+    bounds: Bounds,
+) -> Result<(Trajectory, Effort), EventError> {
+    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
+    let period_scale = 1.0 / initial_stiffness.sqrt();
+    // Error is measured against the size of the solution, not its instantaneous value: Y is
+    // zero at both ends of the contact, where a purely relative test would demand the absurd.
+    let mut displacement_scale = y_dot0 * period_scale;
+    let mut velocity_scale = y_dot0;
+
+    let mut effort = Effort::default();
+    let mut nodes = vec![impact_node(law, y_dot0)];
+    let mut h = 0.05 * period_scale * (tolerance / 1e-9).powf(0.2);
+    let mut next_crossing = 1.0; // the next integer ξ the corner reaches (ξ0 < 1)
+    let mut crossing_tau = (next_crossing - xi0) / v_bar;
+    let tau_limit = bounds.max_spans / v_bar;
+    let mut previous_rejected = false;
+
+    loop {
+        if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps {
+            return Err(EventError::StepBudgetExceeded {
+                steps: bounds.max_steps,
+                tau: nodes.last().map_or(0.0, |n| n.tau),
+            });
+        }
+        let start = *nodes.last().expect("the impact node is always present");
+        if start.tau >= tau_limit {
+            return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: start.tau });
+        }
+        let landing = start.tau + h >= crossing_tau;
+        let step = if landing { crossing_tau - start.tau } else { h };
+        let (mut end, error_y, error_v) = dormand_prince_step(&mut dynamics, &start, step);
+        let error = (error_y.abs() / (tolerance * displacement_scale))
+            .max(error_v.abs() / (tolerance * velocity_scale));
+        if !error.is_finite() || error > 1.0 {
+            effort.rejected_steps += 1;
+            let factor = if error.is_finite() { (0.9 * error.powf(-0.2)).clamp(0.2, 1.0) } else { 0.2 };
+            h = step * factor;
+            previous_rejected = true;
+            continue;
+        }
+        effort.accepted_steps += 1;
+        effort.error_estimate += error * tolerance;
+        if landing {
+            end.tau = crossing_tau;
+        }
+        if end.displacement <= 0.0 {
+            let final_node = separate(&mut dynamics, &start, &end, displacement_scale);
+            nodes.push(final_node);
+            break;
+        }
+        displacement_scale = displacement_scale.max(end.displacement.abs());
+        velocity_scale = velocity_scale.max(end.velocity.abs());
+        nodes.push(end);
+        let mut factor = (0.9 * error.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+        if previous_rejected {
+            factor = factor.min(1.0);
+        }
+        previous_rejected = false;
+        if landing {
+            next_crossing += 1.0;
+            crossing_tau = (next_crossing - xi0) / v_bar;
+            // A step cut short to land on the crossing says little about the step size the
+            // solution allows; keep the controller's proposal unless the short step asks more.
+            h = h.max(step * factor);
+        } else {
+            h = step * factor;
+        }
+    }
+    effort.force_evaluations = dynamics.evaluations;
+    Ok((Trajectory { law: *law, xi0, v_bar, nodes }, effort))
+}
+
+/// Final node at the separation: located on the interpolant, then reached by a step of
+/// exactly that length from `start` and polished by Newton's method on the step length, so
+/// that the rebound velocity is the integrator's, not the interpolant's.
+fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacement_scale: f64) -> Node {
+    let mut length = separation_on_interpolant(start, overshoot) - start.tau;
+    let mut node = dormand_prince_step(dynamics, start, length).0;
+    for _ in 0..4 {
+        if node.displacement.abs() <= 1e-15 * displacement_scale || node.velocity >= 0.0 {
+            break;
+        }
+        let correction = node.displacement / node.velocity;
+        let candidate = length - correction;
+        if !(candidate > 0.0 && candidate <= overshoot.tau - start.tau) {
+            break;
+        }
+        length = candidate;
+        node = dormand_prince_step(dynamics, start, length).0;
+    }
+    // At the separation the corner is at the guide surface and the force is zero.
+    let mut hint = 0.0;
+    let rest = dynamics.law.solve(&Station::new(0.5), 0.0, &mut hint);
+    Node {
+        tau: start.tau + length,
+        displacement: 0.0,
+        velocity: node.velocity,
+        acceleration: 0.0,
+        state: rest,
+    }
+}
+
+/// The thesis' Newmark average-acceleration method (δ = 1/2, α = 1/4) at fixed `time_step`,
+/// each step iterated to equilibrium by Newton's method on the tangent stiffness.
+pub fn newmark(
+    law: &ForceLaw,
+    xi0: f64,
+    v_bar: f64,
+    y_dot0: f64,
+    time_step: f64,
+    bounds: Bounds,
+) -> Result<(Trajectory, Effort), EventError> {
+    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let mut effort = Effort::default();
+    let mut nodes = vec![impact_node(law, y_dot0)];
+    let tau_limit = bounds.max_spans / v_bar;
+    let dt = time_step;
+    loop {
+        if effort.accepted_steps >= bounds.max_steps {
+            return Err(EventError::StepBudgetExceeded {
+                steps: bounds.max_steps,
+                tau: nodes.last().map_or(0.0, |n| n.tau),
+            });
+        }
+        let start = *nodes.last().expect("the impact node is always present");
+        if start.tau >= tau_limit {
+            return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: start.tau });
+        }
+        let tau = start.tau + dt;
+        // Y₊ = Y + Δτ·V + Δτ²/4·(A + A₊),  A₊ = −T̄(Y₊).  Start from the constant-acceleration
+        // predictor and iterate to equilibrium.
+        let known = start.displacement + dt * start.velocity + 0.25 * dt * dt * start.acceleration;
+        let mut y = known + 0.25 * dt * dt * start.acceleration;
+        let mut state = dynamics.state(tau, y);
+        for _ in 0..100 {
+            let residual = y - known + 0.25 * dt * dt * state.skip_force;
+            let slope = 1.0 + 0.25 * dt * dt * state.stiffness;
+            let correction = residual / slope;
+            y -= correction;
+            state = dynamics.state(tau, y);
+            if correction.abs() <= 1e-14 * y.abs().max(start.displacement.abs()).max(f64::MIN_POSITIVE) {
+                break;
+            }
+        }
+        let acceleration = -state.skip_force;
+        let velocity = start.velocity + 0.5 * dt * (start.acceleration + acceleration);
+        effort.accepted_steps += 1;
+        if y <= 0.0 {
+            // [3.3.1]: the separation by linear interpolation within the step.
+            let fraction = start.displacement / (start.displacement - y);
+            let mut hint = 0.0;
+            let rest = law.solve(&Station::new(0.5), 0.0, &mut hint);
+            nodes.push(Node {
+                tau: start.tau + fraction * dt,
+                displacement: 0.0,
+                velocity: start.velocity + fraction * (velocity - start.velocity),
+                acceleration: 0.0,
+                state: rest,
+            });
+            break;
+        }
+        nodes.push(Node { tau, displacement: y, velocity, acceleration, state });
+    }
+    effort.force_evaluations = dynamics.evaluations;
+    Ok((Trajectory { law: *law, xi0, v_bar, nodes }, effort))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On the linear oscillator (a linear force law with ξ frozen) one Dormand–Prince step has
+    /// local error O(h⁶): halving h divides it by ≈ 2⁶ = 64. (The velocity is compared: for
+    /// this particular ODE the h⁶ error term of the displacement happens to vanish.)
+    #[test]
+    fn dormand_prince_step_has_fifth_order_accuracy() {
+        use crate::engine::compliance::GuideSeries;
+        // ξ is frozen (v_bar = 0) and the law is linear: T̄ = K·Y with K = 1/(c_b + g).
+        let law = ForceLaw { r: 30.0, p: 0.2, beta: 0.0, series: GuideSeries::Fourier(3) };
+        let k = law.linear_stiffness(&Station::new(0.4));
+        let omega = k.sqrt();
+        let local_error = |h: f64| {
+            let mut dynamics =
+                Dynamics { law: &law, xi0: 0.4, v_bar: 0.0, tension_hint: 0.0, evaluations: 0 };
+            let start = Node {
+                tau: 0.0,
+                displacement: 0.0,
+                velocity: 1.0,
+                acceleration: 0.0,
+                state: dynamics.state(0.0, 0.0),
+            };
+            let (end, _, _) = dormand_prince_step(&mut dynamics, &start, h);
+            (end.velocity - (omega * h).cos()).abs()
+        };
+        let ratio = local_error(0.2) / local_error(0.1);
+        assert!(ratio > 55.0 && ratio < 75.0, "ratio {ratio}");
+    }
+}

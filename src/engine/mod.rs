@@ -1,0 +1,308 @@
+//! The physics core: one slamming event of model.md, pure computation.
+//!
+//! No HTTP, no I/O, no async, no global state: every function here is a deterministic map
+//! from numbers to numbers, safe to call from any thread. The service and the CLI are shells
+//! around [`simulate_event`] and [`force_deflection_curve`].
+//!
+//! Map: [`compliance`] (the guide's `g`, `h` for Fourier and exact shapes) → [`force`] (the
+//! scalar tension reduction `T̄(Y, ξ)`) → [`integrate`] (the two time integrators producing a
+//! [`trajectory::Trajectory`]) → [`peaks`] (maxima located between steps) → [`Event`].
+//! [`reference`] is the thesis' N×N Newton, kept only to check [`force`].
+
+pub mod compliance;
+pub mod curve;
+pub mod force;
+pub mod integrate;
+pub mod peaks;
+pub mod reference;
+pub mod trajectory;
+
+use std::fmt;
+
+pub use compliance::GuideSeries;
+pub use curve::{force_deflection_curve, CurvePoint};
+pub use force::{ContactState, ForceLaw};
+pub use integrate::{Bounds, Effort};
+pub use peaks::{Peak, Quantity};
+pub use trajectory::{Node, Sample, Trajectory};
+
+/// The six dimensionless parameters of model.md §3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parameters {
+    /// Bunton to guide stiffness `r = k_b/k_g`.
+    pub r: f64,
+    /// Axial stiffness of guide to end springs `k̄ = EA/(k_a l)`; `None`: no axial springs.
+    pub k_bar: Option<f64>,
+    /// Axial compression ratio `p = P/P_cr` (< 1; negative is tension).
+    pub p: f64,
+    /// Hoisting speed `V̄s = v_s/(ω l)`.
+    pub v_bar: f64,
+    /// Impact position `ξ0 = x0/l` in `[0, 1)`.
+    pub xi0: f64,
+    /// Impact velocity `Ẏ0 = (u0/ω)·sqrt(A/I)`.
+    pub y_dot0: f64,
+}
+
+/// How the guide responds axially (model.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GuideModel {
+    /// Finite axial end springs: the guide stretches and stiffens (this model).
+    SecondaryStiffening,
+    /// No axial restraint (β = 0): the SDRC and Pretorius model. Ignores `k̄`.
+    Linear,
+}
+
+/// The time integrator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Dormand–Prince 5(4) with error control to this local relative tolerance (default).
+    Adaptive {
+        /// Local error per step relative to the solution's scale.
+        tolerance: f64,
+    },
+    /// The thesis' Newmark average-acceleration method at this fixed `Δτ`.
+    Newmark {
+        /// Fixed dimensionless time step.
+        time_step: f64,
+    },
+}
+
+/// The default local tolerance of the adaptive method. With it every summary value of the
+/// verification cases of model.md §9 is within 1e-6 relative of the reference (tested).
+pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+/// The thesis' time step.
+pub const DEFAULT_NEWMARK_STEP: f64 = 0.01;
+/// The thesis' number of Fourier terms.
+pub const DEFAULT_FOURIER_TERMS: usize = 3;
+
+/// Everything about an event that is not a physical parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Axial behaviour of the guide.
+    pub guide_model: GuideModel,
+    /// Shape representation of the guide.
+    pub series: GuideSeries,
+    /// Time integrator.
+    pub method: Method,
+    /// Work bounds.
+    pub bounds: Bounds,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            guide_model: GuideModel::SecondaryStiffening,
+            series: GuideSeries::Fourier(DEFAULT_FOURIER_TERMS),
+            method: Method::Adaptive { tolerance: DEFAULT_TOLERANCE },
+            bounds: Bounds { max_spans: 10.0, max_steps: 200_000 },
+        }
+    }
+}
+
+/// Why an event produced no result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventError {
+    /// A parameter outside the model's domain (the case layer normally catches these first).
+    OutOfDomain(Vec<DomainViolation>),
+    /// The corner was still in contact after travelling the allowed number of spans.
+    DidNotEnd {
+        /// The bound, in spans.
+        spans: f64,
+        /// Dimensionless time reached.
+        tau: f64,
+    },
+    /// The step budget ran out before the separation.
+    StepBudgetExceeded {
+        /// The budget.
+        steps: usize,
+        /// Dimensionless time reached.
+        tau: f64,
+    },
+}
+
+impl fmt::Display for EventError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EventError::OutOfDomain(violations) => {
+                write!(f, "parameters outside the model's domain:")?;
+                for v in violations {
+                    write!(f, " {} = {} (allowed {});", v.field, v.value, v.allowed)?;
+                }
+                Ok(())
+            }
+            EventError::DidNotEnd { spans, tau } => write!(
+                f,
+                "the skip was still in contact with the guide after travelling {spans} spans \
+                 (τ = {tau:.6}); the event did not end within the bound"
+            ),
+            EventError::StepBudgetExceeded { steps, tau } => write!(
+                f,
+                "the event needed more than {steps} time steps (reached τ = {tau:.6}); \
+                 it was abandoned rather than truncated"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for EventError {}
+
+/// One parameter outside the domain of model.md §11.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DomainViolation {
+    /// The parameter's name as in the case document (`r`, `k_bar`, …).
+    pub field: &'static str,
+    /// The offending value.
+    pub value: f64,
+    /// The allowed range, in words.
+    pub allowed: &'static str,
+}
+
+/// The supported domain. Model.md §11 gives the open conditions; the finite outer limits keep
+/// every event's work bounded and its arithmetic far from overflow, and lie well outside any
+/// real shaft (the datum shaft has r ≈ 62, k̄ ≈ 4.8, V̄s ≈ 0.32, Ẏ0 ≈ 3.4).
+pub mod domain {
+    /// `r` in `(0, R_MAX]`.
+    pub const R_MAX: f64 = 1e6;
+    /// `k̄` in `(0, K_BAR_MAX]`.
+    pub const K_BAR_MAX: f64 = 1e12;
+    /// `p` in `[P_MIN, 1)`.
+    pub const P_MIN: f64 = -100.0;
+    /// `V̄s` in `(0, V_BAR_MAX]`.
+    pub const V_BAR_MAX: f64 = 100.0;
+    /// `Ẏ0` in `(0, Y_DOT0_MAX]`.
+    pub const Y_DOT0_MAX: f64 = 1e4;
+    /// Fourier terms in `[1, FOURIER_TERMS_MAX]`.
+    pub const FOURIER_TERMS_MAX: usize = 1000;
+    /// Adaptive tolerance in `[TOLERANCE_MIN, TOLERANCE_MAX]`.
+    pub const TOLERANCE_MIN: f64 = 1e-13;
+    /// Upper end of the adaptive tolerance.
+    pub const TOLERANCE_MAX: f64 = 1e-3;
+    /// Newmark step in `[TIME_STEP_MIN, TIME_STEP_MAX]`.
+    pub const TIME_STEP_MIN: f64 = 1e-5;
+    /// Upper end of the Newmark step.
+    pub const TIME_STEP_MAX: f64 = 0.5;
+    /// Span bound in `(0, MAX_SPANS_MAX]`.
+    pub const MAX_SPANS_MAX: f64 = 100.0;
+}
+
+impl Parameters {
+    /// Every parameter outside the supported domain (empty when all are valid).
+    pub fn violations(&self) -> Vec<DomainViolation> {
+        let mut found = Vec::new();
+        let mut check = |field, value: f64, ok: bool, allowed| {
+            if !(value.is_finite() && ok) {
+                found.push(DomainViolation { field, value, allowed });
+            }
+        };
+        check("r", self.r, self.r > 0.0 && self.r <= domain::R_MAX, "0 < r ≤ 1e6");
+        if let Some(k) = self.k_bar {
+            check(
+                "k_bar",
+                k,
+                k > 0.0 && k <= domain::K_BAR_MAX,
+                "0 < k_bar ≤ 1e12, or null for no axial springs",
+            );
+        }
+        check(
+            "p",
+            self.p,
+            self.p >= domain::P_MIN && self.p < 1.0,
+            "-100 ≤ p < 1 (p ≥ 1: the guide has buckled)",
+        );
+        check("v_bar", self.v_bar, self.v_bar > 0.0 && self.v_bar <= domain::V_BAR_MAX, "0 < v_bar ≤ 100");
+        check("xi0", self.xi0, (0.0..1.0).contains(&self.xi0), "0 ≤ xi0 < 1");
+        check(
+            "y_dot0",
+            self.y_dot0,
+            self.y_dot0 > 0.0 && self.y_dot0 <= domain::Y_DOT0_MAX,
+            "0 < y_dot0 ≤ 1e4",
+        );
+        found
+    }
+
+    /// The force law of these parameters under `settings`.
+    pub fn force_law(&self, settings: &Settings) -> ForceLaw {
+        let beta = match settings.guide_model {
+            GuideModel::SecondaryStiffening => force::beta_from_k_bar(self.k_bar),
+            GuideModel::Linear => 0.0,
+        };
+        ForceLaw { r: self.r, p: self.p, beta, series: settings.series }
+    }
+}
+
+/// The summary of one event (model.md §7), dimensionless.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// `ξ0 + V̄s·τ_c`, in spans from the bunton below the impact (may exceed 1).
+    pub rebound_position: f64,
+    /// `τ_c`.
+    pub contact_time: f64,
+    /// `−dY/dτ` at separation (positive: away from the guide).
+    pub rebound_velocity: f64,
+    /// Rebound velocity over impact velocity.
+    pub rebound_velocity_ratio: f64,
+    /// Largest total displacement.
+    pub max_displacement: Peak,
+    /// Largest skip force.
+    pub max_skip_force: Peak,
+    /// Largest bunton force (the larger of the two buntons at each instant).
+    pub max_bunton_force: Peak,
+    /// Largest bending moment at the load point.
+    pub max_bending_moment: Peak,
+    /// Largest induced tension ratio `q`.
+    pub max_tension: Peak,
+}
+
+/// A computed event.
+#[derive(Debug, Clone)]
+pub struct Event {
+    /// The parameters it was computed for.
+    pub parameters: Parameters,
+    /// The settings it was computed with.
+    pub settings: Settings,
+    /// The contact history.
+    pub trajectory: Trajectory,
+    /// Its summary.
+    pub summary: Summary,
+    /// What it cost.
+    pub effort: Effort,
+}
+
+/// Simulates one slamming event from impact to separation.
+pub fn simulate_event(parameters: &Parameters, settings: &Settings) -> Result<Event, EventError> {
+    let violations = parameters.violations();
+    if !violations.is_empty() {
+        return Err(EventError::OutOfDomain(violations));
+    }
+    let law = parameters.force_law(settings);
+    let Parameters { xi0, v_bar, y_dot0, .. } = *parameters;
+    let (trajectory, effort) = match settings.method {
+        Method::Adaptive { tolerance } => {
+            integrate::adaptive(&law, xi0, v_bar, y_dot0, tolerance, settings.bounds)?
+        }
+        Method::Newmark { time_step } => {
+            integrate::newmark(&law, xi0, v_bar, y_dot0, time_step, settings.bounds)?
+        }
+    };
+    let samples = trajectory.every_step();
+    let peak = |quantity| match settings.method {
+        // Peaks are refined to far below the integration error: 1e-6 of a step in τ is
+        // ~1e-14 relative in the value at a smooth maximum.
+        Method::Adaptive { .. } => peaks::refined_peak(&trajectory, &samples, quantity, 1e-6),
+        Method::Newmark { .. } => peaks::sampled_peak(&samples, quantity),
+    };
+    let end = trajectory.nodes().last().expect("at least the impact and separation nodes");
+    let rebound_velocity = -end.velocity;
+    let summary = Summary {
+        rebound_position: xi0 + v_bar * end.tau,
+        contact_time: end.tau,
+        rebound_velocity,
+        rebound_velocity_ratio: rebound_velocity / y_dot0,
+        max_displacement: peak(Quantity::Displacement),
+        max_skip_force: peak(Quantity::SkipForce),
+        max_bunton_force: peak(Quantity::BuntonForce),
+        max_bending_moment: peak(Quantity::BendingMoment),
+        max_tension: peak(Quantity::Tension),
+    };
+    Ok(Event { parameters: *parameters, settings: *settings, trajectory, summary, effort })
+}

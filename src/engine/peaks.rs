@@ -1,0 +1,190 @@
+//! Maxima over the contact, located between steps.
+//!
+//! Sampling a peak at the step nodes errs by O(Δτ²) — the 1–2 % of the thesis. Instead each
+//! local maximum among the nodes is refined by Brent's method on the interpolated trajectory
+//! over the two steps around it, so the peak is as accurate as the trajectory itself.
+
+use super::trajectory::{Sample, Trajectory};
+
+/// A maximum and where it occurs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peak {
+    /// The largest value over the contact.
+    pub value: f64,
+    /// Dimensionless time at which it occurs.
+    pub tau: f64,
+    /// Position (spans from the bunton below the impact) at which it occurs.
+    pub xi: f64,
+}
+
+/// The quantities whose maxima the summary reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Total displacement `Y`.
+    Displacement,
+    /// Skip force `T̄`.
+    SkipForce,
+    /// The larger bunton force.
+    BuntonForce,
+    /// Bending moment at the load point.
+    BendingMoment,
+    /// Induced tension ratio `q`.
+    Tension,
+}
+
+impl Quantity {
+    /// The value of this quantity in a sample.
+    pub fn of(self, sample: &Sample) -> f64 {
+        match self {
+            Quantity::Displacement => sample.displacement,
+            Quantity::SkipForce => sample.skip_force,
+            Quantity::BuntonForce => sample.bunton_force(),
+            Quantity::BendingMoment => sample.bending_moment,
+            Quantity::Tension => sample.tension,
+        }
+    }
+}
+
+/// How many of the largest local maxima among the nodes are refined: a quantity with two
+/// humps of nearly equal height may have its true maximum in the lower-sampled one.
+const CANDIDATES: usize = 3;
+
+/// The maximum of `quantity` read at the nodes only (the thesis' way).
+pub fn sampled_peak(samples: &[Sample], quantity: Quantity) -> Peak {
+    let best = samples
+        .iter()
+        .max_by(|a, b| quantity.of(a).total_cmp(&quantity.of(b)))
+        .expect("a trajectory has at least two nodes");
+    Peak { value: quantity.of(best), tau: best.tau, xi: best.xi }
+}
+
+/// The maximum of `quantity` over the contact, refined between steps.
+pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quantity, tolerance: f64) -> Peak {
+    let values: Vec<f64> = samples.iter().map(|s| quantity.of(s)).collect();
+    let last = values.len() - 1;
+    let mut candidates: Vec<usize> = (0..=last)
+        .filter(|&i| (i == 0 || values[i] >= values[i - 1]) && (i == last || values[i] >= values[i + 1]))
+        .collect();
+    candidates.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+    candidates.truncate(CANDIDATES);
+    // A node value errs from the true peak by O(Δτ²), a fraction of a per cent at the step
+    // sizes the error control chooses; only humps within 2 % of the best can hold the maximum.
+    let top = candidates.first().map_or(0.0, |&i| values[i]);
+    candidates.retain(|&i| values[i] >= top - 0.02 * top.abs());
+    let mut best = sampled_peak(samples, quantity);
+    let nodes = trajectory.nodes();
+    for index in candidates {
+        let lo = nodes[index.saturating_sub(1)].tau;
+        let hi = nodes[(index + 1).min(last)].tau;
+        if hi <= lo {
+            continue;
+        }
+        let (tau, value) = brent_maximum(lo, hi, tolerance * (hi - lo).max(f64::MIN_POSITIVE), |tau| {
+            if quantity == Quantity::Displacement {
+                trajectory.displacement_at(tau)
+            } else {
+                quantity.of(&trajectory.state_at(tau))
+            }
+        });
+        if value > best.value {
+            let xi = trajectory.xi0 + trajectory.v_bar * tau;
+            best = Peak { value, tau, xi };
+        }
+    }
+    best
+}
+
+/// Brent's method (golden section with parabolic steps) for a maximum of `f` on `[a, b]`,
+/// to an abscissa tolerance `tol`. Returns the best abscissa and value found.
+/// After R. P. Brent, *Algorithms for Minimization without Derivatives*, 1973, ch. 5.
+pub fn brent_maximum(mut a: f64, mut b: f64, tol: f64, mut f: impl FnMut(f64) -> f64) -> (f64, f64) {
+    const GOLDEN: f64 = 0.381_966_011_250_105_1; // (3 − √5)/2
+    let mut g = |x: f64| -f(x);
+    let mut x = a + GOLDEN * (b - a);
+    let (mut w, mut v) = (x, x);
+    let mut fx = g(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..100 {
+        let middle = 0.5 * (a + b);
+        let tol1 = tol + 1e-15 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - middle).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            if p.abs() < (0.5 * q * e).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = if middle >= x { tol1 } else { -tol1 };
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= middle { a - x } else { b - x };
+            d = GOLDEN * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else if d > 0.0 {
+            x + tol1
+        } else {
+            x - tol1
+        };
+        let fu = g(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            v = w;
+            fv = fw;
+            w = x;
+            fw = fx;
+            x = u;
+            fx = fu;
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                v = w;
+                fv = fw;
+                w = u;
+                fw = fu;
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    (x, -fx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brent_finds_smooth_and_kinked_maxima() {
+        let (x, fx) = brent_maximum(0.0, 2.0, 1e-12, |x: f64| (x - 0.7).cos());
+        assert!((x - 0.7).abs() < 1e-7 && (fx - 1.0).abs() < 1e-14);
+        let (x, _) = brent_maximum(0.0, 1.0, 1e-12, |x: f64| -(x - 0.3).abs());
+        assert!((x - 0.3).abs() < 1e-10);
+    }
+}
