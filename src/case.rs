@@ -772,7 +772,9 @@ fn reduce_physical(input: &PhysicalInput, problems: &mut Problems) -> Option<Red
 fn dimensionless(input: &DimensionlessInput, problems: &mut Problems) -> Option<DimensionlessParameters> {
     let base = "/dimensionless";
     let at = |field: &str| format!("{base}/{field}");
-    // Only presence and finiteness here; the engine's domain check below gives the ranges.
+    // Presence and finiteness here; the ranges are the engine's, checked below on every
+    // present field (missing ones replaced by harmless values) so that all problems are
+    // reported together.
     let any = |_: f64| true;
     let r = problems.number(&at("r"), input.r, any, "0 < r ≤ 1e6");
     let k_bar = problems.optional(&at("k_bar"), input.k_bar, any, "0 < k_bar ≤ 1e12, or null");
@@ -780,6 +782,16 @@ fn dimensionless(input: &DimensionlessInput, problems: &mut Problems) -> Option<
     let v_bar = problems.number(&at("v_bar"), input.v_bar, any, "0 < v_bar ≤ 100");
     let xi0 = problems.number(&at("xi0"), input.xi0, any, "0 ≤ xi0 < 1");
     let y_dot0 = problems.number(&at("y_dot0"), input.y_dot0, any, "0 < y_dot0 ≤ 1e4");
+    let probe = DimensionlessParameters {
+        r: r.unwrap_or(1.0),
+        k_bar: k_bar.flatten(),
+        p: p.unwrap_or(0.0),
+        v_bar: v_bar.unwrap_or(0.3),
+        xi0: xi0.unwrap_or(0.5),
+        y_dot0: y_dot0.unwrap_or(1.0),
+    };
+    let blame = ["r", "k_bar", "p", "v_bar", "xi0", "y_dot0"].map(|f| (f, at(f)));
+    check_domain(&probe, &blame, false, problems);
     Some(DimensionlessParameters { r: r?, k_bar: k_bar?, p: p?, v_bar: v_bar?, xi0: xi0?, y_dot0: y_dot0? })
 }
 
@@ -816,11 +828,7 @@ impl Case {
         let mut problems = Problems::default();
         let mut warnings = Vec::new();
         let reduced = match (&self.dimensionless, &self.physical) {
-            (Some(d), None) => dimensionless(d, &mut problems).map(|parameters| {
-                let blame = ["r", "k_bar", "p", "v_bar", "xi0", "y_dot0"].map(|f| (f, format!("/dimensionless/{f}")));
-                check_domain(&parameters, &blame, false, &mut problems);
-                (parameters, None)
-            }),
+            (Some(d), None) => dimensionless(d, &mut problems).map(|parameters| (parameters, None)),
             (None, Some(physical)) => reduce_physical(physical, &mut problems).map(|reduced| {
                 check_domain(&reduced.parameters, &reduced.blame, true, &mut problems);
                 if reduced.k_bar_present && reduced.continuity_factor != 1.0 && self.guide_model != Some(GuideModelInput::Linear) {

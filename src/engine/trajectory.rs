@@ -139,6 +139,10 @@ impl Trajectory {
         } else {
             hermite(left, right, tau)
         };
+        // The contact is Y > 0: an interpolant that dips a hair below the surface next to the
+        // impact or separation (by the interpolation error) means contact without force, never
+        // a tensile contact force.
+        let displacement = displacement.max(0.0);
         let xi = self.xi0 + self.v_bar * tau;
         let station = Station::new(fractional(xi));
         let mut hint = left.state.tension;
