@@ -1,0 +1,183 @@
+//! Studies: many slamming events of one base case (model.md §8, thesis chapter 4).
+//!
+//! * [`sweep`] — impact-position sweeps: every summary over a grid of `ξ0` for a family of `p`
+//!   (thesis figs 4.1–4.11).
+//! * [`worst_case`] — the impact position maximising a chosen result, found by a coarse scan
+//!   and a bracketing refinement to a stated tolerance.
+//! * [`parametric`] — one physical parameter varied over a range, each point at its worst
+//!   impact position, for a family of `p` (figs 4.20–4.31).
+//! * [`amplification`] — results at `p` over results at `p = 0` (tables 4.1–4.5), and the
+//!   comparison with the linear guide with a continuity factor (figs 4.12–4.19).
+//!
+//! Every study follows the pattern of a single case: a request document (serde, unknown fields
+//! rejected) is *normalised* against [`StudyLimits`] — all bad fields reported at once with JSON
+//! pointers — into a plan whose [`StudyCost`] is known before anything runs (so a service can
+//! choose between answering at once and running a job), and the plan is *run*, spreading the
+//! events over the rayon thread pool. Events are pure, so results are deterministic and in a
+//! fixed order whatever the number of threads. Results are columnar tables.
+
+pub mod amplification;
+pub mod base;
+pub mod parametric;
+pub mod sweep;
+pub mod table;
+pub mod worst_case;
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use utoipa::ToSchema;
+
+use crate::case::{InvalidCase, Limits, Problems};
+use crate::engine::EventError;
+
+pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR};
+pub use base::{NormalisedBase, StudyBase, Target, DEFAULT_P_VALUES};
+pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
+pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
+pub use table::{RatioTable, SummaryTable, SummaryTableSi};
+pub use worst_case::{SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy};
+
+/// Bounds on the work of one study, set by whoever runs it (the service from its
+/// configuration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StudyLimits {
+    /// The limits of each constituent event.
+    pub case: Limits,
+    /// Most events one study may need (its [`StudyCost::max_events`]). At ~50 µs per event on
+    /// one core the default, 400 000, is about 20 s of one core.
+    pub max_events: usize,
+    /// Most values in a `p` family.
+    pub max_p_values: usize,
+    /// Most impact positions in a sweep grid.
+    pub max_grid_points: usize,
+    /// Most values of the varied parameter in a parametric study.
+    pub max_parameter_values: usize,
+    /// Most points of a worst-case coarse scan.
+    pub max_scan_points: usize,
+}
+
+impl Default for StudyLimits {
+    fn default() -> Self {
+        StudyLimits {
+            case: Limits::default(),
+            max_events: 400_000,
+            max_p_values: 32,
+            max_grid_points: 10_001,
+            max_parameter_values: 200,
+            max_scan_points: 10_000,
+        }
+    }
+}
+
+/// What a study will cost, known before it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+pub struct StudyCost {
+    /// Events the study needs at most (exact for sweeps; for searches it counts every
+    /// refinement at its iteration cap).
+    pub max_events: usize,
+    /// Events the study is expected to need (exact for sweeps; for searches a refinement is
+    /// counted at the golden-section count, which Brent's method rarely exceeds).
+    pub expected_events: usize,
+}
+
+impl StudyCost {
+    /// The cost of `n` exactly known events.
+    pub fn exact(n: usize) -> Self {
+        StudyCost { max_events: n, expected_events: n }
+    }
+}
+
+/// The unit-free parameters a study shares over all its rows (the ones it does not vary).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StudyParameters {
+    /// Bunton to guide stiffness `k_b/k_g`.
+    pub r: f64,
+    /// `EA/(k_a l)`; `null`: no axial springs.
+    pub k_bar: Option<f64>,
+    /// Hoisting speed `v_s/(ω l)`.
+    pub v_bar: f64,
+    /// Impact velocity `(u_0/ω)·sqrt(A/I)`.
+    pub y_dot0: f64,
+}
+
+/// Why a valid study produced no result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StudyError {
+    /// The request is invalid; every offending field is named.
+    Invalid(InvalidCase),
+    /// One constituent event could not be completed; the study is not returned partially.
+    Event {
+        /// Axial load ratio of the event.
+        p: f64,
+        /// Impact position of the event.
+        xi0: f64,
+        /// Value of the varied parameter (parametric studies).
+        parameter_value: Option<f64>,
+        /// Whether the event was of the comparison guide.
+        comparison: bool,
+        /// What went wrong.
+        error: EventError,
+    },
+}
+
+impl fmt::Display for StudyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StudyError::Invalid(invalid) => invalid.fmt(f),
+            StudyError::Event { p, xi0, parameter_value, comparison, error } => {
+                write!(f, "the event at p = {p}, xi0 = {xi0}")?;
+                if let Some(v) = parameter_value {
+                    write!(f, ", parameter value {v}")?;
+                }
+                if *comparison {
+                    write!(f, " (comparison guide)")?;
+                }
+                write!(f, " failed: {error}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for StudyError {}
+
+impl From<InvalidCase> for StudyError {
+    fn from(invalid: InvalidCase) -> Self {
+        StudyError::Invalid(invalid)
+    }
+}
+
+/// Reports a study whose cost exceeds the limit (pointer: the whole request).
+pub(crate) fn check_cost(cost: StudyCost, limits: &StudyLimits, problems: &mut Problems) {
+    if cost.max_events > limits.max_events {
+        problems.push(
+            "",
+            json!(cost.max_events),
+            format!("at most {} events per study", limits.max_events),
+            "the study needs more events than this service computes in one study; \
+             use fewer p values, impact positions, parameter values, targets or scan points",
+        );
+    }
+}
+
+/// A boolean option with a default.
+pub(crate) fn flag(value: Option<bool>) -> bool {
+    value.unwrap_or(false)
+}
+
+/// Values of a configurable list: the count check shared by grids and parameter ranges.
+pub(crate) fn count_in_range(
+    pointer: &str,
+    count: usize,
+    max: usize,
+    what: &str,
+    problems: &mut Problems,
+) -> bool {
+    if count == 0 || count > max {
+        problems.push(pointer, json!(count), format!("1 to {max} {what}"), format!("wrong number of {what}"));
+        false
+    } else {
+        true
+    }
+}

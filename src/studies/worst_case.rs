@@ -1,0 +1,605 @@
+//! Worst impact position (model.md §8): the `ξ0` that maximises a chosen result.
+//!
+//! **The response is periodic in `ξ0`.** An impact at `ξ0 → 1⁻` is an impact just below the
+//! next bunton, i.e. at `ξ0 = 0` of an identical span (the guide and bunton relations use the
+//! fractional part of `ξ` and are continuous across a bunton). Every maximised result
+//! (forces, moment, displacement, rebound velocity) is therefore a continuous function on the
+//! circle `[0, 1)`, its maximum is attained, and a bracket may straddle `ξ0 = 0`: positions
+//! are evaluated modulo 1. Only the rebound *position* jumps by one span across the seam.
+//!
+//! **Search.** The response can be non-smooth (the larger of two bunton forces, a maximum that
+//! moves from one contact phase to another) and multi-modal. So: (1) a coarse scan of
+//! `scan_points` evenly spaced positions, shared by all targets; (2) for each target, the
+//! `refine` best *local* maxima of the scan (points not below either neighbour) are each
+//! refined by Brent's method (golden section with parabolic steps, which needs no
+//! derivatives and tolerates kinks) on the bracket between their two neighbours, until the
+//! maximiser is located to `tolerance` in `ξ0`; (3) the best refined point wins. Brent keeps
+//! the best point seen, so the result is never worse than the best scan point.
+//!
+//! The stated tolerance is exact for a response that is unimodal within the bracket; a peak
+//! narrower than the scan spacing and not next to a scan point that rises towards it can be
+//! missed — the tests check the search against a dense brute-force scan on the datum shaft.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use utoipa::ToSchema;
+
+use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
+use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::sweep::study_parameters;
+use super::table::{SummaryTable, SummaryTableSi};
+use super::{check_cost, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
+use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
+use crate::engine::{self, EventError, Parameters, Settings, Summary};
+
+/// Default number of coarse-scan points (spacing 0.025, half the thesis' grid).
+pub const DEFAULT_SCAN_POINTS: usize = 40;
+/// Default number of local maxima refined per target.
+pub const DEFAULT_REFINE: usize = 3;
+/// Default tolerance on the maximising `ξ0`.
+pub const DEFAULT_TOLERANCE: f64 = 1e-4;
+
+/// How the worst impact position is searched. Every field has a default.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"scan_points": 40, "refine": 3, "tolerance": 1e-4}))]
+pub struct SearchInput {
+    /// Evenly spaced impact positions of the coarse scan over [0, 1) (default 40;
+    /// 4 ≤ scan_points ≤ the service's limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 40)]
+    pub scan_points: Option<u64>,
+    /// Best local maxima of the scan refined per target (default 3; 1 ≤ refine ≤ 10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 3)]
+    pub refine: Option<u64>,
+    /// Tolerance on the maximising impact position, in spans (default 1e-4;
+    /// 1e-9 ≤ tolerance ≤ 0.01).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 1e-4)]
+    pub tolerance: Option<f64>,
+}
+
+/// The search, every default filled in.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SearchSettings {
+    /// Coarse-scan points over [0, 1).
+    pub scan_points: usize,
+    /// Local maxima refined per target.
+    pub refine: usize,
+    /// Tolerance on the maximising `ξ0`, spans.
+    pub tolerance: f64,
+}
+
+impl Default for SearchSettings {
+    fn default() -> Self {
+        SearchSettings {
+            scan_points: DEFAULT_SCAN_POINTS,
+            refine: DEFAULT_REFINE,
+            tolerance: DEFAULT_TOLERANCE,
+        }
+    }
+}
+
+/// 1 − golden ratio conjugate: the golden-section step of Brent's method.
+const GOLDEN: f64 = 0.381_966_011_250_105_1;
+
+impl SearchSettings {
+    /// Checks a search request (pointers under `/search`).
+    pub(crate) fn resolve(
+        input: Option<&SearchInput>,
+        max_scan_points: usize,
+        problems: &mut Problems,
+    ) -> Option<Self> {
+        let input = input.cloned().unwrap_or_default();
+        let mut ok = true;
+        let scan_points = input.scan_points.map_or(DEFAULT_SCAN_POINTS as u64, |n| n);
+        if !(4..=max_scan_points as u64).contains(&scan_points) {
+            problems.push(
+                "/search/scan_points",
+                json!(scan_points),
+                format!("4 ≤ scan_points ≤ {max_scan_points}"),
+                "out of range",
+            );
+            ok = false;
+        }
+        let refine = input.refine.map_or(DEFAULT_REFINE as u64, |n| n);
+        if !(1..=10).contains(&refine) {
+            problems.push("/search/refine", json!(refine), "1 ≤ refine ≤ 10", "out of range");
+            ok = false;
+        }
+        let tolerance = problems.optional(
+            "/search/tolerance",
+            input.tolerance,
+            |t| (1e-9..=0.01).contains(&t),
+            "1e-9 ≤ tolerance ≤ 0.01",
+        );
+        let tolerance = tolerance?.unwrap_or(DEFAULT_TOLERANCE);
+        ok.then_some(SearchSettings { scan_points: scan_points as usize, refine: refine as usize, tolerance })
+    }
+
+    /// Golden-section iterations that shrink the initial bracket (two scan spacings) until
+    /// the maximiser is within `tolerance` of the best point.
+    pub fn golden_iterations(&self) -> usize {
+        let bracket = 2.0 / self.scan_points as f64;
+        let shrink = bracket / (2.0 * self.tolerance);
+        if shrink <= 1.0 {
+            1
+        } else {
+            (shrink.ln() / (1.0 / (1.0 - GOLDEN)).ln()).ceil() as usize + 1
+        }
+    }
+
+    /// Iteration cap of one refinement: twice the golden-section count plus ten. Brent's
+    /// method needs at most about the golden count on the responses seen; the cap only bounds
+    /// the work if it ever does not converge (the result then says so).
+    pub fn max_iterations(&self) -> usize {
+        2 * self.golden_iterations() + 10
+    }
+
+    /// The events of one search for `targets` targets.
+    pub fn cost(&self, targets: usize) -> StudyCost {
+        let refinements = targets * self.refine;
+        StudyCost {
+            max_events: self.scan_points + refinements * self.max_iterations(),
+            expected_events: self.scan_points + refinements * self.golden_iterations(),
+        }
+    }
+}
+
+/// The worst impact position of one target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorstImpact {
+    /// The target maximised.
+    pub target: Target,
+    /// The maximising impact position, in [0, 1).
+    pub xi0: f64,
+    /// The target's (dimensionless) value there.
+    pub value: f64,
+    /// The event there.
+    pub summary: Summary,
+    /// Whether the refinement reached the tolerance within its iteration cap.
+    pub converged: bool,
+}
+
+/// The worst impact positions of one base for several targets, and the events spent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Search {
+    /// One per target, in the order asked.
+    pub worst: Vec<WorstImpact>,
+    /// Events computed (scan plus refinements).
+    pub events: usize,
+}
+
+/// `x` modulo 1, in [0, 1).
+fn on_circle(x: f64) -> f64 {
+    let y = x - x.floor();
+    if y >= 1.0 {
+        0.0
+    } else {
+        y
+    }
+}
+
+/// Maximises `f` by Brent's method on the bracket `[a, b]` around `x` (with `f(x)` known and
+/// not below the ends), until the maximiser is within `tolerance` of the best point.
+/// Returns `(best x, best value, its payload, converged, evaluations)`.
+fn brent_maximise<T: Copy, E>(
+    mut f: impl FnMut(f64) -> Result<(f64, T), E>,
+    (mut a, mut b): (f64, f64),
+    (x0, f0, t0): (f64, f64, T),
+    tolerance: f64,
+    max_iterations: usize,
+) -> Result<(f64, f64, T, bool, usize), E> {
+    // Minimise g = −f (the classic formulation); x is the best point, w the second best,
+    // v the previous w; e the step before last, d the last step.
+    let (mut x, mut w, mut v) = (x0, x0, x0);
+    let (mut gx, mut gw, mut gv) = (-f0, -f0, -f0);
+    let mut best = t0;
+    let (mut d, mut e) = (0.0_f64, 0.0_f64);
+    let tol1 = 0.5 * tolerance;
+    let tol2 = 2.0 * tol1;
+    for evaluations in 0..max_iterations {
+        let middle = 0.5 * (a + b);
+        // Stop when both ends are within `tolerance` of x.
+        if (x - middle).abs() <= tol2 - 0.5 * (b - a) {
+            return Ok((x, -gx, best, true, evaluations));
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (gx - gv);
+            let mut q = (x - v) * (gx - gw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let previous = e;
+            e = d;
+            // Accept the parabola's vertex only if it is inside the bracket and the step is
+            // less than half the step before last (else the fit is not converging).
+            if p.abs() < (0.5 * q * previous).abs() && p > q * (a - x) && p < q * (b - x) {
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(middle - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= middle { a - x } else { b - x };
+            d = GOLDEN * e;
+        }
+        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let (fu, tu) = f(u)?;
+        let gu = -fu;
+        if gu <= gx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, gv, w, gw, x, gx) = (w, gw, x, gx, u, gu);
+            best = tu;
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if gu <= gw || w == x {
+                (v, gv, w, gw) = (w, gw, u, gu);
+            } else if gu <= gv || v == x || v == w {
+                (v, gv) = (u, gu);
+            }
+        }
+    }
+    Ok((x, -gx, best, false, max_iterations))
+}
+
+/// Finds the worst impact position of `base` (its `xi0` is ignored) for each target: coarse
+/// scan in parallel, then the refinements in parallel. `comparison`: search the comparison
+/// guide instead (its results in the base's scales). Errors carry the failing `ξ0`.
+pub fn find_worst(
+    base: &Parameters,
+    settings: &Settings,
+    comparison: Option<&ComparisonModel>,
+    targets: &[Target],
+    search: &SearchSettings,
+) -> Result<Search, (f64, EventError)> {
+    let simulate = |xi0: f64| -> Result<Summary, (f64, EventError)> {
+        let parameters = Parameters { xi0, ..*base };
+        match comparison {
+            None => engine::simulate_event(&parameters, settings).map(|e| e.summary),
+            Some(model) => model.simulate(&parameters, settings),
+        }
+        .map_err(|error| (xi0, error))
+    };
+    let n = search.scan_points;
+    let spacing = 1.0 / n as f64;
+    let scan: Vec<Summary> =
+        (0..n).into_par_iter().map(|i| simulate(i as f64 * spacing)).collect::<Result<_, _>>()?;
+    // (target index, scan index) of the local maxima to refine.
+    let mut jobs = Vec::new();
+    for (t, target) in targets.iter().enumerate() {
+        let values: Vec<f64> = scan.iter().map(|s| target.value(s)).collect();
+        let mut maxima: Vec<usize> = (0..n)
+            .filter(|&i| values[i] >= values[(i + n - 1) % n] && values[i] >= values[(i + 1) % n])
+            .collect();
+        // Best first; ties broken by position so the order is deterministic.
+        maxima.sort_by(|&i, &j| values[j].total_cmp(&values[i]).then(i.cmp(&j)));
+        maxima.truncate(search.refine);
+        jobs.extend(maxima.into_iter().map(|i| (t, i)));
+    }
+    let refined: Vec<(usize, WorstImpact, usize)> = jobs
+        .par_iter()
+        .map(|&(t, i)| {
+            let target = targets[t];
+            let x = i as f64 * spacing;
+            let evaluate = |u: f64| simulate(on_circle(u)).map(|s| (target.value(&s), s));
+            let (best, value, summary, converged, evaluations) = brent_maximise(
+                evaluate,
+                (x - spacing, x + spacing),
+                (x, target.value(&scan[i]), scan[i]),
+                search.tolerance,
+                search.max_iterations(),
+            )?;
+            Ok((t, WorstImpact { target, xi0: on_circle(best), value, summary, converged }, evaluations))
+        })
+        .collect::<Result<_, (f64, EventError)>>()?;
+    let events = n + refined.iter().map(|(_, _, e)| e).sum::<usize>();
+    let worst = (0..targets.len())
+        .map(|t| {
+            refined
+                .iter()
+                .filter(|(u, _, _)| *u == t)
+                .map(|(_, w, _)| *w)
+                .reduce(|best, w| if w.value > best.value { w } else { best })
+                .expect("a circle of values has at least one local maximum")
+        })
+        .collect();
+    Ok(Search { worst, events })
+}
+
+/// A request for the worst impact positions of a base, for each `p` of a family.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"base": {"physical": {"effective_mass_kg": 6950.0, "span_m": 6.1, "youngs_modulus_pa": 2.0e11, "area_m2": 7.213e-3, "midspan_stiffness_n_per_m": 427000.0, "bunton_stiffness_n_per_m": 2.633e7, "axial_spring_stiffness_n_per_m": 4.9145e7, "hoisting_speed_m_s": 15.24, "impact_velocity_m_s": 1.0}}, "p_values": [0.0, 0.3, 0.6, 0.9], "targets": ["bunton_force", "rebound_velocity"], "amplification": true}))]
+pub struct WorstCaseRequest {
+    /// The case searched (its impact position is what the search finds).
+    pub base: StudyBase,
+    /// Axial load ratios (each −100 ≤ p < 1). Absent: the base's own axial load if it gives
+    /// one, else 0, 0.3, 0.6, 0.9.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_values: Option<Vec<f64>>,
+    /// Results to maximise, each searched separately (default bunton force and rebound
+    /// velocity, the two the thesis searches).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub targets: Option<Vec<Target>>,
+    /// How to search (defaults: 40 scan points, 3 refinements, tolerance 1e-4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchInput>,
+    /// Also report each worst value over the worst value at `p = 0` (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplification: Option<bool>,
+    /// Also search the linear guide with a continuity factor (default absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare_with: Option<ComparisonInput>,
+}
+
+/// A checked worst-case study, ready to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorstCaseStudy {
+    /// The base, normalised.
+    pub base: NormalisedBase,
+    /// The `p` family.
+    pub p_values: Vec<f64>,
+    /// The targets.
+    pub targets: Vec<Target>,
+    /// The search.
+    pub search: SearchSettings,
+    /// Whether to report amplification factors.
+    pub amplification: bool,
+    /// The comparison guide, if any.
+    pub comparison: Option<ComparisonModel>,
+}
+
+impl WorstCaseRequest {
+    /// Checks the request against `limits`; every problem is reported together.
+    pub fn normalise(&self, limits: &StudyLimits) -> Result<WorstCaseStudy, InvalidCase> {
+        let mut problems = Problems::default();
+        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
+        let p_values = resolve_p_values(
+            self.p_values.as_deref(),
+            &self.base,
+            base.as_ref().map(|b| b.parameters.p),
+            limits.max_p_values,
+            &mut problems,
+        );
+        let targets = resolve_targets(self.targets.as_deref(), &mut problems);
+        let search = SearchSettings::resolve(self.search.as_ref(), limits.max_scan_points, &mut problems);
+        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
+        let study = match (base, p_values, targets, search, comparison) {
+            (Some(base), Some(p_values), Some(targets), Some(search), Some(comparison)) => {
+                Some(WorstCaseStudy {
+                    base,
+                    p_values,
+                    targets,
+                    search,
+                    amplification: flag(self.amplification),
+                    comparison,
+                })
+            }
+            _ => None,
+        };
+        if let Some(study) = &study {
+            check_cost(study.cost(), limits, &mut problems);
+        }
+        problems.into_result(study)
+    }
+}
+
+/// The `p` values a family needs computed: the family, plus `p = 0` for amplification.
+pub(crate) fn with_reference(p_values: &[f64], amplification: bool) -> Vec<f64> {
+    let mut p = p_values.to_vec();
+    if amplification && index_of_zero(&p).is_none() {
+        p.push(0.0);
+    }
+    p
+}
+
+/// The comparison guide's worst cases.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct WorstCaseComparison {
+    /// The comparison guide.
+    pub model: ComparisonModel,
+    /// Its own worst impact position of each row.
+    pub xi0: Vec<f64>,
+    /// Its worst value of each row, in the base guide's dimensionless scales.
+    pub value: Vec<f64>,
+    /// The same in SI (physical bases only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_si: Option<Vec<f64>>,
+    /// Whether each refinement reached the tolerance.
+    pub converged: Vec<bool>,
+    /// Its event at its worst position, row by row (base guide's scales).
+    pub summary: SummaryTable,
+    /// The same in SI (physical bases only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub summary_si: Option<SummaryTableSi>,
+    /// The study's worst value over the comparison guide's (> 1: the study's guide predicts
+    /// the larger design value).
+    pub ratio: Vec<f64>,
+}
+
+/// Worst cases: one row per `(p, target)`, `p` major.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct WorstCaseResult {
+    /// Engine version that computed it.
+    pub engine_version: String,
+    /// The parameters common to every row.
+    pub parameters: StudyParameters,
+    /// The numerical settings, every default filled in.
+    pub settings: NormalisedSettings,
+    /// SI scales (physical bases only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scales: Option<Scales>,
+    /// The search used.
+    pub search: SearchSettings,
+    /// The `p` family.
+    pub p_values: Vec<f64>,
+    /// The targets.
+    pub targets: Vec<Target>,
+    /// Axial load ratio of each row.
+    pub p: Vec<f64>,
+    /// Target of each row.
+    pub target: Vec<Target>,
+    /// The worst impact position, in [0, 1), located to the search tolerance.
+    pub xi0: Vec<f64>,
+    /// The target's worst value, dimensionless.
+    pub value: Vec<f64>,
+    /// The same in SI: N for forces, N·m for the moment, m/s for the rebound velocity, m for
+    /// the displacement (physical bases only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_si: Option<Vec<f64>>,
+    /// Whether each refinement reached the tolerance within its iteration cap.
+    pub converged: Vec<bool>,
+    /// The event at the worst position of each row, dimensionless.
+    pub summary: SummaryTable,
+    /// The same in SI (physical bases only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub summary_si: Option<SummaryTableSi>,
+    /// Each worst value over the worst value of the same target at `p = 0` (when asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplification: Option<Vec<f64>>,
+    /// The comparison guide's worst cases (when asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub comparison: Option<WorstCaseComparison>,
+    /// Events computed.
+    pub events: usize,
+    /// Notes on valid but questionable inputs.
+    pub warnings: Vec<String>,
+}
+
+/// Worst cases of one guide for every `p` of a family: `searches[p index]`.
+pub(crate) fn search_family(
+    base: &Parameters,
+    settings: &Settings,
+    comparison: Option<&ComparisonModel>,
+    p_values: &[f64],
+    targets: &[Target],
+    search: &SearchSettings,
+    parameter_value: Option<f64>,
+) -> Result<Vec<Search>, StudyError> {
+    p_values
+        .par_iter()
+        .map(|&p| {
+            find_worst(&Parameters { p, ..*base }, settings, comparison, targets, search).map_err(
+                |(xi0, error)| StudyError::Event {
+                    p,
+                    xi0,
+                    parameter_value,
+                    comparison: comparison.is_some(),
+                    error,
+                },
+            )
+        })
+        .collect()
+}
+
+/// The rows of a family's searches, `p` major: the worst impacts and their `p`.
+pub(crate) fn rows(searches: &[Search], p_values: &[f64]) -> Vec<(f64, WorstImpact)> {
+    p_values.iter().zip(searches).flat_map(|(&p, s)| s.worst.iter().map(move |w| (p, *w))).collect()
+}
+
+/// Each row's value over the value of the same target at `p = 0` (`computed` includes 0).
+pub(crate) fn amplification_of(searches: &[Search], computed: &[f64], rows: usize) -> Vec<f64> {
+    let zero = &searches[index_of_zero(computed).expect("p = 0 computed for amplification")];
+    // The family comes first in `computed`, so its rows are the first `rows` ratios.
+    searches
+        .iter()
+        .flat_map(|s| s.worst.iter().zip(&zero.worst).map(|(w, w0)| w.value / w0.value))
+        .take(rows)
+        .collect()
+}
+
+impl WorstCaseStudy {
+    /// Events the study needs, at most and expected.
+    pub fn cost(&self) -> StudyCost {
+        let one = self.search.cost(self.targets.len());
+        let searches = with_reference(&self.p_values, self.amplification).len()
+            * (1 + usize::from(self.comparison.is_some()));
+        StudyCost { max_events: one.max_events * searches, expected_events: one.expected_events * searches }
+    }
+
+    /// Runs every search (in parallel) and assembles the table.
+    pub fn run(&self) -> Result<WorstCaseResult, StudyError> {
+        let base = Parameters::from(self.base.parameters);
+        let settings = &self.base.engine_settings;
+        let computed = with_reference(&self.p_values, self.amplification);
+        let main = search_family(&base, settings, None, &computed, &self.targets, &self.search, None)?;
+        let n_rows = self.p_values.len() * self.targets.len();
+        let main_rows = rows(&main[..self.p_values.len()], &self.p_values);
+        let scales = self.base.scales;
+        let value_si = |rows: &[(f64, WorstImpact)]| {
+            scales.map(|s| rows.iter().map(|(_, w)| w.value * w.target.si_factor(&s)).collect::<Vec<f64>>())
+        };
+        let summary = SummaryTable::of(main_rows.iter().map(|(_, w)| &w.summary));
+        let mut events: usize = main.iter().map(|s| s.events).sum();
+        let comparison = match &self.comparison {
+            None => None,
+            Some(model) => {
+                let other = search_family(
+                    &base,
+                    settings,
+                    Some(model),
+                    &self.p_values,
+                    &self.targets,
+                    &self.search,
+                    None,
+                )?;
+                events += other.iter().map(|s| s.events).sum::<usize>();
+                let other_rows = rows(&other, &self.p_values);
+                let other_summary = SummaryTable::of(other_rows.iter().map(|(_, w)| &w.summary));
+                Some(WorstCaseComparison {
+                    model: *model,
+                    xi0: other_rows.iter().map(|(_, w)| w.xi0).collect(),
+                    value: other_rows.iter().map(|(_, w)| w.value).collect(),
+                    value_si: value_si(&other_rows),
+                    converged: other_rows.iter().map(|(_, w)| w.converged).collect(),
+                    summary_si: scales.as_ref().map(|s| other_summary.to_si(s)),
+                    summary: other_summary,
+                    ratio: main_rows
+                        .iter()
+                        .zip(&other_rows)
+                        .map(|((_, a), (_, b))| a.value / b.value)
+                        .collect(),
+                })
+            }
+        };
+        Ok(WorstCaseResult {
+            engine_version: ENGINE_VERSION.to_string(),
+            parameters: study_parameters(&self.base.parameters),
+            settings: self.base.settings,
+            scales,
+            search: self.search,
+            p_values: self.p_values.clone(),
+            targets: self.targets.clone(),
+            p: main_rows.iter().map(|(p, _)| *p).collect(),
+            target: main_rows.iter().map(|(_, w)| w.target).collect(),
+            xi0: main_rows.iter().map(|(_, w)| w.xi0).collect(),
+            value: main_rows.iter().map(|(_, w)| w.value).collect(),
+            value_si: value_si(&main_rows),
+            converged: main_rows.iter().map(|(_, w)| w.converged).collect(),
+            summary_si: scales.as_ref().map(|s| summary.to_si(s)),
+            summary,
+            amplification: self.amplification.then(|| amplification_of(&main, &computed, n_rows)),
+            comparison,
+            events,
+            warnings: self.base.warnings.clone(),
+        })
+    }
+}
