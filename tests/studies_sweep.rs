@@ -291,3 +291,19 @@ fn the_comparison_guide_equals_the_physical_linear_case_with_the_continuity_fact
         assert!(close(si.rebound_position_m[i], single.rebound_position_m));
     }
 }
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    // Events are pure and collected in order: a one-thread pool and a four-thread pool give
+    // identical documents, bit for bit.
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let sweep = sweep(json!({"base": datum(), "amplification": true, "compare_with": {}}));
+            let worst: WorstCaseRequest =
+                serde_json::from_value(json!({"base": datum(), "targets": Target::ALL})).unwrap();
+            (sweep, worst.normalise(&StudyLimits::default()).unwrap().run().unwrap())
+        })
+    };
+    assert_eq!(run(1), run(4));
+}

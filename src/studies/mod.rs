@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use crate::case::{InvalidCase, Limits, Problems};
+use crate::case::{DimensionlessParameters, InvalidCase, Limits, Problems};
 use crate::engine::EventError;
 
 pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR};
@@ -100,6 +100,13 @@ pub struct StudyParameters {
     pub v_bar: f64,
     /// Impact velocity `(u_0/ω)·sqrt(A/I)`.
     pub y_dot0: f64,
+}
+
+impl StudyParameters {
+    /// The shared parameters of a base's dimensionless parameters.
+    pub(crate) fn of(p: &DimensionlessParameters) -> Self {
+        StudyParameters { r: p.r, k_bar: p.k_bar, v_bar: p.v_bar, y_dot0: p.y_dot0 }
+    }
 }
 
 /// Why a valid study produced no result.

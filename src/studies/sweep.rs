@@ -233,11 +233,6 @@ pub struct ImpactSweepResult {
     pub warnings: Vec<String>,
 }
 
-/// The parameters common to all rows of a study on `base`.
-pub(crate) fn study_parameters(p: &crate::case::DimensionlessParameters) -> StudyParameters {
-    StudyParameters { r: p.r, k_bar: p.k_bar, v_bar: p.v_bar, y_dot0: p.y_dot0 }
-}
-
 /// Runs `(p, ξ0)` events of one guide in parallel, in order.
 fn run_grid(
     base: &Parameters,
@@ -317,7 +312,7 @@ impl ImpactSweep {
         };
         Ok(ImpactSweepResult {
             engine_version: ENGINE_VERSION.to_string(),
-            parameters: study_parameters(&self.base.parameters),
+            parameters: StudyParameters::of(&self.base.parameters),
             settings: self.base.settings,
             scales,
             p_values: self.p_values.clone(),

@@ -27,7 +27,6 @@ use utoipa::ToSchema;
 
 use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
 use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
-use super::sweep::study_parameters;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::{check_cost, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
@@ -582,7 +581,7 @@ impl WorstCaseStudy {
         };
         Ok(WorstCaseResult {
             engine_version: ENGINE_VERSION.to_string(),
-            parameters: study_parameters(&self.base.parameters),
+            parameters: StudyParameters::of(&self.base.parameters),
             settings: self.base.settings,
             scales,
             search: self.search,
