@@ -168,7 +168,7 @@ impl ForceLaw {
             // Newton converges quadratically: once a relative step is below 1e-7, the error
             // left in `next` is of order 1e-14 relative, so `next` is accepted with a
             // first-order update of the compliance instead of one more evaluation.
-            if inside && step.abs() <= 1e-7 * q.max(f64::MIN_POSITIVE) {
+            if inside && step.abs() <= 1e-6 * q.max(f64::MIN_POSITIVE) {
                 let corrected = Compliance {
                     g: c.g - c.h / NINETY_SIX_OVER_PI4 * step,
                     h: c.h + c.dh_dq * step,

@@ -48,6 +48,7 @@ struct Dynamics<'a> {
     xi0: f64,
     v_bar: f64,
     tension_hint: f64,
+    hint_displacement: f64,
     evaluations: usize,
 }
 
@@ -56,7 +57,15 @@ impl Dynamics<'_> {
     fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
         self.evaluations += 1;
         let station = Station::new(fractional(self.xi0 + self.v_bar * tau));
-        self.law.solve(&station, displacement, &mut self.tension_hint)
+        // Warm start: while the tension is small it grows like Y² (q = β·T̄²·h, T̄ ∝ Y), so the
+        // last solution scaled by (Y/Y_last)² is a closer start than the last solution itself.
+        // The ratio is clamped: far from the last point any positive start is as good.
+        let ratio = (displacement / self.hint_displacement).abs();
+        let mut hint = if ratio.is_finite() { self.tension_hint * (ratio * ratio).clamp(0.25, 4.0) } else { self.tension_hint };
+        let state = self.law.solve(&station, displacement, &mut hint);
+        self.tension_hint = hint;
+        self.hint_displacement = displacement;
+        state
     }
 }
 
@@ -153,7 +162,7 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -264,7 +273,7 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -335,7 +344,7 @@ mod tests {
         let omega = k.sqrt();
         let local_error = |h: f64| {
             let mut dynamics =
-                Dynamics { law: &law, xi0: 0.4, v_bar: 0.0, tension_hint: 0.0, evaluations: 0 };
+                Dynamics { law: &law, xi0: 0.4, v_bar: 0.0, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
             let start = Node {
                 tau: 0.0,
                 displacement: 0.0,
