@@ -8,7 +8,14 @@ use shaftslam::engine::{simulate_event, GuideSeries, Method, Parameters, Setting
 
 /// The datum shaft (President Steyn no. 4) at p = 0.5, ξ0 = 0.5, reduced exactly.
 fn datum() -> Parameters {
-    Parameters { r: 61.662763466, k_bar: Some(4.812123375), p: 0.5, v_bar: 0.318737819, xi0: 0.5, y_dot0: 3.410070497 }
+    Parameters {
+        r: 61.662763466,
+        k_bar: Some(4.812123375),
+        p: 0.5,
+        v_bar: 0.318737819,
+        xi0: 0.5,
+        y_dot0: 3.410070497,
+    }
 }
 
 fn engine(c: &mut Criterion) {

@@ -217,10 +217,10 @@ pub struct Accuracy {
     /// Newmark: the fixed step.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_step: Option<f64>,
-    /// Adaptive: sum of the local error estimates relative to the solution's scale — a
-    /// conservative estimate of the relative error of every summary value (the verification
-    /// tests check that the true error is below it). Newmark: `null` (its error is O(Δτ²),
-    /// about 1–2 % on the peaks at Δτ = 0.01).
+    /// Adaptive: the accumulated local error estimates relative to the solution's scale —
+    /// an estimate of the relative error of the summary values, not a guarantee (the
+    /// verification suite checks the true error stays within twice it over the design space).
+    /// Newmark: `null` (its error is O(Δτ²), about 1–2 % on the peaks at Δτ = 0.01).
     pub estimated_relative_error: Option<f64>,
     /// Whether maxima and the separation were located between steps (adaptive) or sampled at
     /// steps (Newmark, as the thesis).

@@ -17,6 +17,8 @@ use std::f64::consts::PI;
 
 /// `96/π⁴`: the factor relating the Fourier weights `n²/c_n`.
 pub(crate) const NINETY_SIX_OVER_PI4: f64 = 96.0 / (PI * PI * PI * PI);
+/// `π⁴/96`, so that `∂g/∂q = −(π⁴/96)·h` is a multiplication.
+pub(crate) const PI4_OVER_NINETY_SIX: f64 = PI * PI * PI * PI / 96.0;
 
 /// How the guide's deflected shape is represented.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,6 +38,9 @@ pub struct Compliance {
     pub h: f64,
     /// `∂h/∂q`.
     pub dh_dq: f64,
+    /// `∂²h/∂q²` where it is cheap (Fourier sums); NaN for the exact guide. It lets the
+    /// tension solve take Halley steps (cubic convergence) instead of Newton steps.
+    pub d2h_dq2: f64,
 }
 
 /// The load position, with everything about it that does not depend on the tension.
@@ -93,7 +98,7 @@ impl GuideSeries {
 #[inline]
 fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compliance {
     // c_n = π⁴n²/96, so s_n²/c_n = (96/π⁴)·s_n²/n².
-    let (mut g, mut h, mut h3) = (0.0, 0.0, 0.0);
+    let (mut g, mut h, mut h3, mut h4) = (0.0, 0.0, 0.0, 0.0);
     // λ_n = n² − p + q, written as n² + (q − p) so that p ≈ 1 keeps its digits in λ_1.
     let shift = q - p;
     for (index, s) in station.sines(terms).enumerate() {
@@ -103,12 +108,14 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
         let inv_lambda = 1.0 / (n2 + shift);
         let t1 = weight * inv_lambda;
         let t2 = t1 * inv_lambda;
+        let t3 = t2 * inv_lambda;
         g += t1;
         h += t2;
-        h3 += t2 * inv_lambda;
+        h3 += t3;
+        h4 += t3 * inv_lambda;
     }
     let k = NINETY_SIX_OVER_PI4;
-    Compliance { g: k * g, h: k * k * h, dh_dq: -2.0 * k * k * h3 }
+    Compliance { g: k * g, h: k * k * h, dh_dq: -2.0 * k * k * h3, d2h_dq2: 6.0 * k * k * h4 }
 }
 
 /// Closed-form compliance of the exact beam-column, `net = p − q` the net compression ratio.
@@ -124,7 +131,7 @@ pub(crate) fn exact_compliance(xi: f64, net: f64) -> Compliance {
     } else {
         exact_tension(xi, (-u).sqrt())
     };
-    Compliance { g: value, h: 96.0 / (PI * PI) * d1, dh_dq: -96.0 * d2 }
+    Compliance { g: value, h: 96.0 / (PI * PI) * d1, dh_dq: -96.0 * d2, d2h_dq2: f64::NAN }
 }
 
 /// Number of power-series terms for |u| < 1; the k-th term is below 1/(2k+4)!, so 12 terms

@@ -18,7 +18,7 @@
 //! smoothly through the separation `Y = 0` and locate it accurately. The physical force is
 //! never tensile; the event ends at the crossing.
 
-use super::compliance::{Compliance, GuideSeries, Station, NINETY_SIX_OVER_PI4};
+use super::compliance::{Compliance, GuideSeries, Station, PI4_OVER_NINETY_SIX};
 
 /// A guide-plus-bunton system at fixed dimensionless parameters.
 #[derive(Debug, Clone, Copy)]
@@ -60,6 +60,16 @@ pub fn beta_from_k_bar(k_bar: Option<f64>) -> f64 {
 #[inline]
 pub fn bunton_compliance(xi: f64, r: f64) -> f64 {
     (xi * xi + (1.0 - xi) * (1.0 - xi)) / r
+}
+
+/// One evaluation of the tension equation `F(q)` and what the iteration needs of it.
+#[derive(Clone, Copy)]
+struct Evaluation {
+    residual: f64,
+    slope: f64,
+    curvature: f64,
+    compliance: Compliance,
+    fixed_point: f64,
 }
 
 /// The largest number of tension iterations. Newton from a warm start needs two or three;
@@ -104,7 +114,7 @@ impl ForceLaw {
         // q'(Y) = 2βYφ / F'(q), φ = h/(c_b+g)².
         let phi = c.h / (compliance * compliance);
         let dq_dy = 2.0 * self.beta * magnitude * phi / slope;
-        let dg_dq = -c.h / NINETY_SIX_OVER_PI4;
+        let dg_dq = -c.h * PI4_OVER_NINETY_SIX;
         let stiffness = (1.0 - force_magnitude * dg_dq * dq_dy) / compliance;
         let force = force_magnitude.copysign(y);
         ContactState {
@@ -127,11 +137,19 @@ impl ForceLaw {
             let phi = c.h * inv * inv;
             let fixed_point = beta_y2 * phi;
             let residual = q - fixed_point;
-            // φ' = h'/(c_b+g)² − 2h·g'/(c_b+g)³, g' = −(π⁴/96)·h.
-            let dg_dq = -c.h / NINETY_SIX_OVER_PI4;
-            let dphi = c.dh_dq * inv * inv - 2.0 * c.h * dg_dq * inv * inv * inv;
+            // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
+            // φ'  = h'/C² − 2h·g'/C³,
+            // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
+            let dg = -c.h * PI4_OVER_NINETY_SIX;
+            let d2g = -c.dh_dq * PI4_OVER_NINETY_SIX;
+            let inv2 = inv * inv;
+            let inv3 = inv2 * inv;
+            let dphi = c.dh_dq * inv2 - 2.0 * c.h * dg * inv3;
+            let d2phi = c.d2h_dq2 * inv2 - (4.0 * c.dh_dq * dg + 2.0 * c.h * d2g) * inv3
+                + 6.0 * c.h * dg * dg * inv3 * inv;
             let slope = 1.0 - beta_y2 * dphi;
-            (residual, slope, c, fixed_point)
+            let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
+            Evaluation { residual, slope, curvature, compliance: c, fixed_point }
         };
         // Bracket: F(lo) ≤ 0 < F(hi). hi unknown (∞) until a positive residual is seen.
         let mut lo = 0.0f64;
@@ -139,7 +157,7 @@ impl ForceLaw {
         let mut q = if hint.is_finite() && hint > 0.0 { hint } else { 0.0 };
         let mut last = evaluate(q);
         for _ in 0..MAX_TENSION_ITERATIONS {
-            let (residual, slope, c, fixed_point) = last;
+            let Evaluation { residual, slope, curvature, compliance: c, fixed_point } = last;
             if residual == 0.0 {
                 return (q, c, slope);
             }
@@ -148,13 +166,24 @@ impl ForceLaw {
             } else {
                 hi = hi.min(q);
             }
-            let newton = q - residual / slope;
-            // The fixed-point value β·Y²·φ(q) = q − F(q) is never negative: when Newton leaves
-            // the bracket from a hint far above a tiny root (a nearly unloaded guide), it is a
-            // far better next point than halving towards zero.
-            let inside = slope > 0.0 && newton > lo && newton < hi;
+            // Halley's step where F'' is known (cubic convergence), Newton's otherwise.
+            let halley_denominator = 2.0 * slope * slope - residual * curvature;
+            let newton_step = -residual / slope;
+            let (candidate, converged) = if curvature.is_finite() && halley_denominator > 0.0 {
+                // Halley removes the quadratic error term |F''|·δ²/(2F') of a Newton step δ;
+                // once that term itself is below 1e-15·q, what remains (cubic) is far smaller.
+                let quadratic_term = 0.5 * (curvature * newton_step * newton_step / slope).abs();
+                (q - 2.0 * residual * slope / halley_denominator, quadratic_term <= 1e-15 * q)
+            } else {
+                // Newton: after a relative step below 1e-6 the error left is ~1e-12.
+                (q + newton_step, newton_step.abs() <= 1e-6 * q)
+            };
+            // The fixed-point value β·Y²·φ(q) = q − F(q) is never negative: when the step
+            // leaves the bracket from a hint far above a tiny root (a nearly unloaded guide),
+            // it is a far better next point than halving towards zero.
+            let inside = slope > 0.0 && candidate > lo && candidate < hi;
             let next = if inside {
-                newton
+                candidate
             } else if residual > 0.0 && fixed_point >= lo && fixed_point < hi {
                 fixed_point
             } else if hi.is_finite() {
@@ -165,24 +194,24 @@ impl ForceLaw {
             };
             let step = next - q;
             q = next;
-            // Newton converges quadratically: once a relative step is below 1e-7, the error
-            // left in `next` is of order 1e-14 relative, so `next` is accepted with a
-            // first-order update of the compliance instead of one more evaluation.
-            if inside && step.abs() <= 1e-6 * q.max(f64::MIN_POSITIVE) {
+            // Once the step is that small, `next` is accepted with a first-order update of the
+            // compliance instead of one more evaluation.
+            if inside && converged && q > 0.0 {
                 let corrected = Compliance {
-                    g: c.g - c.h / NINETY_SIX_OVER_PI4 * step,
+                    g: c.g - c.h * PI4_OVER_NINETY_SIX * step,
                     h: c.h + c.dh_dq * step,
                     dh_dq: c.dh_dq,
+                    d2h_dq2: c.d2h_dq2,
                 };
                 return (q, corrected, slope);
             }
             if hi.is_finite() && hi - lo <= 4.0 * f64::EPSILON * hi {
-                let c = evaluate(q);
-                return (q, c.2, c.1);
+                let e = evaluate(q);
+                return (q, e.compliance, e.slope);
             }
             last = evaluate(q);
         }
-        (q, last.2, last.1)
+        (q, last.compliance, last.slope)
     }
 
     /// Bending moment at the load point, model.md §7:

@@ -29,7 +29,7 @@ pub struct Effort {
     /// Force-law solves during the integration.
     pub force_evaluations: usize,
     /// Sum over accepted steps of the embedded error estimate relative to the solution scale
-    /// (adaptive only): a conservative estimate of the relative error of the results.
+    /// (adaptive only): an estimate of the relative error of the results.
     pub error_estimate: f64,
 }
 
@@ -61,7 +61,11 @@ impl Dynamics<'_> {
         // last solution scaled by (Y/Y_last)² is a closer start than the last solution itself.
         // The ratio is clamped: far from the last point any positive start is as good.
         let ratio = (displacement / self.hint_displacement).abs();
-        let mut hint = if ratio.is_finite() { self.tension_hint * (ratio * ratio).clamp(0.25, 4.0) } else { self.tension_hint };
+        let mut hint = if ratio.is_finite() {
+            self.tension_hint * (ratio * ratio).clamp(0.25, 4.0)
+        } else {
+            self.tension_hint
+        };
         let state = self.law.solve(&station, displacement, &mut hint);
         self.tension_hint = hint;
         self.hint_displacement = displacement;
@@ -162,7 +166,8 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
+    let mut dynamics =
+        Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -177,6 +182,8 @@ pub fn adaptive(
     let mut crossing_tau = (next_crossing - xi0) / v_bar;
     let tau_limit = bounds.max_spans / v_bar;
     let mut previous_rejected = false;
+    // Error of the last accepted step, for the PI controller.
+    let mut previous_error = 1e-4f64;
 
     loop {
         if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps {
@@ -214,7 +221,12 @@ pub fn adaptive(
         displacement_scale = displacement_scale.max(end.displacement.abs());
         velocity_scale = velocity_scale.max(end.velocity.abs());
         nodes.push(end);
-        let mut factor = (0.9 * error.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+        // PI step-size control (Gustafsson; the exponents of Hairer's DOPRI5): as the skip
+        // rides towards the bunton the admissible step shrinks steadily, and the integral
+        // term keeps the controller from proposing steps that are then rejected.
+        let error_floor = error.max(1e-10);
+        let mut factor = (0.9 * error_floor.powf(-0.17) * previous_error.powf(0.04)).clamp(0.2, 5.0);
+        previous_error = error_floor.max(1e-4);
         if previous_rejected {
             factor = factor.min(1.0);
         }
@@ -273,7 +285,8 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
+    let mut dynamics =
+        Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -343,8 +356,14 @@ mod tests {
         let k = law.linear_stiffness(&Station::new(0.4));
         let omega = k.sqrt();
         let local_error = |h: f64| {
-            let mut dynamics =
-                Dynamics { law: &law, xi0: 0.4, v_bar: 0.0, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
+            let mut dynamics = Dynamics {
+                law: &law,
+                xi0: 0.4,
+                v_bar: 0.0,
+                tension_hint: 0.0,
+                hint_displacement: 0.0,
+                evaluations: 0,
+            };
             let start = Node {
                 tau: 0.0,
                 displacement: 0.0,

@@ -58,7 +58,9 @@ pub fn sampled_peak(samples: &[Sample], quantity: Quantity) -> Peak {
     Peak { value: quantity.of(best), tau: best.tau, xi: best.xi }
 }
 
-/// The maximum of `quantity` over the contact, refined between steps.
+/// The maximum of `quantity` over the contact, refined between steps: Brent's method on the
+/// interpolated trajectory in each step next to each candidate node, to an abscissa tolerance
+/// of `tolerance` times the step.
 pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quantity, tolerance: f64) -> Peak {
     let values: Vec<f64> = samples.iter().map(|s| quantity.of(s)).collect();
     let last = values.len() - 1;
@@ -73,13 +75,37 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
     candidates.retain(|&i| values[i] >= top - 0.02 * top.abs());
     let mut best = sampled_peak(samples, quantity);
     let nodes = trajectory.nodes();
+    // A node on a span crossing (where the force law has a kink in ξ) can hide a maximum in
+    // the step beyond it: the sampled values may dip at the kink itself.
+    let on_crossing = |i: usize| {
+        let xi = trajectory.xi0 + trajectory.v_bar * nodes[i].tau;
+        i > 0 && i < last && (xi - xi.round()).abs() < 1e-9
+    };
+    let mut steps: Vec<usize> = Vec::new(); // step k spans nodes k and k + 1
     for index in candidates {
-        let lo = nodes[index.saturating_sub(1)].tau;
-        let hi = nodes[(index + 1).min(last)].tau;
+        if index > 0 {
+            steps.push(index - 1);
+            if on_crossing(index - 1) && index >= 2 {
+                steps.push(index - 2);
+            }
+        }
+        if index < last {
+            steps.push(index);
+            if on_crossing(index + 1) && index + 1 < last {
+                steps.push(index + 1);
+            }
+        }
+    }
+    steps.sort_unstable();
+    steps.dedup();
+    // Each step on its own: steps end on span crossings, and within one step every quantity is
+    // smooth (the bunton force's switch of side at midspan aside, a kink Brent tolerates).
+    for step in steps {
+        let (lo, hi) = (nodes[step].tau, nodes[step + 1].tau);
         if hi <= lo {
             continue;
         }
-        let (tau, value) = brent_maximum(lo, hi, tolerance * (hi - lo).max(f64::MIN_POSITIVE), |tau| {
+        let (tau, value) = brent_maximum(lo, hi, tolerance * (hi - lo), |tau| {
             if quantity == Quantity::Displacement {
                 trajectory.displacement_at(tau)
             } else {
