@@ -94,28 +94,72 @@ impl GuideSeries {
     }
 }
 
-/// Truncated Fourier sum; one division per term.
+/// Truncated Fourier sum. The thesis' N = 3 and other small N are dispatched to a version
+/// with the term count known at compile time (unrolled, `1/n²` folded to constants): this
+/// function is the innermost loop of every event.
 #[inline]
 fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compliance {
-    // c_n = π⁴n²/96, so s_n²/c_n = (96/π⁴)·s_n²/n².
-    let (mut g, mut h, mut h3, mut h4) = (0.0, 0.0, 0.0, 0.0);
     // λ_n = n² − p + q, written as n² + (q − p) so that p ≈ 1 keeps its digits in λ_1.
     let shift = q - p;
+    match terms {
+        1 => fourier_fixed::<1>(station, shift),
+        2 => fourier_fixed::<2>(station, shift),
+        3 => fourier_fixed::<3>(station, shift),
+        4 => fourier_fixed::<4>(station, shift),
+        5 => fourier_fixed::<5>(station, shift),
+        6 => fourier_fixed::<6>(station, shift),
+        7 => fourier_fixed::<7>(station, shift),
+        8 => fourier_fixed::<8>(station, shift),
+        _ => fourier_any(station, terms, shift),
+    }
+}
+
+/// The four sums of the Fourier compliance, assembled: with `w_n = s_n²/n²` and
+/// `c_n = π⁴n²/96`, `g = (96/π⁴)Σ w/λ`, `h = (96/π⁴)²Σ w/λ²`, `h' = −2(96/π⁴)²Σ w/λ³`,
+/// `h'' = 6(96/π⁴)²Σ w/λ⁴`.
+#[inline(always)]
+fn fourier_assemble(sums: [f64; 4]) -> Compliance {
+    let k = NINETY_SIX_OVER_PI4;
+    let k2 = k * k;
+    Compliance { g: k * sums[0], h: k2 * sums[1], dh_dq: -2.0 * k2 * sums[2], d2h_dq2: 6.0 * k2 * sums[3] }
+}
+
+/// Adds term `n` (weight `s²/n²` given) to the four sums.
+#[inline(always)]
+fn fourier_term(sums: &mut [f64; 4], weight: f64, n2: f64, shift: f64) {
+    let inv_lambda = 1.0 / (n2 + shift);
+    let t1 = weight * inv_lambda;
+    let t2 = t1 * inv_lambda;
+    let t3 = t2 * inv_lambda;
+    sums[0] += t1;
+    sums[1] += t2;
+    sums[2] += t3;
+    sums[3] += t3 * inv_lambda;
+}
+
+#[inline(always)]
+fn fourier_fixed<const N: usize>(station: &Station, shift: f64) -> Compliance {
+    let two_cos = 2.0 * station.cos1;
+    let (mut previous, mut current) = (0.0, station.sin1);
+    let mut sums = [0.0; 4];
+    for index in 0..N {
+        let n = (index + 1) as f64;
+        fourier_term(&mut sums, current * current * (1.0 / (n * n)), n * n, shift);
+        let next = two_cos * current - previous;
+        previous = current;
+        current = next;
+    }
+    fourier_assemble(sums)
+}
+
+fn fourier_any(station: &Station, terms: usize, shift: f64) -> Compliance {
+    let mut sums = [0.0; 4];
     for (index, s) in station.sines(terms).enumerate() {
         let n = (index + 1) as f64;
         let n2 = n * n;
-        let weight = s * s / n2; // × 96/π⁴ below
-        let inv_lambda = 1.0 / (n2 + shift);
-        let t1 = weight * inv_lambda;
-        let t2 = t1 * inv_lambda;
-        let t3 = t2 * inv_lambda;
-        g += t1;
-        h += t2;
-        h3 += t3;
-        h4 += t3 * inv_lambda;
+        fourier_term(&mut sums, s * s / n2, n2, shift);
     }
-    let k = NINETY_SIX_OVER_PI4;
-    Compliance { g: k * g, h: k * k * h, dh_dq: -2.0 * k * k * h3, d2h_dq2: 6.0 * k * k * h4 }
+    fourier_assemble(sums)
 }
 
 /// Closed-form compliance of the exact beam-column, `net = p − q` the net compression ratio.

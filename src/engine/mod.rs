@@ -286,9 +286,9 @@ pub fn simulate_event(parameters: &Parameters, settings: &Settings) -> Result<Ev
     };
     let samples = trajectory.every_step();
     let peak = |quantity| match settings.method {
-        // Peaks are refined to far below the integration error: 1e-6 of a step in τ is
-        // ~1e-14 relative in the value at a smooth maximum.
-        Method::Adaptive { .. } => peaks::refined_peak(&trajectory, &samples, quantity, 1e-6),
+        // Peaks are refined to far below the integration error: at a smooth maximum an
+        // abscissa error of 1e-4 of a step errs by ~½Q''·(1e-4·Δτ)², ~1e-10 relative.
+        Method::Adaptive { .. } => peaks::refined_peak(&trajectory, &samples, quantity, 1e-4),
         Method::Newmark { .. } => peaks::sampled_peak(&samples, quantity),
     };
     let end = trajectory.nodes().last().expect("at least the impact and separation nodes");
