@@ -215,6 +215,9 @@ pub fn adaptive(
         }
         if end.displacement <= 0.0 {
             let final_node = separate(&mut dynamics, &start, &end, displacement_scale);
+            if final_node.tau > tau_limit {
+                return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
+            }
             nodes.push(final_node);
             break;
         }
@@ -324,6 +327,9 @@ pub fn newmark(
         if y <= 0.0 {
             // [3.3.1]: the separation by linear interpolation within the step.
             let fraction = start.displacement / (start.displacement - y);
+            if start.tau + fraction * dt > tau_limit {
+                return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
+            }
             let mut hint = 0.0;
             let rest = law.solve(&Station::new(0.5), 0.0, &mut hint);
             nodes.push(Node {
