@@ -46,6 +46,8 @@ pub struct ContactState {
     pub bunton_displacement: f64,
     /// Tangent stiffness `dT̄/dY` at fixed `ξ` (used by Newmark's equilibrium iteration).
     pub stiffness: f64,
+    /// `dq/d|Y|` at fixed `ξ`: lets a caller predict the tension of a nearby solve.
+    pub tension_slope: f64,
 }
 
 /// `β` of model.md §4 from `k̄` (`None`: no axial springs, β = 0).
@@ -104,6 +106,7 @@ impl ForceLaw {
                 guide_displacement: force * c.g,
                 bunton_displacement: force * c_b,
                 stiffness,
+                tension_slope: 0.0,
             };
         }
         let (q, c, slope) = self.solve_tension(station, c_b, magnitude, *tension_hint);
@@ -123,6 +126,7 @@ impl ForceLaw {
             guide_displacement: force * c.g,
             bunton_displacement: force * c_b,
             stiffness,
+            tension_slope: dq_dy,
         }
     }
 

@@ -49,6 +49,7 @@ struct Dynamics<'a> {
     v_bar: f64,
     tension_hint: f64,
     hint_displacement: f64,
+    hint_slope: f64,
     evaluations: usize,
 }
 
@@ -57,18 +58,16 @@ impl Dynamics<'_> {
     fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
         self.evaluations += 1;
         let station = Station::new(fractional(self.xi0 + self.v_bar * tau));
-        // Warm start: while the tension is small it grows like Y² (q = β·T̄²·h, T̄ ∝ Y), so the
-        // last solution scaled by (Y/Y_last)² is a closer start than the last solution itself.
-        // The ratio is clamped: far from the last point any positive start is as good.
-        let ratio = (displacement / self.hint_displacement).abs();
-        let mut hint = if ratio.is_finite() {
-            self.tension_hint * (ratio * ratio).clamp(0.25, 4.0)
-        } else {
-            self.tension_hint
-        };
+        // Warm start: the last solution moved along its tangent dq/d|Y| to the new |Y| (the
+        // change of ξ between stages is small). Any positive start is safe; a close one saves
+        // iterations.
+        let predicted =
+            self.tension_hint + self.hint_slope * (displacement.abs() - self.hint_displacement.abs());
+        let mut hint = if predicted > 0.0 { predicted } else { self.tension_hint };
         let state = self.law.solve(&station, displacement, &mut hint);
         self.tension_hint = hint;
         self.hint_displacement = displacement;
+        self.hint_slope = state.tension_slope;
         state
     }
 }
@@ -166,8 +165,15 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics =
-        Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics {
+        law,
+        xi0,
+        v_bar,
+        tension_hint: 0.0,
+        hint_displacement: 0.0,
+        hint_slope: 0.0,
+        evaluations: 0,
+    };
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -199,6 +205,8 @@ pub fn adaptive(
         let landing = start.tau + h >= crossing_tau;
         let step = if landing { crossing_tau - start.tau } else { h };
         let (mut end, error_y, error_v) = dormand_prince_step(&mut dynamics, &start, step);
+        // The larger of the two scaled components (an RMS norm, as in Hairer's DOPRI5, lets
+        // the p → 1 corner of the design space exceed 1e-6 at the default tolerance).
         let error = (error_y.abs() / (tolerance * displacement_scale))
             .max(error_v.abs() / (tolerance * velocity_scale));
         if !error.is_finite() || error > 1.0 {
@@ -288,8 +296,15 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics =
-        Dynamics { law, xi0, v_bar, tension_hint: 0.0, hint_displacement: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics {
+        law,
+        xi0,
+        v_bar,
+        tension_hint: 0.0,
+        hint_displacement: 0.0,
+        hint_slope: 0.0,
+        evaluations: 0,
+    };
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -368,6 +383,7 @@ mod tests {
                 v_bar: 0.0,
                 tension_hint: 0.0,
                 hint_displacement: 0.0,
+                hint_slope: 0.0,
                 evaluations: 0,
             };
             let start = Node {

@@ -236,6 +236,7 @@ mod tests {
                 guide_displacement: 0.0,
                 bunton_displacement: 0.0,
                 stiffness: 1.0,
+                tension_slope: 0.0,
             },
         }
     }
