@@ -29,7 +29,7 @@ pub struct Effort {
     /// Force-law solves during the integration.
     pub force_evaluations: usize,
     /// Sum over accepted steps of the embedded error estimate relative to the solution scale
-    /// (adaptive only): a conservative estimate of the relative error of the results.
+    /// (adaptive only): an estimate of the relative error of the results.
     pub error_estimate: f64,
 }
 
@@ -48,6 +48,8 @@ struct Dynamics<'a> {
     xi0: f64,
     v_bar: f64,
     tension_hint: f64,
+    hint_displacement: f64,
+    hint_slope: f64,
     evaluations: usize,
 }
 
@@ -56,7 +58,17 @@ impl Dynamics<'_> {
     fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
         self.evaluations += 1;
         let station = Station::new(fractional(self.xi0 + self.v_bar * tau));
-        self.law.solve(&station, displacement, &mut self.tension_hint)
+        // Warm start: the last solution moved along its tangent dq/d|Y| to the new |Y| (the
+        // change of ξ between stages is small). Any positive start is safe; a close one saves
+        // iterations.
+        let predicted =
+            self.tension_hint + self.hint_slope * (displacement.abs() - self.hint_displacement.abs());
+        let mut hint = if predicted > 0.0 { predicted } else { self.tension_hint };
+        let state = self.law.solve(&station, displacement, &mut hint);
+        self.tension_hint = hint;
+        self.hint_displacement = displacement;
+        self.hint_slope = state.tension_slope;
+        state
     }
 }
 
@@ -153,7 +165,15 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics {
+        law,
+        xi0,
+        v_bar,
+        tension_hint: 0.0,
+        hint_displacement: 0.0,
+        hint_slope: 0.0,
+        evaluations: 0,
+    };
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -168,6 +188,8 @@ pub fn adaptive(
     let mut crossing_tau = (next_crossing - xi0) / v_bar;
     let tau_limit = bounds.max_spans / v_bar;
     let mut previous_rejected = false;
+    // Error of the last accepted step, for the PI controller.
+    let mut previous_error = 1e-4f64;
 
     loop {
         if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps {
@@ -183,6 +205,8 @@ pub fn adaptive(
         let landing = start.tau + h >= crossing_tau;
         let step = if landing { crossing_tau - start.tau } else { h };
         let (mut end, error_y, error_v) = dormand_prince_step(&mut dynamics, &start, step);
+        // The larger of the two scaled components (an RMS norm, as in Hairer's DOPRI5, lets
+        // the p → 1 corner of the design space exceed 1e-6 at the default tolerance).
         let error = (error_y.abs() / (tolerance * displacement_scale))
             .max(error_v.abs() / (tolerance * velocity_scale));
         if !error.is_finite() || error > 1.0 {
@@ -199,13 +223,21 @@ pub fn adaptive(
         }
         if end.displacement <= 0.0 {
             let final_node = separate(&mut dynamics, &start, &end, displacement_scale);
+            if final_node.tau > tau_limit {
+                return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
+            }
             nodes.push(final_node);
             break;
         }
         displacement_scale = displacement_scale.max(end.displacement.abs());
         velocity_scale = velocity_scale.max(end.velocity.abs());
         nodes.push(end);
-        let mut factor = (0.9 * error.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+        // PI step-size control (Gustafsson; the exponents of Hairer's DOPRI5): as the skip
+        // rides towards the bunton the admissible step shrinks steadily, and the integral
+        // term keeps the controller from proposing steps that are then rejected.
+        let error_floor = error.max(1e-10);
+        let mut factor = (0.9 * error_floor.powf(-0.17) * previous_error.powf(0.04)).clamp(0.2, 5.0);
+        previous_error = error_floor.max(1e-4);
         if previous_rejected {
             factor = factor.min(1.0);
         }
@@ -264,7 +296,15 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics { law, xi0, v_bar, tension_hint: 0.0, evaluations: 0 };
+    let mut dynamics = Dynamics {
+        law,
+        xi0,
+        v_bar,
+        tension_hint: 0.0,
+        hint_displacement: 0.0,
+        hint_slope: 0.0,
+        evaluations: 0,
+    };
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -302,6 +342,9 @@ pub fn newmark(
         if y <= 0.0 {
             // [3.3.1]: the separation by linear interpolation within the step.
             let fraction = start.displacement / (start.displacement - y);
+            if start.tau + fraction * dt > tau_limit {
+                return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
+            }
             let mut hint = 0.0;
             let rest = law.solve(&Station::new(0.5), 0.0, &mut hint);
             nodes.push(Node {
@@ -334,8 +377,15 @@ mod tests {
         let k = law.linear_stiffness(&Station::new(0.4));
         let omega = k.sqrt();
         let local_error = |h: f64| {
-            let mut dynamics =
-                Dynamics { law: &law, xi0: 0.4, v_bar: 0.0, tension_hint: 0.0, evaluations: 0 };
+            let mut dynamics = Dynamics {
+                law: &law,
+                xi0: 0.4,
+                v_bar: 0.0,
+                tension_hint: 0.0,
+                hint_displacement: 0.0,
+                hint_slope: 0.0,
+                evaluations: 0,
+            };
             let start = Node {
                 tau: 0.0,
                 displacement: 0.0,
