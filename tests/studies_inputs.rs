@@ -193,3 +193,31 @@ fn parameter_ranges_expand_evenly_and_the_cost_is_known() {
     assert!(result.events <= study.cost().expected_events);
     assert_eq!(result.value.len(), 16);
 }
+
+#[test]
+fn study_ids_are_stable_distinguish_studies_and_share_the_case_cache() {
+    let sweep = |request: Value| {
+        let request: ImpactSweepRequest = serde_json::from_value(request).unwrap();
+        request.normalise(&StudyLimits::default()).unwrap()
+    };
+    let a = sweep(json!({"base": datum()}));
+    // The defaults written out mean the same study.
+    let b = sweep(
+        json!({"base": datum(), "p_values": [0.0, 0.3, 0.6, 0.9], "xi0": {"start": 0.0, "stop": 0.95, "step": 0.05}}),
+    );
+    assert_eq!(a.id(), b.id());
+    assert_eq!(a.id().len(), 64);
+    assert_ne!(a.id(), sweep(json!({"base": datum(), "amplification": true})).id());
+    assert_ne!(a.id(), sweep(json!({"base": datum(), "p_values": [0.0, 0.3, 0.6, 0.91]})).id());
+    let worst: WorstCaseRequest = serde_json::from_value(json!({"base": datum()})).unwrap();
+    assert_ne!(a.id(), worst.normalise(&StudyLimits::default()).unwrap().id());
+    // Each event of a study is the summary-only single case: same normalised case, same id.
+    let mut physical = datum()["physical"].clone();
+    physical["axial_load_ratio"] = json!(0.6);
+    physical["impact_position"] = json!(0.35);
+    let case: shaftslam::Case =
+        serde_json::from_value(json!({"physical": physical, "history": {"points": 0}})).unwrap();
+    let single = case.normalise(&shaftslam::Limits::default()).unwrap();
+    assert_eq!(a.base.case_at(0.6, 0.35), single);
+    assert_eq!(a.base.case_at(0.6, 0.35).id(), single.id());
+}

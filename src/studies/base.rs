@@ -11,7 +11,8 @@ use utoipa::ToSchema;
 
 use crate::case::{
     Case, DimensionlessInput, DimensionlessParameters, FieldError, GuideModelInput, HistoryInput,
-    InvalidCase, Limits, NormalisedSettings, PhysicalInput, Problems, Scales, SolverInput,
+    HistoryRequest, InvalidCase, Limits, NormalisedCase, NormalisedSettings, PhysicalInput, Problems,
+    SamplingInput, Scales, SolverInput,
 };
 use crate::engine::{self, domain, Summary};
 
@@ -40,14 +41,16 @@ pub struct StudyBase {
 pub const DEFAULT_P_VALUES: [f64; 4] = [0.0, 0.3, 0.6, 0.9];
 
 /// A base reduced to what the engine needs: the parameters without meaningful `xi0` (and
-/// without meaningful `p` when the study has its own family), settings and SI scales.
-#[derive(Debug, Clone, PartialEq)]
+/// without meaningful `p` when the study has its own family), settings and SI scales. Its
+/// JSON (part of a study's id) is canonical: fixed field order, derived fields skipped.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NormalisedBase {
     /// The dimensionless parameters; `xi0` is a placeholder that every study overwrites.
     pub parameters: DimensionlessParameters,
     /// The numerical settings, every default filled in.
     pub settings: NormalisedSettings,
     /// The engine's form of `settings`.
+    #[serde(skip)]
     pub engine_settings: engine::Settings,
     /// SI scales (physical bases only). Neither `p` nor `xi0` enters them.
     pub scales: Option<Scales>,
@@ -55,6 +58,22 @@ pub struct NormalisedBase {
     pub has_axial_load: bool,
     /// Notes on questionable but valid combinations.
     pub warnings: Vec<String>,
+}
+
+impl NormalisedBase {
+    /// The single-event case of this base at `(p, ξ0)`, summary only — the same
+    /// [`NormalisedCase`] (and so the same [`NormalisedCase::id`]) as the equivalent case
+    /// document with `"history": {"points": 0}` and the impact given as `impact_position` /
+    /// `xi0`, so that a service can share its case cache with studies.
+    pub fn case_at(&self, p: f64, xi0: f64) -> NormalisedCase {
+        NormalisedCase {
+            parameters: DimensionlessParameters { p, xi0, ..self.parameters },
+            settings: self.settings,
+            history: HistoryRequest { points: 0, sampling: SamplingInput::Uniform },
+            scales: self.scales,
+            warnings: self.warnings.clone(),
+        }
+    }
 }
 
 /// Placeholder impact position used to normalise a base: any valid value would do, because

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use crate::case::{DimensionlessParameters, InvalidCase, Limits, Problems};
+use crate::case::{DimensionlessParameters, InvalidCase, Limits, Problems, ENGINE_VERSION};
 use crate::engine::EventError;
 
 pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR};
@@ -153,6 +153,19 @@ impl From<InvalidCase> for StudyError {
     fn from(invalid: InvalidCase) -> Self {
         StudyError::Invalid(invalid)
     }
+}
+
+/// Stable id of a normalised study: BLAKE3 of the engine version, the study's kind and the
+/// plan's canonical JSON, hex. Two requests that mean the same study get the same id, on any
+/// machine, until the engine version changes (the service caches studies by it).
+pub(crate) fn study_id(kind: &str, plan: &impl Serialize) -> String {
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(ENGINE_VERSION.as_bytes());
+    hasher.update(b"\n");
+    hasher.update(kind.as_bytes());
+    hasher.update(b"\n");
+    hasher.update(&serde_json::to_vec(plan).expect("a normalised study always serialises"));
+    hasher.finalize().to_hex().to_string()
 }
 
 /// Reports a study whose cost exceeds the limit (pointer: the whole request).

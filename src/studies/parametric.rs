@@ -169,7 +169,7 @@ pub struct ParametricRequest {
 }
 
 /// A checked parametric study, ready to run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParametricStudy {
     /// The parameter varied.
     pub parameter: ParametricParameter,
@@ -356,6 +356,9 @@ impl ParametricRequest {
 /// value major, then `p`, then target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ParametricResult {
+    /// Stable hash of the normalised study and engine version: the same study always gets
+    /// the same id.
+    pub id: String,
     /// Engine version that computed it.
     pub engine_version: String,
     /// The parameter varied.
@@ -412,6 +415,11 @@ pub struct ParametricResult {
 }
 
 impl ParametricStudy {
+    /// Stable id of this study (engine version, kind and canonical plan).
+    pub fn id(&self) -> String {
+        super::study_id("parametric", self)
+    }
+
     /// Events the study needs, at most and expected.
     pub fn cost(&self) -> StudyCost {
         let one = self.search.cost(self.targets.len());
@@ -513,6 +521,7 @@ impl ParametricStudy {
             }
         }
         Ok(ParametricResult {
+            id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameter: self.parameter,
             parameter_values: self.parameter_values.clone(),

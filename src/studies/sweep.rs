@@ -135,7 +135,7 @@ pub(crate) fn resolve_xi0_grid(
 }
 
 /// A checked sweep, ready to run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImpactSweep {
     /// The base, normalised.
     pub base: NormalisedBase,
@@ -199,6 +199,9 @@ pub struct SweepComparison {
 /// positions of the first `p`, then of the second, …).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ImpactSweepResult {
+    /// Stable hash of the normalised study and engine version: the same study always gets
+    /// the same id.
+    pub id: String,
     /// Engine version that computed it.
     pub engine_version: String,
     /// The parameters common to every row.
@@ -260,6 +263,11 @@ fn run_grid(
 }
 
 impl ImpactSweep {
+    /// Stable id of this study (engine version, kind and canonical plan).
+    pub fn id(&self) -> String {
+        super::study_id("impact-sweep", self)
+    }
+
     /// The `p` values computed: the family, plus `p = 0` for amplification when missing.
     fn computed_p_values(&self) -> Vec<f64> {
         let mut p = self.p_values.clone();
@@ -311,6 +319,7 @@ impl ImpactSweep {
             _ => None,
         };
         Ok(ImpactSweepResult {
+            id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameters: StudyParameters::of(&self.base.parameters),
             settings: self.base.settings,

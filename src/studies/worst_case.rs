@@ -350,7 +350,7 @@ pub struct WorstCaseRequest {
 }
 
 /// A checked worst-case study, ready to run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstCaseStudy {
     /// The base, normalised.
     pub base: NormalisedBase,
@@ -437,6 +437,9 @@ pub struct WorstCaseComparison {
 /// Worst cases: one row per `(p, target)`, `p` major.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct WorstCaseResult {
+    /// Stable hash of the normalised study and engine version: the same study always gets
+    /// the same id.
+    pub id: String,
     /// Engine version that computed it.
     pub engine_version: String,
     /// The parameters common to every row.
@@ -526,6 +529,11 @@ pub(crate) fn amplification_of(searches: &[Search], computed: &[f64], rows: usiz
 }
 
 impl WorstCaseStudy {
+    /// Stable id of this study (engine version, kind and canonical plan).
+    pub fn id(&self) -> String {
+        super::study_id("worst-case", self)
+    }
+
     /// Events the study needs, at most and expected.
     pub fn cost(&self) -> StudyCost {
         let one = self.search.cost(self.targets.len());
@@ -580,6 +588,7 @@ impl WorstCaseStudy {
             }
         };
         Ok(WorstCaseResult {
+            id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameters: StudyParameters::of(&self.base.parameters),
             settings: self.base.settings,
