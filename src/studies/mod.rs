@@ -18,6 +18,7 @@
 
 pub mod amplification;
 pub mod base;
+mod csv;
 pub mod parametric;
 pub mod sweep;
 pub mod table;

@@ -23,10 +23,11 @@ use utoipa::ToSchema;
 
 use super::amplification::{resolve_comparison, ComparisonInput, ComparisonModel};
 use super::base::{json_number, resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::worst_case::{
-    amplification_of, rows, search_family, with_reference, Search, SearchInput, SearchSettings,
-    WorstCaseComparison, WorstImpact,
+    amplification_of, rows, search_family, with_reference, worst_case_csv, Search, SearchInput,
+    SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
 use super::{check_cost, count_in_range, flag, StudyCost, StudyError, StudyLimits};
 use crate::case::{
@@ -549,5 +550,31 @@ impl ParametricStudy {
             events,
             warnings,
         })
+    }
+}
+
+impl ParametricResult {
+    /// The result as CSV: the varied parameter (headed by its name), `p`, `target`, `r`,
+    /// `k_bar`, `v_bar`, `y_dot0`, then the worst-case columns as in a worst-case result.
+    pub fn csv(&self) -> String {
+        let mut csv = Csv::default();
+        csv.numbers(self.parameter.name(), &self.parameter_value).numbers("p", &self.p);
+        csv.text("target", self.target.iter().map(|t| t.name().to_string()));
+        csv.numbers("r", &self.r).optional_numbers("k_bar", &self.k_bar);
+        csv.numbers("v_bar", &self.v_bar).numbers("y_dot0", &self.y_dot0);
+        worst_case_csv(
+            &mut csv,
+            WorstColumns {
+                xi0: &self.xi0,
+                value: &self.value,
+                value_si: Some(&self.value_si),
+                converged: &self.converged,
+                summary: &self.summary,
+                summary_si: Some(&self.summary_si),
+                amplification: self.amplification.as_deref(),
+                comparison: self.comparison.as_ref(),
+            },
+        );
+        csv.finish()
     }
 }

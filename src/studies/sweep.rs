@@ -8,6 +8,7 @@ use utoipa::ToSchema;
 
 use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
 use super::base::{json_number, resolve_p_values, NormalisedBase, StudyBase};
+use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
 use super::{check_cost, count_in_range, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
@@ -335,5 +336,21 @@ impl ImpactSweep {
             events: points.len() * (1 + usize::from(self.comparison.is_some())),
             warnings: self.base.warnings.clone(),
         })
+    }
+}
+
+impl ImpactSweepResult {
+    /// The result as CSV: `p`, `xi0`, the summary (and SI) columns, then `amplification_*`
+    /// and `comparison_*` / `comparison_ratio_*` columns when present.
+    pub fn csv(&self) -> String {
+        let mut csv = Csv::default();
+        csv.numbers("p", &self.p).numbers("xi0", &self.xi0);
+        csv.summary("", &self.summary).summary_si("", self.summary_si.as_ref());
+        csv.ratios("amplification_", self.amplification.as_ref());
+        if let Some(c) = &self.comparison {
+            csv.summary("comparison_", &c.summary).summary_si("comparison_", c.summary_si.as_ref());
+            csv.ratios("comparison_ratio_", Some(&c.ratio));
+        }
+        csv.finish()
     }
 }

@@ -27,6 +27,7 @@ use utoipa::ToSchema;
 
 use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
 use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::{check_cost, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
@@ -609,5 +610,65 @@ impl WorstCaseStudy {
             events,
             warnings: self.base.warnings.clone(),
         })
+    }
+}
+
+/// The per-row worst-case columns of a result, borrowed for its CSV.
+pub(crate) struct WorstColumns<'a> {
+    pub(crate) xi0: &'a [f64],
+    pub(crate) value: &'a [f64],
+    pub(crate) value_si: Option<&'a [f64]>,
+    pub(crate) converged: &'a [bool],
+    pub(crate) summary: &'a SummaryTable,
+    pub(crate) summary_si: Option<&'a SummaryTableSi>,
+    pub(crate) amplification: Option<&'a [f64]>,
+    pub(crate) comparison: Option<&'a WorstCaseComparison>,
+}
+
+/// The worst-case columns shared by worst-case and parametric CSV: from `xi0` on.
+pub(crate) fn worst_case_csv(csv: &mut Csv, columns: WorstColumns<'_>) {
+    let WorstColumns { xi0, value, value_si, converged, summary, summary_si, amplification, comparison } =
+        columns;
+    csv.numbers("xi0", xi0).numbers("value", value);
+    if let Some(si) = value_si {
+        csv.numbers("value_si", si);
+    }
+    csv.text("converged", converged.iter().map(|c| c.to_string()));
+    csv.summary("", summary).summary_si("", summary_si);
+    if let Some(a) = amplification {
+        csv.numbers("amplification", a);
+    }
+    if let Some(c) = comparison {
+        csv.numbers("comparison_xi0", &c.xi0).numbers("comparison_value", &c.value);
+        if let Some(si) = &c.value_si {
+            csv.numbers("comparison_value_si", si);
+        }
+        csv.text("comparison_converged", c.converged.iter().map(|c| c.to_string()));
+        csv.numbers("comparison_ratio", &c.ratio);
+        csv.summary("comparison_", &c.summary).summary_si("comparison_", c.summary_si.as_ref());
+    }
+}
+
+impl WorstCaseResult {
+    /// The result as CSV: `p`, `target`, `xi0`, `value`, `value_si`, `converged`, the
+    /// summary (and SI) columns at the worst position, then `amplification` and
+    /// `comparison_*` columns when present.
+    pub fn csv(&self) -> String {
+        let mut csv = Csv::default();
+        csv.numbers("p", &self.p).text("target", self.target.iter().map(|t| t.name().to_string()));
+        worst_case_csv(
+            &mut csv,
+            WorstColumns {
+                xi0: &self.xi0,
+                value: &self.value,
+                value_si: self.value_si.as_deref(),
+                converged: &self.converged,
+                summary: &self.summary,
+                summary_si: self.summary_si.as_ref(),
+                amplification: self.amplification.as_deref(),
+                comparison: self.comparison.as_ref(),
+            },
+        );
+        csv.finish()
     }
 }
