@@ -25,19 +25,21 @@ pub mod table;
 pub mod worst_case;
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
 use crate::case::{DimensionlessParameters, InvalidCase, Limits, Problems, ENGINE_VERSION};
-use crate::engine::EventError;
+use crate::engine::{self, EventError, Parameters, Settings, Summary};
 
 pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR};
 pub use base::{NormalisedBase, StudyBase, Target, DEFAULT_P_VALUES};
 pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
 pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
 pub use table::{RatioTable, SummaryTable, SummaryTableSi};
+pub use worst_case::find_worst;
 pub use worst_case::{SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy};
 
 /// Bounds on the work of one study, set by whoever runs it (the service from its
@@ -128,6 +130,11 @@ pub enum StudyError {
         /// What went wrong.
         error: EventError,
     },
+    /// The study was cancelled through its [`Progress`].
+    Cancelled {
+        /// Events finished before it stopped.
+        events_done: usize,
+    },
 }
 
 impl fmt::Display for StudyError {
@@ -144,11 +151,89 @@ impl fmt::Display for StudyError {
                 }
                 write!(f, " failed: {error}")
             }
+            StudyError::Cancelled { events_done } => {
+                write!(f, "the study was cancelled after {events_done} events")
+            }
         }
     }
 }
 
 impl std::error::Error for StudyError {}
+
+/// The progress of a running study, shared with whoever watches it (a job's status) and able
+/// to stop it. Every event counts once when it finishes; a cancelled study stops before its
+/// next event and returns [`StudyError::Cancelled`].
+#[derive(Debug, Default)]
+pub struct Progress {
+    done: AtomicUsize,
+    cancelled: AtomicBool,
+}
+
+impl Progress {
+    /// A fresh counter.
+    pub fn new() -> Self {
+        Progress::default()
+    }
+
+    /// Events finished so far (compare with the study's [`StudyCost`]).
+    pub fn events_done(&self) -> usize {
+        self.done.load(Ordering::Relaxed)
+    }
+
+    /// Asks the study to stop; events already running finish, no new one starts.
+    pub fn cancel(&self) {
+        self.cancelled.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`Progress::cancel`] was called.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancelled.load(Ordering::Relaxed)
+    }
+}
+
+/// One event of a study: the study's guide, or the comparison guide (in the base's scales),
+/// counted in `progress`. `Err(None)`: the study was cancelled before the event started.
+pub(crate) fn study_event(
+    parameters: &Parameters,
+    settings: &Settings,
+    comparison: Option<&ComparisonModel>,
+    progress: &Progress,
+) -> Result<Summary, Option<EventError>> {
+    if progress.is_cancelled() {
+        return Err(None);
+    }
+    let summary = match comparison {
+        None => engine::simulate_event(parameters, settings).map(|e| e.summary),
+        Some(model) => model.simulate(parameters, settings),
+    };
+    progress.done.fetch_add(1, Ordering::Relaxed);
+    summary.map_err(Some)
+}
+
+impl StudyError {
+    /// The error of a failed or cancelled event (see [`study_event`]).
+    pub(crate) fn of_event(
+        failure: Option<EventError>,
+        (p, xi0): (f64, f64),
+        comparison: bool,
+        progress: &Progress,
+    ) -> Self {
+        match failure {
+            Some(error) => StudyError::Event { p, xi0, parameter_value: None, comparison, error },
+            None => StudyError::Cancelled { events_done: progress.events_done() },
+        }
+    }
+
+    /// The same error, naming the varied parameter's value.
+    pub(crate) fn at_parameter_value(self, value: f64) -> Self {
+        match self {
+            StudyError::Event { p, xi0, comparison, error, .. } => {
+                StudyError::Event { p, xi0, parameter_value: Some(value), comparison, error }
+            }
+            other => other,
+        }
+    }
+}
 
 impl From<InvalidCase> for StudyError {
     fn from(invalid: InvalidCase) -> Self {

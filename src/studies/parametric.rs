@@ -26,10 +26,10 @@ use super::base::{json_number, resolve_p_values, resolve_targets, NormalisedBase
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::worst_case::{
-    amplification_of, rows, search_family, with_reference, worst_case_csv, Search, SearchInput,
+    amplification_of, rows, with_reference, worst_case_csv, FamilySearch, Search, SearchInput,
     SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
-use super::{check_cost, count_in_range, flag, StudyCost, StudyError, StudyLimits};
+use super::{check_cost, count_in_range, flag, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{
     FieldError, InvalidCase, NormalisedSettings, PhysicalInput, Problems, Scales, ENGINE_VERSION,
 };
@@ -435,31 +435,37 @@ impl ParametricStudy {
         base: &NormalisedBase,
         value: f64,
         comparison: Option<&ComparisonModel>,
+        progress: &Progress,
     ) -> Result<Vec<Search>, StudyError> {
         let p_values = match comparison {
             None => with_reference(&self.p_values, self.amplification),
             Some(_) => self.p_values.clone(),
         };
-        search_family(
-            &Parameters::from(base.parameters),
-            &base.engine_settings,
+        let family = FamilySearch {
+            settings: &base.engine_settings,
             comparison,
-            &p_values,
-            &self.targets,
-            &self.search,
-            Some(value),
-        )
+            targets: &self.targets,
+            search: &self.search,
+            progress,
+        };
+        family.run(&Parameters::from(base.parameters), &p_values, Some(value))
     }
 
     /// Runs every search (parameter values and `p` in parallel) and assembles the table.
     pub fn run(&self) -> Result<ParametricResult, StudyError> {
+        self.run_with(&Progress::new())
+    }
+
+    /// [`ParametricStudy::run`], counting events in `progress` and stopping when it is
+    /// cancelled.
+    pub fn run_with(&self, progress: &Progress) -> Result<ParametricResult, StudyError> {
         let computed = with_reference(&self.p_values, self.amplification);
         let per_value_rows = self.p_values.len() * self.targets.len();
         let main: Vec<Vec<Search>> = self
             .bases
             .par_iter()
             .zip(&self.parameter_values)
-            .map(|(base, &v)| self.family(base, v, None))
+            .map(|(base, &v)| self.family(base, v, None, progress))
             .collect::<Result<_, _>>()?;
         let other: Option<Vec<Vec<Search>>> = match &self.comparison {
             None => None,
@@ -467,7 +473,7 @@ impl ParametricStudy {
                 self.bases
                     .par_iter()
                     .zip(&self.parameter_values)
-                    .map(|(base, &v)| self.family(base, v, Some(model)))
+                    .map(|(base, &v)| self.family(base, v, Some(model), progress))
                     .collect::<Result<_, _>>()?,
             ),
         };

@@ -10,7 +10,10 @@ use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, C
 use super::base::{json_number, resolve_p_values, NormalisedBase, StudyBase};
 use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
-use super::{check_cost, count_in_range, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
+use super::{
+    check_cost, count_in_range, flag, study_event, Progress, StudyCost, StudyError, StudyLimits,
+    StudyParameters,
+};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
 use crate::engine::{self, Parameters, Summary};
 
@@ -243,22 +246,13 @@ fn run_grid(
     settings: &engine::Settings,
     comparison: Option<&ComparisonModel>,
     points: &[(f64, f64)],
+    progress: &Progress,
 ) -> Result<Vec<Summary>, StudyError> {
     points
         .par_iter()
         .map(|&(p, xi0)| {
-            let parameters = Parameters { p, xi0, ..*base };
-            let result = match comparison {
-                None => engine::simulate_event(&parameters, settings).map(|e| e.summary),
-                Some(model) => model.simulate(&parameters, settings),
-            };
-            result.map_err(|error| StudyError::Event {
-                p,
-                xi0,
-                parameter_value: None,
-                comparison: comparison.is_some(),
-                error,
-            })
+            study_event(&Parameters { p, xi0, ..*base }, settings, comparison, progress)
+                .map_err(|failure| StudyError::of_event(failure, (p, xi0), comparison.is_some(), progress))
         })
         .collect()
 }
@@ -286,14 +280,19 @@ impl ImpactSweep {
 
     /// Runs every event (in parallel) and assembles the tables.
     pub fn run(&self) -> Result<ImpactSweepResult, StudyError> {
+        self.run_with(&Progress::new())
+    }
+
+    /// [`ImpactSweep::run`], counting events in `progress` and stopping when it is cancelled.
+    pub fn run_with(&self, progress: &Progress) -> Result<ImpactSweepResult, StudyError> {
         let computed = self.computed_p_values();
         let points: Vec<(f64, f64)> =
             computed.iter().flat_map(|&p| self.xi0_values.iter().map(move |&x| (p, x))).collect();
         let base = Parameters::from(self.base.parameters);
         let settings = &self.base.engine_settings;
-        let main = run_grid(&base, settings, None, &points)?;
+        let main = run_grid(&base, settings, None, &points, progress)?;
         let compared = match &self.comparison {
-            Some(model) => Some(run_grid(&base, settings, Some(model), &points)?),
+            Some(model) => Some(run_grid(&base, settings, Some(model), &points, progress)?),
             None => None,
         };
         let rows = self.p_values.len() * self.xi0_values.len();

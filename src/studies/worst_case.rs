@@ -29,9 +29,9 @@ use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, C
 use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
-use super::{check_cost, flag, StudyCost, StudyError, StudyLimits, StudyParameters};
+use super::{check_cost, flag, study_event, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
-use crate::engine::{self, EventError, Parameters, Settings, Summary};
+use crate::engine::{Parameters, Settings, Summary};
 
 /// Default number of coarse-scan points (spacing 0.025, half the thesis' grid).
 pub const DEFAULT_SCAN_POINTS: usize = 40;
@@ -262,21 +262,19 @@ fn brent_maximise<T: Copy, E>(
 
 /// Finds the worst impact position of `base` (its `xi0` is ignored) for each target: coarse
 /// scan in parallel, then the refinements in parallel. `comparison`: search the comparison
-/// guide instead (its results in the base's scales). Errors carry the failing `ξ0`.
+/// guide instead (its results in the base's scales). Events are counted in `progress`; a
+/// failed event is reported with its `p` and `ξ0`.
 pub fn find_worst(
     base: &Parameters,
     settings: &Settings,
     comparison: Option<&ComparisonModel>,
     targets: &[Target],
     search: &SearchSettings,
-) -> Result<Search, (f64, EventError)> {
-    let simulate = |xi0: f64| -> Result<Summary, (f64, EventError)> {
-        let parameters = Parameters { xi0, ..*base };
-        match comparison {
-            None => engine::simulate_event(&parameters, settings).map(|e| e.summary),
-            Some(model) => model.simulate(&parameters, settings),
-        }
-        .map_err(|error| (xi0, error))
+    progress: &Progress,
+) -> Result<Search, StudyError> {
+    let simulate = |xi0: f64| -> Result<Summary, StudyError> {
+        study_event(&Parameters { xi0, ..*base }, settings, comparison, progress)
+            .map_err(|failure| StudyError::of_event(failure, (base.p, xi0), comparison.is_some(), progress))
     };
     let n = search.scan_points;
     let spacing = 1.0 / n as f64;
@@ -309,7 +307,7 @@ pub fn find_worst(
             )?;
             Ok((t, WorstImpact { target, xi0: on_circle(best), value, summary, converged }, evaluations))
         })
-        .collect::<Result<_, (f64, EventError)>>()?;
+        .collect::<Result<_, StudyError>>()?;
     let events = n + refined.iter().map(|(_, _, e)| e).sum::<usize>();
     let worst = (0..targets.len())
         .map(|t| {
@@ -487,30 +485,36 @@ pub struct WorstCaseResult {
     pub warnings: Vec<String>,
 }
 
-/// Worst cases of one guide for every `p` of a family: `searches[p index]`.
-pub(crate) fn search_family(
-    base: &Parameters,
-    settings: &Settings,
-    comparison: Option<&ComparisonModel>,
-    p_values: &[f64],
-    targets: &[Target],
-    search: &SearchSettings,
-    parameter_value: Option<f64>,
-) -> Result<Vec<Search>, StudyError> {
-    p_values
-        .par_iter()
-        .map(|&p| {
-            find_worst(&Parameters { p, ..*base }, settings, comparison, targets, search).map_err(
-                |(xi0, error)| StudyError::Event {
-                    p,
-                    xi0,
-                    parameter_value,
-                    comparison: comparison.is_some(),
-                    error,
-                },
-            )
-        })
-        .collect()
+/// What a family of searches shares: numerics, guide, targets, search, progress.
+pub(crate) struct FamilySearch<'a> {
+    pub(crate) settings: &'a Settings,
+    pub(crate) comparison: Option<&'a ComparisonModel>,
+    pub(crate) targets: &'a [Target],
+    pub(crate) search: &'a SearchSettings,
+    pub(crate) progress: &'a Progress,
+}
+
+impl FamilySearch<'_> {
+    /// Worst cases of `base` for every `p` of a family, in parallel: `searches[p index]`.
+    /// Errors name `parameter_value` when given (parametric studies).
+    pub(crate) fn run(
+        &self,
+        base: &Parameters,
+        p_values: &[f64],
+        parameter_value: Option<f64>,
+    ) -> Result<Vec<Search>, StudyError> {
+        p_values
+            .par_iter()
+            .map(|&p| {
+                let base = Parameters { p, ..*base };
+                find_worst(&base, self.settings, self.comparison, self.targets, self.search, self.progress)
+                    .map_err(|e| match parameter_value {
+                        Some(v) => e.at_parameter_value(v),
+                        None => e,
+                    })
+            })
+            .collect()
+    }
 }
 
 /// The rows of a family's searches, `p` major: the worst impacts and their `p`.
@@ -545,10 +549,23 @@ impl WorstCaseStudy {
 
     /// Runs every search (in parallel) and assembles the table.
     pub fn run(&self) -> Result<WorstCaseResult, StudyError> {
+        self.run_with(&Progress::new())
+    }
+
+    /// [`WorstCaseStudy::run`], counting events in `progress` and stopping when it is
+    /// cancelled.
+    pub fn run_with(&self, progress: &Progress) -> Result<WorstCaseResult, StudyError> {
         let base = Parameters::from(self.base.parameters);
         let settings = &self.base.engine_settings;
         let computed = with_reference(&self.p_values, self.amplification);
-        let main = search_family(&base, settings, None, &computed, &self.targets, &self.search, None)?;
+        let family = |comparison| FamilySearch {
+            settings,
+            comparison,
+            targets: &self.targets,
+            search: &self.search,
+            progress,
+        };
+        let main = family(None).run(&base, &computed, None)?;
         let n_rows = self.p_values.len() * self.targets.len();
         let main_rows = rows(&main[..self.p_values.len()], &self.p_values);
         let scales = self.base.scales;
@@ -560,15 +577,7 @@ impl WorstCaseStudy {
         let comparison = match &self.comparison {
             None => None,
             Some(model) => {
-                let other = search_family(
-                    &base,
-                    settings,
-                    Some(model),
-                    &self.p_values,
-                    &self.targets,
-                    &self.search,
-                    None,
-                )?;
+                let other = family(Some(model)).run(&base, &self.p_values, None)?;
                 events += other.iter().map(|s| s.events).sum::<usize>();
                 let other_rows = rows(&other, &self.p_values);
                 let other_summary = SummaryTable::of(other_rows.iter().map(|(_, w)| &w.summary));
