@@ -13,8 +13,10 @@
 //! rejected) is *normalised* against [`StudyLimits`] — all bad fields reported at once with JSON
 //! pointers — into a plan whose [`StudyCost`] is known before anything runs (so a service can
 //! choose between answering at once and running a job), and the plan is *run*, spreading the
-//! events over the rayon thread pool. Events are pure, so results are deterministic and in a
-//! fixed order whatever the number of threads. Results are columnar tables.
+//! events over the rayon thread pool (`run`, or `run_with` a [`Progress`] that counts events and
+//! can cancel). Events are pure, so results are deterministic and in a fixed order whatever
+//! the number of threads. Results are columnar tables (JSON) with a CSV form, and carry a
+//! stable id of the normalised study.
 
 pub mod amplification;
 pub mod base;
@@ -39,8 +41,9 @@ pub use base::{NormalisedBase, StudyBase, Target, DEFAULT_P_VALUES};
 pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
 pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
 pub use table::{RatioTable, SummaryTable, SummaryTableSi};
-pub use worst_case::find_worst;
-pub use worst_case::{SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy};
+pub use worst_case::{
+    find_worst, SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
+};
 
 /// Bounds on the work of one study, set by whoever runs it (the service from its
 /// configuration).
