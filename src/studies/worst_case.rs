@@ -3,9 +3,11 @@
 //! **The response is periodic in `ξ0`.** An impact at `ξ0 → 1⁻` is an impact just below the
 //! next bunton, i.e. at `ξ0 = 0` of an identical span (the guide and bunton relations use the
 //! fractional part of `ξ` and are continuous across a bunton). Every maximised result
-//! (forces, moment, displacement, rebound velocity) is therefore a continuous function on the
-//! circle `[0, 1)`, its maximum is attained, and a bracket may straddle `ξ0 = 0`: positions
+//! (forces, moment, displacement, rebound velocity) is therefore a function on the circle
+//! `[0, 1)` (tested to 1e-6 across the seam), and a bracket may straddle `ξ0 = 0`: positions
 //! are evaluated modulo 1. Only the rebound *position* jumps by one span across the seam.
+//! (A result may also jump where a near-grazing separation switches how the contact ends;
+//! the search below does not rely on continuity.)
 //!
 //! **Search.** The response can be non-smooth (the larger of two bunton forces, a maximum that
 //! moves from one contact phase to another) and multi-modal. So: (1) a coarse scan of
