@@ -77,7 +77,10 @@ fn out_of_domain_is_refused_by_the_engine_itself() {
         Parameters { xi0: 1.0, ..datum() },
         Parameters { y_dot0: f64::INFINITY, ..datum() },
     ] {
-        assert!(matches!(simulate_event(&parameters, &Settings::default()), Err(EventError::OutOfDomain(_))));
+        assert!(matches!(
+            simulate_event(&parameters, &Settings::default()),
+            Err(EventError::OutOfDomain { .. })
+        ));
     }
 }
 

@@ -7,7 +7,7 @@
 //! Map: [`compliance`] (the guide's `g`, `h` for Fourier and exact shapes) → [`force`] (the
 //! scalar tension reduction `T̄(Y, ξ)`) → [`integrate`] (the two time integrators producing a
 //! [`trajectory::Trajectory`]) → [`peaks`] (maxima located between steps) → [`Event`].
-//! [`reference`] is the thesis' N×N Newton, kept only to check [`force`].
+//! [`mod@reference`] is the thesis' N×N Newton, kept only to check [`force`].
 
 pub mod compliance;
 pub mod curve;
@@ -99,11 +99,16 @@ impl Default for Settings {
     }
 }
 
-/// Why an event produced no result.
-#[derive(Debug, Clone, PartialEq)]
+/// Why an event produced no result. Serialisable (tagged by `kind`) so that a failed event
+/// inside a study can be reported field by field.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventError {
     /// A parameter outside the model's domain (the case layer normally catches these first).
-    OutOfDomain(Vec<DomainViolation>),
+    OutOfDomain {
+        /// Every offending parameter.
+        violations: Vec<DomainViolation>,
+    },
     /// The corner was still in contact after travelling the allowed number of spans.
     DidNotEnd {
         /// The bound, in spans.
@@ -123,7 +128,7 @@ pub enum EventError {
 impl fmt::Display for EventError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            EventError::OutOfDomain(violations) => {
+            EventError::OutOfDomain { violations } => {
                 write!(f, "parameters outside the model's domain:")?;
                 for v in violations {
                     write!(f, " {} = {} (allowed {});", v.field, v.value, v.allowed)?;
@@ -147,7 +152,7 @@ impl fmt::Display for EventError {
 impl std::error::Error for EventError {}
 
 /// One parameter outside the domain of model.md §11.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DomainViolation {
     /// The parameter's name as in the case document (`r`, `k_bar`, …).
     pub field: &'static str,
@@ -272,7 +277,7 @@ pub struct Event {
 pub fn simulate_event(parameters: &Parameters, settings: &Settings) -> Result<Event, EventError> {
     let violations = parameters.violations();
     if !violations.is_empty() {
-        return Err(EventError::OutOfDomain(violations));
+        return Err(EventError::OutOfDomain { violations });
     }
     let law = parameters.force_law(settings);
     let Parameters { xi0, v_bar, y_dot0, .. } = *parameters;
