@@ -265,7 +265,6 @@ pub struct FieldError {
     /// JSON pointer to the field, e.g. `/physical/span_m`.
     pub pointer: String,
     /// The offending value (`null` when missing).
-    #[schema(value_type = Object)]
     pub value: Value,
     /// The allowed range or form, e.g. `> 0`.
     pub allowed: String,
