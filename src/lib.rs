@@ -1,1 +1,2 @@
 //! shaftslam: slamming of mine-shaft skips (see ARCHITECTURE.md).
+pub mod service;

@@ -1,0 +1,83 @@
+//! The OpenAPI 3.1 document, derived with utoipa from the real request and response types.
+//! The committed `openapi/openapi.json` is this document for the default settings; a test
+//! fails when they drift (regenerate: see README, "Service").
+
+use utoipa::OpenApi;
+
+use super::config::Settings;
+use super::domain::{
+    Case, FieldError, ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, SimulationResult,
+};
+use super::problem::Problem;
+use super::routes;
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "shaftslam",
+        description = "Slamming of mine-shaft skips on guides with secondary stiffening: one \
+                       slamming event per request, its maxima and its time histories.",
+        license(name = "MIT", identifier = "MIT"),
+    ),
+    paths(
+        routes::simulations::create,
+        routes::simulations::get,
+        routes::force_deflection::create,
+        routes::health::healthz,
+        routes::health::readyz,
+        routes::meta::metrics,
+        routes::meta::openapi,
+    ),
+    components(schemas(
+        Case,
+        SimulationResult,
+        ForceDeflectionRequest,
+        ForceDeflectionCurve,
+        Problem,
+        FieldError,
+        InvalidCase,
+        routes::health::Health,
+    )),
+    tags(
+        (name = "simulations", description = "Slamming simulations, cached by case id."),
+        (name = "guide", description = "Static behaviour of the guide."),
+        (name = "operations", description = "Health, readiness, metrics and this document."),
+    )
+)]
+struct ApiDoc;
+
+/// The OpenAPI document as this server serves it: the bounds it enforces are those of
+/// `settings`.
+pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
+    let mut doc = ApiDoc::openapi();
+    let l = &settings.limits;
+    let limits = format!(
+        "\n\n## Limits of this server\n\
+         Work per request is bounded; beyond a bound the answer is 422 naming the field.\n\
+         - `history.points` ≤ {} (setting `limits.max_history_points`)\n\
+         - `solver.fourier_terms` ≤ {} (setting `limits.max_fourier_terms`)\n\
+         - at most {} spans travelled during one contact (setting `limits.max_spans`)\n\
+         - at most {} integration steps (setting `limits.max_steps`)\n\
+         - request body ≤ {} bytes (413 beyond; setting `server.body_limit_bytes`)\n\
+         - {} ms per request (503 beyond; setting `server.request_timeout_ms`)\n\n\
+         Errors are `application/problem+json` (RFC 9457).",
+        l.max_history_points,
+        l.max_fourier_terms,
+        l.max_spans,
+        l.max_steps,
+        settings.server.body_limit_bytes,
+        settings.server.request_timeout_ms,
+    );
+    let description = doc.info.description.get_or_insert_with(String::new);
+    description.push_str(&limits);
+    doc
+}
+
+/// The document as pretty JSON with a trailing newline, exactly as committed and served.
+pub fn json(settings: &Settings) -> String {
+    let mut s = document(settings)
+        .to_pretty_json()
+        .expect("the OpenAPI document serialises");
+    s.push('\n');
+    s
+}

@@ -1,0 +1,271 @@
+//! `POST /v1/simulations` and `GET /v1/simulations/{id}`.
+
+use std::time::Instant;
+
+use axum::body::Body;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{Path, State};
+use axum::http::{header, HeaderMap, HeaderName, HeaderValue, Response, StatusCode};
+use bytes::Bytes;
+
+use crate::service::body;
+use crate::service::csv;
+use crate::service::domain::{Case, NormalisedCase, SimulationResult};
+use crate::service::metrics::OutcomeLabels;
+use crate::service::negotiate;
+use crate::service::problem::{ApiError, Problem};
+use crate::service::state::AppState;
+
+use super::{etag, not_modified, pool_error, represent};
+
+/// Name of the header that tells whether the answer came from the cache.
+pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
+
+/// Run one slamming simulation (or answer it from the cache).
+///
+/// The body is a case: exactly one of `dimensionless` or `physical`, with optional
+/// `guide_model`, `solver` and `history`. The answer's `id` is a stable hash of the normalised
+/// case and the engine version; the same case always gets the same id, and the result is
+/// cached under it (`x-cache: hit|miss`, `ETag` = `"<id>"`). Identical requests that arrive
+/// while the first is computing wait for it and share its answer.
+///
+/// `Accept: text/csv` answers the history as CSV (one row per point; SI columns too for
+/// physical cases; a summary-only case gives one summary row).
+#[utoipa::path(
+    post,
+    path = "/v1/simulations",
+    tag = "simulations",
+    operation_id = "runSimulation",
+    request_body(
+        content = Case,
+        content_type = "application/json",
+        description = "The case. Unknown fields are rejected.",
+        example = json!({
+            "physical": {
+                "effective_mass_kg": 6950,
+                "span_m": 6.1,
+                "youngs_modulus_pa": 2.0e11,
+                "area_m2": 7.213e-3,
+                "second_moment_m4": 1.0096e-5,
+                "bunton_stiffness_n_per_m": 2.633e7,
+                "axial_spring_stiffness_n_per_m": 4.9145e7,
+                "axial_load_ratio": 0.5,
+                "hoisting_speed_m_s": 15.24,
+                "impact_velocity_m_s": 1.0,
+                "impact_position": 0.5
+            },
+            "history": { "points": 200 }
+        })
+    ),
+    params(
+        ("if-none-match" = Option<String>, Header,
+         description = "Entity tag(s) of a result the client holds (`\"<id>\"`); when it matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The result.",
+         headers(
+             ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
+             ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/simulations/<id>`, where the cached result can be fetched again."),
+         ),
+         content(
+             (SimulationResult = "application/json"),
+             (String = "text/csv"),
+         )),
+        (status = 304, description = "Not modified: `If-None-Match` matched the result's entity tag."),
+        (status = 400, description = "The body is not JSON.", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the server's limit.", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "The case is invalid (each offending field named in `errors` by JSON pointer, with its value and allowed range), or the simulation could not complete.", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "The simulation failed unexpectedly.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy: all simulation threads and the wait queue are full, or the request timed out; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+    )
+)]
+pub async fn create(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response<Body>, ApiError> {
+    let format = negotiate::format(&headers)?;
+    let case: Case = body::parse(&headers, body)?;
+    let normalised = case.normalise(&state.limits).map_err(invalid_case)?;
+    let id = normalised.id();
+    let tag = etag(&id, format);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let (json, hit) = result(&state, id.clone(), normalised).await?;
+    let mut res = represent(&state, format, json, csv::simulation).await?;
+    decorate(&mut res, &id, &tag, hit);
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/simulations/{id}")) {
+        res.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(res)
+}
+
+/// A result computed earlier, by its id.
+///
+/// Results live in a bounded in-memory cache: an id that was never computed by this server, or
+/// whose result was evicted (or lost in a restart), answers 404; POST the case again to
+/// recompute it (same case, same id).
+#[utoipa::path(
+    get,
+    path = "/v1/simulations/{id}",
+    tag = "simulations",
+    operation_id = "getSimulation",
+    params(
+        ("id" = String, Path, description = "The result id returned by `POST /v1/simulations`."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds; when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The result.",
+         headers(
+             ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
+             ("x-cache" = String, description = "Always `hit`."),
+         ),
+         content(
+             (SimulationResult = "application/json"),
+             (String = "text/csv"),
+         )),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No result with this id is held (never computed here, or evicted).", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let format = negotiate::format(&headers)?;
+    let tag = etag(&id, format);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let Some(json) = state.cache.get(&id).await else {
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown-result",
+            "Unknown result",
+            format!(
+                "no result with id {id:?} is held: it was never computed by this server, or it \
+                 was evicted from the bounded in-memory cache (or lost in a restart). POST the \
+                 case to /v1/simulations to compute it again; it gets the same id."
+            ),
+        ));
+    };
+    let mut res = represent(&state, format, json, csv::simulation).await?;
+    decorate(&mut res, &id, &tag, true);
+    res.headers_mut().insert(
+        header::CACHE_CONTROL,
+        HeaderValue::from_static("public, max-age=86400, immutable"),
+    );
+    Ok(res)
+}
+
+fn decorate(res: &mut Response<Body>, _id: &str, tag: &str, hit: bool) {
+    if let Ok(v) = HeaderValue::from_str(tag) {
+        res.headers_mut().insert(header::ETAG, v);
+    }
+    res.headers_mut().insert(
+        X_CACHE,
+        HeaderValue::from_static(if hit { "hit" } else { "miss" }),
+    );
+}
+
+pub(crate) fn invalid_case(e: crate::service::domain::InvalidCase) -> ApiError {
+    let n = e.errors.len();
+    ApiError::new(
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "invalid-case",
+        "Invalid case",
+        format!(
+            "{n} field{} of the request {} out of range",
+            if n == 1 { "" } else { "s" },
+            if n == 1 { "is" } else { "are" }
+        ),
+    )
+    .with_errors(e.errors)
+}
+
+/// The result JSON for a case: from the cache, or computed once however many ask at once.
+/// Returns the JSON and whether it was a cache hit.
+async fn result(
+    state: &AppState,
+    id: String,
+    case: NormalisedCase,
+) -> Result<(Bytes, bool), ApiError> {
+    if let Some(json) = state.cache.get(&id).await {
+        state.metrics.cache_hits.inc();
+        return Ok((json, true));
+    }
+    state.metrics.cache_misses.inc();
+    let (json, computed) = state
+        .flights
+        .run(&id, || compute(state, id.clone(), case))
+        .await;
+    if !computed {
+        state.metrics.cache_coalesced.inc();
+    }
+    Ok((json?, false))
+}
+
+async fn compute(state: &AppState, id: String, case: NormalisedCase) -> Result<Bytes, ApiError> {
+    // Another flight may have finished between our cache miss and joining the flights.
+    if let Some(json) = state.cache.get(&id).await {
+        return Ok(json);
+    }
+    let engine = state.engine.clone();
+    let metrics = state.metrics.clone();
+    let outcome = state
+        .pool
+        .run(move || {
+            let start = Instant::now();
+            let out = engine
+                .simulate(&case)
+                .map(|r: SimulationResult| serde_json::to_vec(&r));
+            metrics
+                .simulation_duration
+                .observe(start.elapsed().as_secs_f64());
+            out
+        })
+        .await;
+    let count = |outcome: &'static str| {
+        state
+            .metrics
+            .simulations
+            .get_or_create(&OutcomeLabels { outcome })
+            .inc();
+    };
+    match outcome {
+        Ok(Ok(Ok(json))) => {
+            count("ok");
+            let json = Bytes::from(json);
+            state.cache.insert(id, json.clone()).await;
+            Ok(json)
+        }
+        Ok(Ok(Err(e))) => {
+            count("failed");
+            Err(ApiError::internal(format!(
+                "the result could not be serialised: {e}"
+            )))
+        }
+        Ok(Err(e)) => {
+            count("failed");
+            Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "simulation-failed",
+                "Simulation did not complete",
+                e.to_string(),
+            ))
+        }
+        Err(e) => {
+            if matches!(e, crate::service::pool::PoolError::Panicked(_)) {
+                count("panicked");
+            }
+            Err(pool_error(state, e))
+        }
+    }
+}

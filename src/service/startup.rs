@@ -1,0 +1,266 @@
+//! Building the application, binding, serving, and shutting down gracefully.
+
+use std::future::{Future, IntoFuture};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::DefaultBodyLimit;
+use axum::http::{header, HeaderName, HeaderValue, Method, Request, StatusCode};
+use axum::routing::{get, post};
+use axum::Router;
+use bytes::Bytes;
+use tokio::net::TcpListener;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use tracing::Level;
+
+use super::cache::{MemoryCache, ResultCache};
+use super::compute::{Engine, ShaftslamEngine};
+use super::config::{ServeArgs, Settings};
+use super::metrics::{self, Metrics};
+use super::pool::BlockingPool;
+use super::problem::{self, ApiError};
+use super::singleflight::SingleFlight;
+use super::state::{AppState, Inner};
+use super::{docs, openapi, routes, telemetry};
+
+const X_REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
+
+/// The state of a server with the given settings, engine and cache.
+pub fn state_with(
+    settings: Settings,
+    engine: Arc<dyn Engine>,
+    cache: Arc<dyn ResultCache>,
+) -> AppState {
+    let metrics = Arc::new(Metrics::new());
+    let pool = BlockingPool::new(settings.pool_size(), settings.pool.queue, metrics.clone());
+    AppState::new(Inner {
+        limits: settings.engine_limits(),
+        openapi_json: Bytes::from(openapi::json(&settings)),
+        engine,
+        cache,
+        flights: SingleFlight::default(),
+        pool,
+        metrics,
+        ready: AtomicBool::new(true),
+        settings,
+    })
+}
+
+/// The state of a server with the real engine and the in-memory cache.
+pub fn state(settings: Settings) -> AppState {
+    let idle = match settings.cache.idle_timeout_s {
+        0 => None,
+        s => Some(Duration::from_secs(s)),
+    };
+    let cache = Arc::new(MemoryCache::new(settings.cache.max_bytes, idle));
+    state_with(settings, Arc::new(ShaftslamEngine), cache)
+}
+
+/// The whole HTTP application: routes and middleware.
+pub fn router(state: AppState) -> Router {
+    let s = &state.settings;
+    let api = Router::new()
+        .route("/v1/simulations", post(routes::simulations::create))
+        .route("/v1/simulations/{id}", get(routes::simulations::get))
+        .route(
+            "/v1/force-deflection",
+            post(routes::force_deflection::create),
+        )
+        .route("/healthz", get(routes::health::healthz))
+        .route("/readyz", get(routes::health::readyz))
+        .route("/metrics", get(routes::meta::metrics))
+        .route("/openapi.json", get(routes::meta::openapi))
+        .merge(docs::router())
+        .route_layer(axum::middleware::from_fn(metrics::tag_route))
+        .fallback(not_found)
+        .layer(DefaultBodyLimit::disable())
+        .with_state(state.clone());
+
+    let trace = TraceLayer::new_for_http()
+        .make_span_with(|req: &Request<_>| {
+            let id = req
+                .headers()
+                .get(&X_REQUEST_ID)
+                .and_then(|v| v.to_str().ok())
+                .unwrap_or("");
+            tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
+        })
+        .on_request(())
+        .on_response(DefaultOnResponse::new().level(Level::INFO));
+
+    // Router::layer: the last layer added is the outermost.
+    let api = api
+        .layer(RequestBodyLimitLayer::new(s.server.body_limit_bytes))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::SERVICE_UNAVAILABLE,
+            Duration::from_millis(s.server.request_timeout_ms),
+        ))
+        .layer(CatchPanicLayer::custom(|_| {
+            use axum::response::IntoResponse;
+            ApiError::internal("the request handler panicked; the server keeps serving")
+                .into_response()
+        }))
+        .layer(axum::middleware::from_fn(problem::problemify))
+        .layer(CompressionLayer::new().gzip(true).br(true));
+    let api = match cors(s) {
+        Some(cors) => api.layer(cors),
+        None => api,
+    };
+    api.layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        metrics::track,
+    ))
+    .layer(PropagateRequestIdLayer::new(X_REQUEST_ID))
+    .layer(trace)
+    .layer(SetRequestIdLayer::new(X_REQUEST_ID, MakeRequestUuid))
+}
+
+fn cors(s: &Settings) -> Option<CorsLayer> {
+    let origins = &s.cors.allowed_origins;
+    if origins.is_empty() {
+        return None;
+    }
+    let allow = if origins.iter().any(|o| o == "*") {
+        AllowOrigin::any()
+    } else {
+        AllowOrigin::list(origins.iter().filter_map(|o| HeaderValue::from_str(o).ok()))
+    };
+    Some(
+        CorsLayer::new()
+            .allow_origin(allow)
+            .allow_methods([Method::GET, Method::POST, Method::OPTIONS])
+            .allow_headers([
+                header::CONTENT_TYPE,
+                header::ACCEPT,
+                header::IF_NONE_MATCH,
+                X_REQUEST_ID,
+            ])
+            .expose_headers([
+                header::ETAG,
+                header::LOCATION,
+                header::RETRY_AFTER,
+                HeaderName::from_static("x-cache"),
+                X_REQUEST_ID,
+            ])
+            .max_age(Duration::from_secs(s.cors.max_age_s)),
+    )
+}
+
+async fn not_found(uri: axum::http::Uri) -> ApiError {
+    ApiError::plain(
+        StatusCode::NOT_FOUND,
+        format!(
+            "no such path: {}; the API is described at /docs and /openapi.json",
+            uri.path()
+        ),
+    )
+}
+
+/// Serves `router` on `listener` until `shutdown` completes, then stops accepting, lets
+/// in-flight requests finish (at most `grace`), and returns.
+pub async fn serve(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let grace = Duration::from_secs(state.settings.server.shutdown_grace_s);
+    let app = router(state.clone());
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let signal = async move {
+        shutdown.await;
+        state.ready.store(false, Ordering::Relaxed);
+        tracing::info!("shutting down: no new connections, finishing in-flight requests");
+        let _ = tx.send(());
+    };
+    let server = axum::serve(listener, app).with_graceful_shutdown(signal);
+    let server = server.into_future();
+    tokio::pin!(server);
+    tokio::select! {
+        res = &mut server => res,
+        _ = async { let _ = rx.await; tokio::time::sleep(grace).await } => {
+            tracing::warn!(grace_s = grace.as_secs(), "in-flight requests did not finish in time; exiting anyway");
+            Ok(())
+        }
+    }
+}
+
+/// Resolves on SIGINT (Ctrl-C) or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+/// Errors that stop `shaftslam serve`.
+#[derive(Debug)]
+pub enum ServeError {
+    Config(super::config::ConfigError),
+    Io(String, std::io::Error),
+}
+
+impl std::fmt::Display for ServeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ServeError::Config(e) => write!(f, "{e}"),
+            ServeError::Io(what, e) => write!(f, "{what}: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for ServeError {}
+
+/// `shaftslam serve`: loads settings, starts the runtime, serves until SIGTERM/SIGINT.
+pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
+    let settings = Settings::load(args).map_err(ServeError::Config)?;
+    telemetry::init(&settings.log);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(settings.worker_threads())
+        .max_blocking_threads(settings.pool_size() + 8)
+        .thread_name("shaftslam-worker")
+        .enable_all()
+        .build()
+        .map_err(|e| ServeError::Io("starting the runtime".into(), e))?;
+    runtime.block_on(async move {
+        let listener = TcpListener::bind(&settings.server.bind)
+            .await
+            .map_err(|e| ServeError::Io(format!("binding {}", settings.server.bind), e))?;
+        let addr: Option<SocketAddr> = listener.local_addr().ok();
+        tracing::info!(
+            addr = ?addr,
+            workers = settings.worker_threads(),
+            pool = settings.pool_size(),
+            queue = settings.pool.queue,
+            engine_version = super::domain::ENGINE_VERSION,
+            "shaftslam serving; API docs at /docs"
+        );
+        let state = state(settings);
+        serve(listener, state, shutdown_signal())
+            .await
+            .map_err(|e| ServeError::Io("serving".into(), e))
+    })?;
+    tracing::info!("stopped");
+    Ok(())
+}
