@@ -27,8 +27,8 @@ pub trait ResultCache: Send + Sync + 'static {
     fn get<'a>(&'a self, id: &'a str) -> BoxFuture<'a, Option<Bytes>>;
     /// Keeps the JSON of a result under its id (the cache may drop it at any time later).
     fn insert(&self, id: String, json: Bytes) -> BoxFuture<'_, ()>;
-    /// Current size.
-    fn stats(&self) -> CacheStats;
+    /// Current size (brought up to date first where the cache keeps its books lazily).
+    fn stats(&self) -> BoxFuture<'_, CacheStats>;
 }
 
 /// In-memory cache (moka), bounded by the bytes of JSON it holds.
@@ -65,11 +65,14 @@ impl ResultCache for MemoryCache {
         Box::pin(async move { self.inner.insert(Arc::from(id), json).await })
     }
 
-    fn stats(&self) -> CacheStats {
-        CacheStats {
-            entries: self.inner.entry_count(),
-            bytes: self.inner.weighted_size(),
-        }
+    fn stats(&self) -> BoxFuture<'_, CacheStats> {
+        Box::pin(async move {
+            self.inner.run_pending_tasks().await;
+            CacheStats {
+                entries: self.inner.entry_count(),
+                bytes: self.inner.weighted_size(),
+            }
+        })
     }
 }
 
@@ -88,7 +91,7 @@ mod tests {
                 .insert(format!("k{i}"), Bytes::from(vec![b'x'; 1000]))
                 .await;
         }
-        cache.inner.run_pending_tasks().await;
-        assert!(cache.stats().bytes <= 10_000, "{:?}", cache.stats());
+        let stats = cache.stats().await;
+        assert!(stats.bytes <= 10_000 && stats.entries > 0, "{stats:?}");
     }
 }

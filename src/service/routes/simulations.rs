@@ -202,10 +202,15 @@ async fn result(
         return Ok((json, true));
     }
     state.metrics.cache_misses.inc();
-    let (json, computed) = state
-        .flights
-        .run(&id, || compute(state, id.clone(), case))
-        .await;
+    // In a task of its own, so that a request that times out or is cancelled still leaves
+    // its result in the cache for the retry.
+    let st = state.clone();
+    let (json, computed) = tokio::spawn(async move {
+        let st = &st;
+        st.flights.run(&id, || compute(st, id.clone(), case)).await
+    })
+    .await
+    .map_err(|e| ApiError::internal(format!("the computation task failed: {e}")))?;
     if !computed {
         state.metrics.cache_coalesced.inc();
     }
