@@ -1,28 +1,18 @@
+//! The `shaftslam` binary: `run` a case from the command line, or `serve` the HTTP API.
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
-
-#[derive(Parser)]
-#[command(name = "shaftslam", version, about)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Serve the HTTP API (settings: config/default.toml, SHAFTSLAM__SECTION__KEY, flags).
-    Serve(shaftslam::service::ServeArgs),
-}
+const USAGE: &str = "usage: shaftslam run CASE.json|-\n       shaftslam serve [--config FILE] [--bind ADDR]";
 
 fn main() -> ExitCode {
-    match Cli::parse().command {
-        Command::Serve(args) => match shaftslam::service::run(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("shaftslam serve: {e}");
-                ExitCode::FAILURE
-            }
-        },
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("run") if args.len() == 2 => shaftslam::cli::run(&PathBuf::from(&args[1])),
+        Some("serve") => shaftslam::service::serve_command(&args[1..]),
+        _ => {
+            eprintln!("{USAGE}");
+            ExitCode::from(2)
+        }
     }
 }

@@ -19,11 +19,7 @@ async fn identical_concurrent_requests_simulate_once() {
     for _ in 0..N {
         let s = s.clone();
         tasks.push(tokio::spawn(async move {
-            let res = s
-                .post_json("/v1/simulations", &case(0.5, 10))
-                .send()
-                .await
-                .unwrap();
+            let res = s.post_json("/v1/simulations", &case(0.5, 10)).send().await.unwrap();
             assert_eq!(res.status(), 200);
             res.bytes().await.unwrap()
         }));
@@ -31,8 +27,7 @@ async fn identical_concurrent_requests_simulate_once() {
     // All N requests are being handled (the metrics request itself is one more) and one
     // simulation has started.
     eventually("all requests in flight", || async {
-        engine.entered() == 1
-            && s.metric("shaftslam_http_requests_in_flight").await >= (N + 1) as f64
+        engine.entered() == 1 && s.metric("shaftslam_http_requests_in_flight").await >= (N + 1) as f64
     })
     .await;
     engine.open();
@@ -42,18 +37,10 @@ async fn identical_concurrent_requests_simulate_once() {
     }
     assert!(bodies.iter().all(|b| b == &bodies[0]));
     assert_eq!(engine.entered(), 1);
-    assert_eq!(
-        s.metric("shaftslam_simulations_total{outcome=\"ok\"}")
-            .await,
-        1.0
-    );
+    assert_eq!(s.metric("shaftslam_simulations_total{outcome=\"ok\"}").await, 1.0);
     let hits = s.metric("shaftslam_cache_hits_total").await;
     let coalesced = s.metric("shaftslam_cache_coalesced_total").await;
-    assert_eq!(
-        hits + coalesced,
-        (N - 1) as f64,
-        "hits {hits}, coalesced {coalesced}"
-    );
+    assert_eq!(hits + coalesced, (N - 1) as f64, "hits {hits}, coalesced {coalesced}");
 }
 
 #[tokio::test]
@@ -67,45 +54,27 @@ async fn saturated_pool_answers_503_then_recovers() {
 
     let held = {
         let s = s.clone();
-        tokio::spawn(async move {
-            s.post_json("/v1/simulations", &case(0.5, 0))
-                .send()
-                .await
-                .unwrap()
-                .status()
-        })
+        tokio::spawn(
+            async move { s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap().status() },
+        )
     };
-    eventually("first simulation running", || async {
-        engine.entered() == 1
-    })
-    .await;
+    eventually("first simulation running", || async { engine.entered() == 1 }).await;
     assert_eq!(s.metric("shaftslam_blocking_pool_running").await, 1.0);
 
-    let res = s
-        .post_json("/v1/simulations", &case(0.6, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.6, 0)).send().await.unwrap();
     assert_eq!(res.status(), 503);
     assert_eq!(res.headers()["retry-after"], "2");
     assert_eq!(res.headers()["content-type"], "application/problem+json");
     let p: Value = res.json().await.unwrap();
     assert_eq!(p["type"], "urn:shaftslam:problem:busy");
-    assert_eq!(
-        s.metric("shaftslam_blocking_pool_rejected_total").await,
-        1.0
-    );
+    assert_eq!(s.metric("shaftslam_blocking_pool_rejected_total").await, 1.0);
     // Cheap endpoints still answer.
     let res = s.client.get(s.url("/healthz")).send().await.unwrap();
     assert_eq!(res.status(), 200);
 
     engine.open();
     assert_eq!(held.await.unwrap(), 200);
-    let res = s
-        .post_json("/v1/simulations", &case(0.6, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.6, 0)).send().await.unwrap();
     assert_eq!(res.status(), 200);
     assert_eq!(s.metric("shaftslam_blocking_pool_running").await, 0.0);
 }
@@ -121,11 +90,7 @@ async fn queued_requests_wait_their_turn() {
     for i in 0..3 {
         let s = s.clone();
         tasks.push(tokio::spawn(async move {
-            s.post_json("/v1/simulations", &case(0.3 + 0.1 * i as f64, 0))
-                .send()
-                .await
-                .unwrap()
-                .status()
+            s.post_json("/v1/simulations", &case(0.3 + 0.1 * i as f64, 0)).send().await.unwrap().status()
         }));
     }
     eventually("two queued", || async {
@@ -133,11 +98,7 @@ async fn queued_requests_wait_their_turn() {
     })
     .await;
     // Pool and queue full: the fourth is refused.
-    let res = s
-        .post_json("/v1/simulations", &case(0.9, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.9, 0)).send().await.unwrap();
     assert_eq!(res.status(), 503);
     engine.open();
     for t in tasks {
@@ -149,24 +110,12 @@ async fn queued_requests_wait_their_turn() {
 #[tokio::test]
 async fn a_panicking_simulation_is_a_500_and_the_server_keeps_serving() {
     let s = start_with(settings(), Arc::new(PanicOnceEngine::default())).await;
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
     assert_eq!(res.status(), 500);
     assert_eq!(res.headers()["content-type"], "application/problem+json");
-    assert_eq!(
-        s.metric("shaftslam_simulations_total{outcome=\"panicked\"}")
-            .await,
-        1.0
-    );
+    assert_eq!(s.metric("shaftslam_simulations_total{outcome=\"panicked\"}").await, 1.0);
     // The failure was not cached: the same case now computes.
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
     assert_eq!(res.status(), 200);
     assert_eq!(res.headers()["x-cache"], "miss");
     s.stop().await.unwrap();
@@ -178,11 +127,7 @@ async fn a_request_over_the_time_limit_is_a_503_problem() {
     let mut settings = settings();
     settings.server.request_timeout_ms = 300;
     let s = start_with(settings, engine.clone()).await;
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
     assert_eq!(res.status(), 503);
     assert_eq!(res.headers()["content-type"], "application/problem+json");
     assert!(res.headers().contains_key("retry-after"));
@@ -190,9 +135,7 @@ async fn a_request_over_the_time_limit_is_a_503_problem() {
     // The simulation finished in the background and was cached.
     eventually("result cached", || async {
         s.metric("shaftslam_cache_entries").await >= 1.0
-            || s.metric("shaftslam_simulations_total{outcome=\"ok\"}")
-                .await
-                == 1.0
+            || s.metric("shaftslam_simulations_total{outcome=\"ok\"}").await == 1.0
     })
     .await;
     s.stop().await.unwrap();
@@ -211,21 +154,15 @@ async fn graceful_shutdown_finishes_the_request_in_flight() {
     s.begin_shutdown();
 
     // No new connections are taken once shutdown has begun.
-    let fresh = reqwest::Client::builder()
-        .pool_max_idle_per_host(0)
-        .timeout(Duration::from_secs(2))
-        .build()
-        .unwrap();
+    let fresh =
+        reqwest::Client::builder().pool_max_idle_per_host(0).timeout(Duration::from_secs(2)).build().unwrap();
     let url = s.url("/healthz");
     eventually("listener closed", || {
         let (fresh, url) = (fresh.clone(), url.clone());
         async move { fresh.get(&url).send().await.is_err() }
     })
     .await;
-    assert!(
-        !handle.is_finished(),
-        "the server waits for the request in flight"
-    );
+    assert!(!handle.is_finished(), "the server waits for the request in flight");
 
     engine.open();
     let res = in_flight.await.unwrap().unwrap();

@@ -9,17 +9,10 @@ use serde_json::{json, Value};
 
 async fn problem(res: reqwest::Response, status: u16) -> Value {
     assert_eq!(res.status().as_u16(), status);
-    assert_eq!(
-        res.headers()["content-type"],
-        "application/problem+json",
-        "status {status}"
-    );
+    assert_eq!(res.headers()["content-type"], "application/problem+json", "status {status}");
     let p: Value = res.json().await.unwrap();
     assert_eq!(p["status"], status);
-    assert!(
-        p["title"].is_string() && p["detail"].is_string() && p["type"].is_string(),
-        "{p}"
-    );
+    assert!(p["title"].is_string() && p["detail"].is_string() && p["type"].is_string(), "{p}");
     p
 }
 
@@ -85,11 +78,7 @@ async fn simulation_is_cached_by_id() {
 
     assert_eq!(s.metric("shaftslam_cache_misses_total").await, 1.0);
     assert_eq!(s.metric("shaftslam_cache_hits_total").await, 1.0);
-    assert_eq!(
-        s.metric("shaftslam_simulations_total{outcome=\"ok\"}")
-            .await,
-        1.0
-    );
+    assert_eq!(s.metric("shaftslam_simulations_total{outcome=\"ok\"}").await, 1.0);
     assert_eq!(s.metric("shaftslam_cache_entries").await, 1.0);
     assert!(s.metric("shaftslam_cache_size_bytes").await >= first_body.len() as f64);
     s.stop().await.unwrap();
@@ -98,11 +87,7 @@ async fn simulation_is_cached_by_id() {
 #[tokio::test]
 async fn physical_case_has_si_summary() {
     let s = start(settings()).await;
-    let res = s
-        .post_json("/v1/simulations", &physical_case(0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &physical_case(0)).send().await.unwrap();
     assert_eq!(res.status(), 200);
     let doc: Value = res.json().await.unwrap();
     assert!(doc["summary_si"]["max_skip_force_n"].is_number(), "{doc}");
@@ -113,16 +98,9 @@ async fn physical_case_has_si_summary() {
 #[tokio::test]
 async fn etag_gives_304() {
     let s = start(settings()).await;
-    let res = s
-        .post_json("/v1/simulations", &case(0.4, 0))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/simulations", &case(0.4, 0)).send().await.unwrap();
     let etag = res.headers()["etag"].to_str().unwrap().to_string();
-    let id: String = res.json::<Value>().await.unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .into();
+    let id: String = res.json::<Value>().await.unwrap()["id"].as_str().unwrap().into();
     let res = s
         .client
         .get(s.url(&format!("/v1/simulations/{id}")))
@@ -155,12 +133,7 @@ async fn etag_gives_304() {
 #[tokio::test]
 async fn unknown_id_is_404_problem() {
     let s = start(settings()).await;
-    let res = s
-        .client
-        .get(s.url("/v1/simulations/0123abcd"))
-        .send()
-        .await
-        .unwrap();
+    let res = s.client.get(s.url("/v1/simulations/0123abcd")).send().await.unwrap();
     let p = problem(res, 404).await;
     assert!(p["detail"].as_str().unwrap().contains("evicted"), "{p}");
     let res = s.client.get(s.url("/no/such/path")).send().await.unwrap();
@@ -188,14 +161,8 @@ async fn error_classes_are_problems() {
 
     // 415: not declared JSON, or not declared at all.
     let body = serde_json::to_vec(&case(0.5, 0)).unwrap();
-    let res = s
-        .client
-        .post(&sims)
-        .header("content-type", "text/plain")
-        .body(body.clone())
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.client.post(&sims).header("content-type", "text/plain").body(body.clone()).send().await.unwrap();
     problem(res, 415).await;
     let res = s.client.post(&sims).body(body).send().await.unwrap();
     problem(res, 415).await;
@@ -211,12 +178,8 @@ async fn error_classes_are_problems() {
     problem(res, 405).await;
 
     // 406: neither JSON nor CSV acceptable.
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 0))
-        .header("accept", "image/png")
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.post_json("/v1/simulations", &case(0.5, 0)).header("accept", "image/png").send().await.unwrap();
     problem(res, 406).await;
 
     // 422: out of range, with the field's pointer, value and allowed range.
@@ -238,13 +201,7 @@ async fn error_classes_are_problems() {
     let res = s.post_json("/v1/simulations", &typo).send().await.unwrap();
     let p = problem(res, 422).await;
     assert!(p["detail"].as_str().unwrap().contains("xi_0"), "{p}");
-    assert!(
-        p["errors"][0]["pointer"]
-            .as_str()
-            .unwrap()
-            .starts_with("/dimensionless"),
-        "{p}"
-    );
+    assert!(p["errors"][0]["pointer"].as_str().unwrap().starts_with("/dimensionless"), "{p}");
 
     // 422: wrong type, with its pointer.
     let mut wrong = case(0.5, 0);
@@ -265,26 +222,15 @@ async fn error_classes_are_problems() {
 #[tokio::test]
 async fn csv_history() {
     let s = start(settings()).await;
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 20))
-        .header("accept", "text/csv")
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.post_json("/v1/simulations", &case(0.5, 20)).header("accept", "text/csv").send().await.unwrap();
     assert_eq!(res.status(), 200);
-    assert!(res.headers()["content-type"]
-        .to_str()
-        .unwrap()
-        .starts_with("text/csv"));
+    assert!(res.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
     assert!(res.headers()["etag"].to_str().unwrap().ends_with(".csv\""));
     let text = res.text().await.unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let header: Vec<&str> = lines[0].split(',').collect();
-    assert!(
-        header.contains(&"tau") && header.contains(&"displacement"),
-        "{}",
-        lines[0]
-    );
+    assert!(header.contains(&"tau") && header.contains(&"displacement"), "{}", lines[0]);
     assert!(lines.len() > 2);
     for l in &lines[1..] {
         assert_eq!(l.split(',').count(), header.len(), "{l}");
@@ -295,42 +241,21 @@ async fn csv_history() {
         }
     }
     // JSON of the same case has one row per history point.
-    let doc: Value = s
-        .post_json("/v1/simulations", &case(0.5, 20))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    assert_eq!(
-        lines.len() - 1,
-        doc["history"]["tau"].as_array().unwrap().len()
-    );
+    let doc: Value =
+        s.post_json("/v1/simulations", &case(0.5, 20)).send().await.unwrap().json().await.unwrap();
+    assert_eq!(lines.len() - 1, doc["history"]["tau"].as_array().unwrap().len());
 
     // Physical: SI columns too.
-    let res = s
-        .post_json("/v1/simulations", &physical_case(20))
-        .header("accept", "text/csv")
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.post_json("/v1/simulations", &physical_case(20)).header("accept", "text/csv").send().await.unwrap();
     assert_eq!(res.status(), 200);
     let text = res.text().await.unwrap();
     let phys_header = text.lines().next().unwrap().split(',').count();
-    assert!(
-        phys_header > header.len(),
-        "{}",
-        text.lines().next().unwrap()
-    );
+    assert!(phys_header > header.len(), "{}", text.lines().next().unwrap());
 
     // Summary only: one summary row.
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 0))
-        .header("accept", "text/csv")
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.post_json("/v1/simulations", &case(0.5, 0)).header("accept", "text/csv").send().await.unwrap();
     let text = res.text().await.unwrap();
     assert_eq!(text.lines().count(), 2, "{text}");
     assert!(text.starts_with("rebound_position"), "{text}");
@@ -340,14 +265,7 @@ async fn csv_history() {
 #[tokio::test]
 async fn gzip_and_brotli() {
     let s = start(settings()).await;
-    let plain = s
-        .post_json("/v1/simulations", &case(0.5, 200))
-        .send()
-        .await
-        .unwrap()
-        .bytes()
-        .await
-        .unwrap();
+    let plain = s.post_json("/v1/simulations", &case(0.5, 200)).send().await.unwrap().bytes().await.unwrap();
     let res = s
         .post_json("/v1/simulations", &case(0.5, 200))
         .header("accept-encoding", "gzip")
@@ -359,23 +277,15 @@ async fn gzip_and_brotli() {
     let compressed = res.bytes().await.unwrap();
     assert!(compressed.len() < plain.len());
     let mut out = Vec::new();
-    flate2::read::GzDecoder::new(&compressed[..])
-        .read_to_end(&mut out)
-        .unwrap();
+    flate2::read::GzDecoder::new(&compressed[..]).read_to_end(&mut out).unwrap();
     assert_eq!(out, plain);
 
-    let res = s
-        .post_json("/v1/simulations", &case(0.5, 200))
-        .header("accept-encoding", "br")
-        .send()
-        .await
-        .unwrap();
+    let res =
+        s.post_json("/v1/simulations", &case(0.5, 200)).header("accept-encoding", "br").send().await.unwrap();
     assert_eq!(res.headers()["content-encoding"], "br");
     let compressed = res.bytes().await.unwrap();
     let mut out = Vec::new();
-    brotli::Decompressor::new(&compressed[..], 4096)
-        .read_to_end(&mut out)
-        .unwrap();
+    brotli::Decompressor::new(&compressed[..], 4096).read_to_end(&mut out).unwrap();
     assert_eq!(out, plain);
     s.stop().await.unwrap();
 }
@@ -397,14 +307,8 @@ async fn cors_preflight_and_simple_requests() {
     assert!(res.status().is_success(), "{}", res.status());
     let h = res.headers();
     assert_eq!(h["access-control-allow-origin"], "https://portal.example");
-    assert!(h["access-control-allow-methods"]
-        .to_str()
-        .unwrap()
-        .contains("POST"));
-    assert!(h["access-control-allow-headers"]
-        .to_str()
-        .unwrap()
-        .contains("content-type"));
+    assert!(h["access-control-allow-methods"].to_str().unwrap().contains("POST"));
+    assert!(h["access-control-allow-headers"].to_str().unwrap().contains("content-type"));
 
     let res = s
         .post_json("/v1/simulations", &case(0.5, 0))
@@ -413,18 +317,9 @@ async fn cors_preflight_and_simple_requests() {
         .await
         .unwrap();
     assert_eq!(res.status(), 200);
-    assert_eq!(
-        res.headers()["access-control-allow-origin"],
-        "https://portal.example"
-    );
-    let exposed = res.headers()["access-control-expose-headers"]
-        .to_str()
-        .unwrap()
-        .to_ascii_lowercase();
-    assert!(
-        exposed.contains("etag") && exposed.contains("x-cache"),
-        "{exposed}"
-    );
+    assert_eq!(res.headers()["access-control-allow-origin"], "https://portal.example");
+    let exposed = res.headers()["access-control-expose-headers"].to_str().unwrap().to_ascii_lowercase();
+    assert!(exposed.contains("etag") && exposed.contains("x-cache"), "{exposed}");
 
     // Another origin gets no CORS grant.
     let res = s
@@ -442,23 +337,17 @@ async fn cors_preflight_and_simple_requests() {
 #[tokio::test]
 async fn force_deflection_curve() {
     let s = start(settings()).await;
-    let res = s
-        .post_json("/v1/force-deflection", &force_deflection_request())
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/force-deflection", &force_deflection_request()).send().await.unwrap();
     assert_eq!(res.status(), 200);
     let doc: Value = res.json().await.unwrap();
-    let arrays: Vec<usize> = doc
-        .as_object()
-        .unwrap()
-        .values()
-        .filter_map(|v| v.as_array().map(Vec::len))
-        .collect();
-    assert!(
-        arrays.len() >= 2 && arrays.iter().all(|&n| n == arrays[0] && n > 0),
-        "{doc}"
-    );
+    let curves = doc["curves"].as_array().expect("curves");
+    assert!(!curves.is_empty(), "{doc}");
+    let n = curves[0]["displacement"].as_array().unwrap().len();
+    assert_eq!(n, 21, "{doc}");
+    for c in curves {
+        assert!(c["model"].is_string());
+        assert_eq!(c["force"].as_array().unwrap().len(), n);
+    }
 
     let res = s
         .post_json("/v1/force-deflection", &force_deflection_request())
@@ -467,13 +356,11 @@ async fn force_deflection_curve() {
         .await
         .unwrap();
     assert_eq!(res.status(), 200);
-    assert_eq!(res.text().await.unwrap().lines().count(), arrays[0] + 1);
+    let text = res.text().await.unwrap();
+    assert_eq!(text.lines().count(), n + 1, "{text}");
+    assert!(text.starts_with("secondary_stiffening.displacement,"), "{text}");
 
-    let res = s
-        .post_json("/v1/force-deflection", &json!({ "nonsense": 1 }))
-        .send()
-        .await
-        .unwrap();
+    let res = s.post_json("/v1/force-deflection", &json!({ "nonsense": 1 })).send().await.unwrap();
     problem(res, 422).await;
     s.stop().await.unwrap();
 }
@@ -481,10 +368,7 @@ async fn force_deflection_curve() {
 #[tokio::test]
 async fn metrics_docs_and_request_ids() {
     let s = start(settings()).await;
-    s.post_json("/v1/simulations", &case(0.5, 0))
-        .send()
-        .await
-        .unwrap();
+    s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
     let res = s.client.get(s.url("/metrics")).send().await.unwrap();
     assert_eq!(res.status(), 200);
     let text = res.text().await.unwrap();
@@ -505,16 +389,10 @@ async fn metrics_docs_and_request_ids() {
 
     let res = s.client.get(s.url("/docs")).send().await.unwrap();
     assert_eq!(res.status(), 200);
-    assert!(res.headers()["content-type"]
-        .to_str()
-        .unwrap()
-        .starts_with("text/html"));
+    assert!(res.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
     let page = res.text().await.unwrap();
     assert!(page.contains("swagger-ui-bundle.js") && page.contains("openapi.json"));
-    assert!(
-        !page.contains("http://") && !page.contains("https://"),
-        "the page loads nothing from elsewhere"
-    );
+    assert!(!page.contains("http://") && !page.contains("https://"), "the page loads nothing from elsewhere");
     for asset in ["/docs/swagger-ui-bundle.js", "/docs/swagger-ui.css"] {
         let res = s.client.get(s.url(asset)).send().await.unwrap();
         assert_eq!(res.status(), 200, "{asset}");
@@ -528,13 +406,7 @@ async fn metrics_docs_and_request_ids() {
     assert!(doc["paths"]["/v1/simulations"]["post"].is_object());
 
     // Request ids: echoed when given, generated when not.
-    let res = s
-        .client
-        .get(s.url("/healthz"))
-        .header("x-request-id", "abc-123")
-        .send()
-        .await
-        .unwrap();
+    let res = s.client.get(s.url("/healthz")).header("x-request-id", "abc-123").send().await.unwrap();
     assert_eq!(res.headers()["x-request-id"], "abc-123");
     let res = s.client.get(s.url("/healthz")).send().await.unwrap();
     assert!(!res.headers()["x-request-id"].is_empty());

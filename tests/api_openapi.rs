@@ -8,15 +8,7 @@ use api_support::*;
 #[tokio::test]
 async fn committed_openapi_matches_served() {
     let s = start(settings()).await;
-    let served = s
-        .client
-        .get(s.url("/openapi.json"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let served = s.client.get(s.url("/openapi.json")).send().await.unwrap().text().await.unwrap();
     s.stop().await.unwrap();
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/openapi/openapi.json");
     if std::env::var_os("SHAFTSLAM_UPDATE_OPENAPI").is_some() {

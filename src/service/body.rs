@@ -51,9 +51,8 @@ pub fn parse<T: DeserializeOwned>(
             _ => ApiError::malformed_json(format!("the request body is not valid JSON: {inner}")),
         }
     })?;
-    de.end().map_err(|e| {
-        ApiError::malformed_json(format!("trailing characters after the JSON document: {e}"))
-    })?;
+    de.end()
+        .map_err(|e| ApiError::malformed_json(format!("trailing characters after the JSON document: {e}")))?;
     Ok(value)
 }
 
@@ -77,9 +76,7 @@ fn pointer(path: &serde_path_to_error::Path) -> String {
         match segment {
             Segment::Seq { index } => out.push_str(&index.to_string()),
             Segment::Map { key } => out.push_str(&key.replace('~', "~0").replace('/', "~1")),
-            Segment::Enum { variant } => {
-                out.push_str(&variant.replace('~', "~0").replace('/', "~1"))
-            }
+            Segment::Enum { variant } => out.push_str(&variant.replace('~', "~0").replace('/', "~1")),
             Segment::Unknown => {}
         }
     }

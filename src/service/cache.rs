@@ -39,17 +39,14 @@ pub struct MemoryCache {
 impl MemoryCache {
     /// A cache holding at most `max_bytes` of JSON; entries unused for `idle` are dropped.
     pub fn new(max_bytes: u64, idle: Option<Duration>) -> Self {
-        let mut builder = moka::future::Cache::builder()
-            .max_capacity(max_bytes)
-            .weigher(|id: &Arc<str>, json: &Bytes| {
+        let mut builder =
+            moka::future::Cache::builder().max_capacity(max_bytes).weigher(|id: &Arc<str>, json: &Bytes| {
                 u32::try_from(id.len() + json.len() + ENTRY_OVERHEAD).unwrap_or(u32::MAX)
             });
         if let Some(idle) = idle {
             builder = builder.time_to_idle(idle);
         }
-        MemoryCache {
-            inner: builder.build(),
-        }
+        MemoryCache { inner: builder.build() }
     }
 }
 
@@ -68,10 +65,7 @@ impl ResultCache for MemoryCache {
     fn stats(&self) -> BoxFuture<'_, CacheStats> {
         Box::pin(async move {
             self.inner.run_pending_tasks().await;
-            CacheStats {
-                entries: self.inner.entry_count(),
-                bytes: self.inner.weighted_size(),
-            }
+            CacheStats { entries: self.inner.entry_count(), bytes: self.inner.weighted_size() }
         })
     }
 }
@@ -87,9 +81,7 @@ mod tests {
         assert_eq!(cache.get("a").await.as_deref(), Some(&b"{}"[..]));
         assert!(cache.get("b").await.is_none());
         for i in 0..100 {
-            cache
-                .insert(format!("k{i}"), Bytes::from(vec![b'x'; 1000]))
-                .await;
+            cache.insert(format!("k{i}"), Bytes::from(vec![b'x'; 1000])).await;
         }
         let stats = cache.stats().await;
         assert!(stats.bytes <= 10_000 && stats.entries > 0, "{stats:?}");

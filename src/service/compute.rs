@@ -2,18 +2,19 @@
 //! (to make a simulation slow, or panic) without touching the routes.
 
 use super::domain::{
-    self, ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, NormalisedCase,
-    SimulationError, SimulationResult,
+    self, ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, Limits, NormalisedCase, SimulationError,
+    SimulationResult,
 };
 
 /// The computations behind the API. Called on the blocking pool, never on async workers.
 pub trait Engine: Send + Sync + 'static {
     /// One slamming event.
     fn simulate(&self, case: &NormalisedCase) -> Result<SimulationResult, SimulationError>;
-    /// The static force–deflection curve of the guide.
+    /// The static force–deflection curves of the guide.
     fn force_deflection(
         &self,
         req: &ForceDeflectionRequest,
+        limits: &Limits,
     ) -> Result<ForceDeflectionCurve, InvalidCase>;
 }
 
@@ -29,7 +30,8 @@ impl Engine for ShaftslamEngine {
     fn force_deflection(
         &self,
         req: &ForceDeflectionRequest,
+        limits: &Limits,
     ) -> Result<ForceDeflectionCurve, InvalidCase> {
-        domain::force_deflection(req)
+        domain::force_deflection(req, limits)
     }
 }

@@ -114,9 +114,7 @@ impl From<figment::Error> for ConfigError {
 impl Settings {
     /// The built-in defaults (config/default.toml), ignoring the environment.
     pub fn defaults() -> Settings {
-        Figment::from(Toml::string(DEFAULT_TOML))
-            .extract()
-            .expect("config/default.toml is valid")
+        Figment::from(Toml::string(DEFAULT_TOML)).extract().expect("config/default.toml is valid")
     }
 
     /// Layers defaults, `--config`, environment and `--bind` as `shaftslam serve` does.
@@ -128,10 +126,7 @@ impl Settings {
         let mut figment = Figment::from(Toml::string(DEFAULT_TOML));
         if let Some(path) = &args.config {
             if !path.is_file() {
-                return Err(ConfigError(format!(
-                    "settings file {} does not exist",
-                    path.display()
-                )));
+                return Err(ConfigError(format!("settings file {} does not exist", path.display())));
             }
             figment = figment.merge(Toml::file_exact(path));
         }
@@ -158,16 +153,11 @@ impl Settings {
         }
         for origin in &self.cors.allowed_origins {
             if origin != "*" && http::HeaderValue::from_str(origin).is_err() {
-                return Err(ConfigError(format!(
-                    "cors.allowed_origins: bad origin {origin:?}"
-                )));
+                return Err(ConfigError(format!("cors.allowed_origins: bad origin {origin:?}")));
             }
         }
-        if self.cors.allowed_origins.len() > 1 && self.cors.allowed_origins.iter().any(|o| o == "*")
-        {
-            return Err(ConfigError(
-                "cors.allowed_origins: \"*\" must stand alone".into(),
-            ));
+        if self.cors.allowed_origins.len() > 1 && self.cors.allowed_origins.iter().any(|o| o == "*") {
+            return Err(ConfigError("cors.allowed_origins: \"*\" must stand alone".into()));
         }
         Ok(())
     }
@@ -224,28 +214,16 @@ mod tests {
             jail.set_env("SHAFTSLAM__SERVER__BIND", "0.0.0.0:9000");
             jail.set_env("SHAFTSLAM__POOL__SIZE", "3");
             jail.set_env("SHAFTSLAM__LOG__FORMAT", "json");
-            jail.set_env(
-                "SHAFTSLAM__CORS__ALLOWED_ORIGINS",
-                "[\"https://a.example\"]",
-            );
+            jail.set_env("SHAFTSLAM__CORS__ALLOWED_ORIGINS", "[\"https://a.example\"]");
             jail.create_file("extra.toml", "[cache]\nmax_bytes = 1000\n")?;
-            let args = ServeArgs {
-                config: Some("extra.toml".into()),
-                bind: None,
-            };
+            let args = ServeArgs { config: Some("extra.toml".into()), bind: None };
             let s = Settings::load(&args).map_err(|e| e.to_string())?;
             assert_eq!(s.server.bind, "0.0.0.0:9000");
             assert_eq!(s.pool.size, 3);
             assert_eq!(s.cache.max_bytes, 1000);
             assert_eq!(s.log.format, LogFormat::Json);
-            assert_eq!(
-                s.cors.allowed_origins,
-                vec!["https://a.example".to_string()]
-            );
-            let args = ServeArgs {
-                config: None,
-                bind: Some("127.0.0.1:1".into()),
-            };
+            assert_eq!(s.cors.allowed_origins, vec!["https://a.example".to_string()]);
+            let args = ServeArgs { config: None, bind: Some("127.0.0.1:1".into()) };
             let s = Settings::load(&args).map_err(|e| e.to_string())?;
             assert_eq!(s.server.bind, "127.0.0.1:1");
             Ok(())
@@ -256,10 +234,7 @@ mod tests {
     fn unknown_keys_are_rejected() {
         figment::Jail::expect_with(|jail| {
             jail.create_file("bad.toml", "[server]\nbnid = \"x\"\n")?;
-            let args = ServeArgs {
-                config: Some("bad.toml".into()),
-                bind: None,
-            };
+            let args = ServeArgs { config: Some("bad.toml".into()), bind: None };
             let err = Settings::load(&args).unwrap_err().to_string();
             assert!(err.contains("bnid"), "{err}");
             Ok(())

@@ -34,12 +34,36 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
     }
 }
 
+/// Any JSON value, objects keeping their members' order.
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum Node {
+    Object(Ordered<Node>),
+    Leaf(Value),
+}
+
 #[derive(serde::Deserialize)]
 struct ResultDoc {
     history: Option<Ordered<Value>>,
     history_si: Option<Ordered<Value>>,
-    summary: Option<Ordered<Value>>,
-    summary_si: Option<Ordered<Value>>,
+    summary: Option<Ordered<Node>>,
+    summary_si: Option<Ordered<Node>>,
+}
+
+#[derive(serde::Deserialize)]
+struct ForceDeflectionDoc {
+    curves: Vec<Ordered<Value>>,
+}
+
+/// Flattens nested objects into `outer.inner` names.
+fn flatten<'a>(prefix: &str, obj: &'a Ordered<Node>, out: &mut Vec<(String, &'a Value)>) {
+    for (k, v) in &obj.0 {
+        let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            Node::Object(inner) => flatten(&name, inner, out),
+            Node::Leaf(value) => out.push((name, value)),
+        }
+    }
 }
 
 /// CSV of a simulation result: one row per history point, the columns of `history` then those
@@ -52,25 +76,35 @@ pub fn simulation(json: &[u8]) -> Result<String, String> {
         cols.extend(columns(doc.history_si.as_ref()));
         return Ok(write_columns(&cols));
     }
-    let mut names = Vec::new();
-    let mut row = Vec::new();
+    let mut cells = Vec::new();
     for part in [&doc.summary, &doc.summary_si].into_iter().flatten() {
-        for (k, v) in &part.0 {
-            names.push(k.as_str());
-            row.push(cell(v));
-        }
+        flatten("", part, &mut cells);
     }
     let mut out = String::new();
-    write_row(&mut out, names.into_iter());
+    write_row(&mut out, cells.iter().map(|(n, _)| n.as_str()));
+    let row: Vec<String> = cells.iter().map(|(_, v)| cell(v)).collect();
     write_row(&mut out, row.iter().map(String::as_str));
     Ok(out)
 }
 
-/// CSV of a columnar document (every top-level array is one column), e.g. a force–deflection
-/// curve.
-pub fn columnar(json: &[u8]) -> Result<String, String> {
-    let doc: Ordered<Value> = serde_json::from_slice(json).map_err(|e| e.to_string())?;
-    Ok(write_columns(&columns(Some(&doc))))
+/// CSV of force–deflection curves: one row per point, the columns of each curve prefixed by
+/// its model (`secondary_stiffening.displacement`, `linear.force`, ...).
+pub fn force_deflection(json: &[u8]) -> Result<String, String> {
+    let doc: ForceDeflectionDoc = serde_json::from_slice(json).map_err(|e| e.to_string())?;
+    let mut cols: Vec<(String, &Vec<Value>)> = Vec::new();
+    for (i, curve) in doc.curves.iter().enumerate() {
+        let model = curve
+            .0
+            .iter()
+            .find(|(k, _)| k == "model")
+            .and_then(|(_, v)| v.as_str().map(str::to_string))
+            .unwrap_or_else(|| format!("curve{i}"));
+        for (name, col) in columns(Some(curve)) {
+            cols.push((format!("{model}.{name}"), col));
+        }
+    }
+    let named: Vec<(&str, &Vec<Value>)> = cols.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+    Ok(write_columns(&named))
 }
 
 fn columns(obj: Option<&Ordered<Value>>) -> Vec<(&str, &Vec<Value>)> {
@@ -91,10 +125,7 @@ fn write_columns(cols: &[(&str, &Vec<Value>)]) -> String {
     let mut line = Vec::with_capacity(cols.len());
     for i in 0..rows {
         line.clear();
-        line.extend(
-            cols.iter()
-                .map(|(_, c)| c.get(i).map(cell).unwrap_or_default()),
-        );
+        line.extend(cols.iter().map(|(_, c)| c.get(i).map(cell).unwrap_or_default()));
         write_row(&mut out, line.iter().map(String::as_str));
     }
     out
@@ -129,10 +160,7 @@ mod tests {
     #[test]
     fn history_columns_in_document_order_then_si() {
         let json = br#"{"history":{"tau":[0,0.5],"displacement":[0.5,0.6]},"history_si":{"t_s":[0,0.001]},"summary":{"a":1}}"#;
-        assert_eq!(
-            simulation(json).unwrap(),
-            "tau,displacement,t_s\r\n0,0.5,0\r\n0.5,0.6,0.001\r\n"
-        );
+        assert_eq!(simulation(json).unwrap(), "tau,displacement,t_s\r\n0,0.5,0\r\n0.5,0.6,0.001\r\n");
     }
 
     #[test]
@@ -142,8 +170,14 @@ mod tests {
     }
 
     #[test]
-    fn columnar_document() {
-        let json = br#"{"y":[1,2],"f":[3,4],"note":"x"}"#;
-        assert_eq!(columnar(json).unwrap(), "y,f\r\n1,3\r\n2,4\r\n");
+    fn nested_summary_is_flattened() {
+        let json = br#"{"summary":{"b":1,"locations":{"z":{"tau":2}}}}"#;
+        assert_eq!(simulation(json).unwrap(), "b,locations.z.tau\r\n1,2\r\n");
+    }
+
+    #[test]
+    fn force_deflection_curves_side_by_side() {
+        let json = br#"{"xi":0.5,"p":0.5,"curves":[{"model":"a","continuity_factor":1,"y":[1,2],"f":[3,4]},{"model":"b","y":[5,6]}]}"#;
+        assert_eq!(force_deflection(json).unwrap(), "a.y,a.f,b.y\r\n1,3,5\r\n2,4,6\r\n");
     }
 }

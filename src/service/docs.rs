@@ -53,11 +53,7 @@ async fn page() -> Response {
 }
 
 async fn bundle() -> Response {
-    asset(
-        "text/javascript; charset=utf-8",
-        BUNDLE_JS,
-        "public, max-age=86400",
-    )
+    asset("text/javascript; charset=utf-8", BUNDLE_JS, "public, max-age=86400")
 }
 
 async fn css() -> Response {

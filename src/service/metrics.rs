@@ -67,8 +67,7 @@ impl Metrics {
     pub fn new() -> Self {
         let mut registry = Registry::with_prefix("shaftslam");
         let http_requests = Family::<HttpLabels, Counter>::default();
-        let http_duration: HistogramFamily<HttpLabels> =
-            Family::new_with_constructor(latency_histogram);
+        let http_duration: HistogramFamily<HttpLabels> = Family::new_with_constructor(latency_histogram);
         let http_in_flight = Gauge::default();
         let simulations = Family::<OutcomeLabels, Counter>::default();
         let simulation_duration = latency_histogram();
@@ -95,11 +94,7 @@ impl Metrics {
             "HTTP requests being handled now",
             http_in_flight.clone(),
         );
-        registry.register(
-            "simulations",
-            "Simulations run by the engine, by outcome",
-            simulations.clone(),
-        );
+        registry.register("simulations", "Simulations run by the engine, by outcome", simulations.clone());
         registry.register(
             "simulation_duration_seconds",
             "Time one simulation took on the blocking pool, serialisation included",
@@ -120,16 +115,8 @@ impl Metrics {
             "Cache misses that waited for an identical simulation already running (single flight)",
             cache_coalesced.clone(),
         );
-        registry.register(
-            "cache_entries",
-            "Results held in the cache",
-            cache_entries.clone(),
-        );
-        registry.register(
-            "cache_size_bytes",
-            "Bytes of result JSON held in the cache",
-            cache_bytes.clone(),
-        );
+        registry.register("cache_entries", "Results held in the cache", cache_entries.clone());
+        registry.register("cache_size_bytes", "Bytes of result JSON held in the cache", cache_bytes.clone());
         registry.register(
             "blocking_pool_queue_depth",
             "Simulations admitted and waiting for a blocking-pool thread",
@@ -196,20 +183,9 @@ pub async fn track(State(state): State<AppState>, req: Request, next: Next) -> R
     metrics.http_in_flight.inc();
     let _in_flight = DecOnDrop(&metrics.http_in_flight);
     let res = next.run(req).await;
-    let route = res
-        .extensions()
-        .get::<MatchedPath>()
-        .map_or("unmatched", |m| m.as_str())
-        .to_string();
-    let labels = HttpLabels {
-        method,
-        route,
-        status: res.status().as_u16(),
-    };
-    metrics
-        .http_duration
-        .get_or_create(&labels)
-        .observe(start.elapsed().as_secs_f64());
+    let route = res.extensions().get::<MatchedPath>().map_or("unmatched", |m| m.as_str()).to_string();
+    let labels = HttpLabels { method, route, status: res.status().as_u16() };
+    metrics.http_duration.get_or_create(&labels).observe(start.elapsed().as_secs_f64());
     metrics.http_requests.get_or_create(&labels).inc();
     res
 }

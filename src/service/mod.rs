@@ -12,7 +12,6 @@ pub mod domain;
 pub mod metrics;
 pub mod negotiate;
 pub mod openapi;
-mod placeholder;
 pub mod pool;
 pub mod problem;
 pub mod routes;
@@ -22,4 +21,4 @@ pub mod state;
 pub mod telemetry;
 
 pub use config::{ServeArgs, Settings};
-pub use startup::run;
+pub use startup::{run, serve_command};

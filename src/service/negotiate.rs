@@ -14,10 +14,8 @@ pub enum Format {
 /// Picks JSON or CSV from the `Accept` header (JSON when absent or indifferent). 406 when the
 /// client accepts neither.
 pub fn format(headers: &HeaderMap) -> Result<Format, ApiError> {
-    let Some(accept) = headers
-        .get(header::ACCEPT)
-        .and_then(|v| v.to_str().ok())
-        .filter(|v| !v.trim().is_empty())
+    let Some(accept) =
+        headers.get(header::ACCEPT).and_then(|v| v.to_str().ok()).filter(|v| !v.trim().is_empty())
     else {
         return Ok(Format::Json);
     };
@@ -28,11 +26,7 @@ pub fn format(headers: &HeaderMap) -> Result<Format, ApiError> {
             "answers are application/json or text/csv; Accept was {accept:?}"
         )));
     }
-    Ok(if csv > json {
-        Format::Csv
-    } else {
-        Format::Json
-    })
+    Ok(if csv > json { Format::Csv } else { Format::Json })
 }
 
 /// The quality the `Accept` header gives to `kind/sub`: that of the most specific range that
@@ -67,20 +61,13 @@ fn quality(accept: &str, kind: &str, sub: &str) -> f32 {
 
 /// Whether the request body is declared JSON (`application/json` or `application/*+json`).
 pub fn require_json(headers: &HeaderMap) -> Result<(), ApiError> {
-    let ct = headers
-        .get(header::CONTENT_TYPE)
-        .map(|v| v.to_str().unwrap_or("?"));
+    let ct = headers.get(header::CONTENT_TYPE).map(|v| v.to_str().unwrap_or("?"));
     let Some(ct) = ct else {
         return Err(ApiError::unsupported_media_type(None));
     };
-    let essence = ct
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .to_ascii_lowercase();
-    let ok = essence == "application/json"
-        || (essence.starts_with("application/") && essence.ends_with("+json"));
+    let essence = ct.split(';').next().unwrap_or("").trim().to_ascii_lowercase();
+    let ok =
+        essence == "application/json" || (essence.starts_with("application/") && essence.ends_with("+json"));
     if ok {
         Ok(())
     } else {
@@ -117,10 +104,7 @@ mod tests {
         assert_eq!(accept("text/csv").unwrap(), Format::Csv);
         assert_eq!(accept("text/*").unwrap(), Format::Csv);
         assert_eq!(accept("application/json, text/csv").unwrap(), Format::Json);
-        assert_eq!(
-            accept("application/json;q=0.5, text/csv").unwrap(),
-            Format::Csv
-        );
+        assert_eq!(accept("application/json;q=0.5, text/csv").unwrap(), Format::Csv);
         assert_eq!(accept("text/csv;q=0, */*").unwrap(), Format::Json);
         assert!(accept("image/png").is_err());
     }
@@ -128,10 +112,7 @@ mod tests {
     #[test]
     fn etag_matching() {
         let mut h = HeaderMap::new();
-        h.insert(
-            header::IF_NONE_MATCH,
-            HeaderValue::from_static("\"a\", W/\"b\""),
-        );
+        h.insert(header::IF_NONE_MATCH, HeaderValue::from_static("\"a\", W/\"b\""));
         assert!(if_none_match(&h, "\"a\""));
         assert!(if_none_match(&h, "\"b\""));
         assert!(!if_none_match(&h, "\"c\""));

@@ -56,8 +56,8 @@ pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
          Work per request is bounded; beyond a bound the answer is 422 naming the field.\n\
          - `history.points` ≤ {} (setting `limits.max_history_points`)\n\
          - `solver.fourier_terms` ≤ {} (setting `limits.max_fourier_terms`)\n\
-         - at most {} spans travelled during one contact (setting `limits.max_spans`)\n\
-         - at most {} integration steps (setting `limits.max_steps`)\n\
+         - `solver.max_spans` ≤ {} (setting `limits.max_spans`)\n\
+         - a step budget of {} integration steps per simulation (setting `limits.max_steps`)\n\
          - request body ≤ {} bytes (413 beyond; setting `server.body_limit_bytes`)\n\
          - {} ms per request (503 beyond; setting `server.request_timeout_ms`)\n\n\
          Errors are `application/problem+json` (RFC 9457).",
@@ -75,9 +75,7 @@ pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
 
 /// The document as pretty JSON with a trailing newline, exactly as committed and served.
 pub fn json(settings: &Settings) -> String {
-    let mut s = document(settings)
-        .to_pretty_json()
-        .expect("the OpenAPI document serialises");
+    let mut s = document(settings).to_pretty_json().expect("the OpenAPI document serialises");
     s.push('\n');
     s
 }

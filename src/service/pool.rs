@@ -51,11 +51,7 @@ impl BlockingPool {
         let running = {
             self.metrics.pool_queue_depth.inc();
             let _queued = DecOnDrop(&self.metrics.pool_queue_depth);
-            self.running
-                .clone()
-                .acquire_owned()
-                .await
-                .expect("the pool's semaphore is never closed")
+            self.running.clone().acquire_owned().await.expect("the pool's semaphore is never closed")
         };
         let metrics = self.metrics.clone();
         metrics.pool_running.inc();

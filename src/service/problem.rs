@@ -88,12 +88,7 @@ impl ApiError {
     }
 
     pub fn malformed_json(detail: impl Into<String>) -> Self {
-        Self::new(
-            StatusCode::BAD_REQUEST,
-            "malformed-json",
-            "Malformed JSON",
-            detail,
-        )
+        Self::new(StatusCode::BAD_REQUEST, "malformed-json", "Malformed JSON", detail)
     }
 
     pub fn unsupported_media_type(found: Option<&str>) -> Self {
@@ -119,12 +114,7 @@ impl ApiError {
     }
 
     pub fn internal(detail: impl Into<String>) -> Self {
-        Self::new(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            "internal",
-            "Internal error",
-            detail,
-        )
+        Self::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "Internal error", detail)
     }
 }
 
@@ -133,11 +123,9 @@ impl IntoResponse for ApiError {
         let body = serde_json::to_vec(&self.problem).expect("a problem serialises");
         let mut res = Response::new(Body::from(body));
         *res.status_mut() = self.status;
-        res.headers_mut()
-            .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+        res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
         if let Some(s) = self.retry_after_s {
-            res.headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from(s));
+            res.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));
         }
         res
     }
@@ -160,16 +148,13 @@ pub async fn problemify(req: axum::extract::Request, next: axum::middleware::Nex
     }
     let detail = match status {
         StatusCode::METHOD_NOT_ALLOWED => {
-            "this path does not accept that method; the Allow header lists those it does"
-                .to_string()
+            "this path does not accept that method; the Allow header lists those it does".to_string()
         }
         StatusCode::PAYLOAD_TOO_LARGE => {
-            "the request body is larger than this server accepts (server.body_limit_bytes)"
-                .to_string()
+            "the request body is larger than this server accepts (server.body_limit_bytes)".to_string()
         }
         StatusCode::SERVICE_UNAVAILABLE => {
-            "the request took longer than this server allows (server.request_timeout_ms)"
-                .to_string()
+            "the request took longer than this server allows (server.request_timeout_ms)".to_string()
         }
         StatusCode::NOT_FOUND => "no such path".to_string(),
         _ => status.canonical_reason().unwrap_or("error").to_string(),
@@ -178,11 +163,8 @@ pub async fn problemify(req: axum::extract::Request, next: axum::middleware::Nex
     let mut problem = ApiError::plain(status, detail).into_response();
     parts.headers.remove(header::CONTENT_LENGTH);
     parts.headers.remove(header::CONTENT_TYPE);
-    if status == StatusCode::SERVICE_UNAVAILABLE && !parts.headers.contains_key(header::RETRY_AFTER)
-    {
-        parts
-            .headers
-            .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+    if status == StatusCode::SERVICE_UNAVAILABLE && !parts.headers.contains_key(header::RETRY_AFTER) {
+        parts.headers.insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
     }
     for (name, value) in parts.headers.iter() {
         problem.headers_mut().append(name.clone(), value.clone());

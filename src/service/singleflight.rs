@@ -13,9 +13,7 @@ pub struct SingleFlight<T> {
 
 impl<T> Default for SingleFlight<T> {
     fn default() -> Self {
-        SingleFlight {
-            flights: Mutex::new(HashMap::new()),
-        }
+        SingleFlight { flights: Mutex::new(HashMap::new()) }
     }
 }
 
@@ -30,16 +28,9 @@ impl<T: Clone + Send + Sync> SingleFlight<T> {
     {
         let cell = {
             let mut flights = self.flights.lock().expect("flights lock");
-            flights
-                .entry(key.to_string())
-                .or_insert_with(|| Arc::new(OnceCell::new()))
-                .clone()
+            flights.entry(key.to_string()).or_insert_with(|| Arc::new(OnceCell::new())).clone()
         };
-        let _guard = Leave {
-            flights: &self.flights,
-            key,
-            cell: &cell,
-        };
+        let _guard = Leave { flights: &self.flights, key, cell: &cell };
         let mut computed = false;
         let value = cell
             .get_or_init(|| {
@@ -70,9 +61,7 @@ impl<T> Drop for Leave<'_, T> {
         let Ok(mut flights) = self.flights.lock() else {
             return;
         };
-        let ours = flights
-            .get(self.key)
-            .is_some_and(|c| Arc::ptr_eq(c, self.cell));
+        let ours = flights.get(self.key).is_some_and(|c| Arc::ptr_eq(c, self.cell));
         // The map holds one reference and this caller one: nobody else is waiting.
         if ours && (self.cell.initialized() || Arc::strong_count(self.cell) <= 2) {
             flights.remove(self.key);

@@ -34,11 +34,7 @@ use super::{docs, openapi, routes, telemetry};
 const X_REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
 
 /// The state of a server with the given settings, engine and cache.
-pub fn state_with(
-    settings: Settings,
-    engine: Arc<dyn Engine>,
-    cache: Arc<dyn ResultCache>,
-) -> AppState {
+pub fn state_with(settings: Settings, engine: Arc<dyn Engine>, cache: Arc<dyn ResultCache>) -> AppState {
     let metrics = Arc::new(Metrics::new());
     let pool = BlockingPool::new(settings.pool_size(), settings.pool.queue, metrics.clone());
     AppState::new(Inner {
@@ -70,10 +66,7 @@ pub fn router(state: AppState) -> Router {
     let api = Router::new()
         .route("/v1/simulations", post(routes::simulations::create))
         .route("/v1/simulations/{id}", get(routes::simulations::get))
-        .route(
-            "/v1/force-deflection",
-            post(routes::force_deflection::create),
-        )
+        .route("/v1/force-deflection", post(routes::force_deflection::create))
         .route("/healthz", get(routes::health::healthz))
         .route("/readyz", get(routes::health::readyz))
         .route("/metrics", get(routes::meta::metrics))
@@ -86,11 +79,7 @@ pub fn router(state: AppState) -> Router {
 
     let trace = TraceLayer::new_for_http()
         .make_span_with(|req: &Request<_>| {
-            let id = req
-                .headers()
-                .get(&X_REQUEST_ID)
-                .and_then(|v| v.to_str().ok())
-                .unwrap_or("");
+            let id = req.headers().get(&X_REQUEST_ID).and_then(|v| v.to_str().ok()).unwrap_or("");
             tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
         })
         .on_request(())
@@ -105,8 +94,7 @@ pub fn router(state: AppState) -> Router {
         ))
         .layer(CatchPanicLayer::custom(|_| {
             use axum::response::IntoResponse;
-            ApiError::internal("the request handler panicked; the server keeps serving")
-                .into_response()
+            ApiError::internal("the request handler panicked; the server keeps serving").into_response()
         }))
         .layer(axum::middleware::from_fn(problem::problemify))
         .layer(CompressionLayer::new().gzip(true).br(true));
@@ -114,13 +102,10 @@ pub fn router(state: AppState) -> Router {
         Some(cors) => api.layer(cors),
         None => api,
     };
-    api.layer(axum::middleware::from_fn_with_state(
-        state.clone(),
-        metrics::track,
-    ))
-    .layer(PropagateRequestIdLayer::new(X_REQUEST_ID))
-    .layer(trace)
-    .layer(SetRequestIdLayer::new(X_REQUEST_ID, MakeRequestUuid))
+    api.layer(axum::middleware::from_fn_with_state(state.clone(), metrics::track))
+        .layer(PropagateRequestIdLayer::new(X_REQUEST_ID))
+        .layer(trace)
+        .layer(SetRequestIdLayer::new(X_REQUEST_ID, MakeRequestUuid))
 }
 
 fn cors(s: &Settings) -> Option<CorsLayer> {
@@ -137,12 +122,7 @@ fn cors(s: &Settings) -> Option<CorsLayer> {
         CorsLayer::new()
             .allow_origin(allow)
             .allow_methods([Method::GET, Method::POST, Method::OPTIONS])
-            .allow_headers([
-                header::CONTENT_TYPE,
-                header::ACCEPT,
-                header::IF_NONE_MATCH,
-                X_REQUEST_ID,
-            ])
+            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::IF_NONE_MATCH, X_REQUEST_ID])
             .expose_headers([
                 header::ETAG,
                 header::LOCATION,
@@ -157,10 +137,7 @@ fn cors(s: &Settings) -> Option<CorsLayer> {
 async fn not_found(uri: axum::http::Uri) -> ApiError {
     ApiError::plain(
         StatusCode::NOT_FOUND,
-        format!(
-            "no such path: {}; the API is described at /docs and /openapi.json",
-            uri.path()
-        ),
+        format!("no such path: {}; the API is described at /docs and /openapi.json", uri.path()),
     )
 }
 
@@ -257,10 +234,30 @@ pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
             "shaftslam serving; API docs at /docs"
         );
         let state = state(settings);
-        serve(listener, state, shutdown_signal())
-            .await
-            .map_err(|e| ServeError::Io("serving".into(), e))
+        serve(listener, state, shutdown_signal()).await.map_err(|e| ServeError::Io("serving".into(), e))
     })?;
     tracing::info!("stopped");
     Ok(())
+}
+
+/// The `serve` subcommand of the `shaftslam` binary: parses `args` (after `serve`), runs the
+/// server and maps the outcome to an exit code.
+pub fn serve_command(args: &[String]) -> std::process::ExitCode {
+    use clap::Parser;
+
+    #[derive(Parser)]
+    #[command(name = "shaftslam serve", about = "Serve the HTTP API", version)]
+    struct Cli {
+        #[command(flatten)]
+        args: ServeArgs,
+    }
+
+    let cli = Cli::parse_from(std::iter::once("shaftslam serve".to_string()).chain(args.iter().cloned()));
+    match run(&cli.args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("shaftslam serve: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

@@ -10,7 +10,7 @@ use serde_json::{json, Value};
 use shaftslam::service::cache::MemoryCache;
 use shaftslam::service::compute::{Engine, ShaftslamEngine};
 use shaftslam::service::domain::{
-    ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, NormalisedCase, SimulationError,
+    ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, Limits, NormalisedCase, SimulationError,
     SimulationResult,
 };
 use shaftslam::service::startup;
@@ -57,12 +57,7 @@ pub async fn start_with(settings: Settings, engine: Arc<dyn Engine>) -> TestServ
 
 /// A client without automatic decompression (tests look at the raw encoding).
 pub fn client() -> reqwest::Client {
-    reqwest::Client::builder()
-        .no_gzip()
-        .no_brotli()
-        .timeout(Duration::from_secs(30))
-        .build()
-        .unwrap()
+    reqwest::Client::builder().no_gzip().no_brotli().timeout(Duration::from_secs(30)).build().unwrap()
 }
 
 impl TestServer {
@@ -80,15 +75,7 @@ impl TestServer {
     /// The value of one metric sample, e.g. `shaftslam_simulations_total{outcome="ok"}`
     /// (0 when absent).
     pub async fn metric(&self, sample: &str) -> f64 {
-        let text = self
-            .client
-            .get(self.url("/metrics"))
-            .send()
-            .await
-            .unwrap()
-            .text()
-            .await
-            .unwrap();
+        let text = self.client.get(self.url("/metrics")).send().await.unwrap().text().await.unwrap();
         metric_in(&text, sample)
     }
 
@@ -103,10 +90,7 @@ impl TestServer {
     pub async fn stop(mut self) -> std::io::Result<()> {
         self.begin_shutdown();
         let handle = self.handle.take().unwrap();
-        tokio::time::timeout(Duration::from_secs(20), handle)
-            .await
-            .expect("server stops")
-            .unwrap()
+        tokio::time::timeout(Duration::from_secs(20), handle).await.expect("server stops").unwrap()
     }
 
     pub fn take_handle(&mut self) -> JoinHandle<std::io::Result<()>> {
@@ -132,10 +116,7 @@ where
 {
     let start = Instant::now();
     while !cond().await {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "timed out waiting: {what}"
-        );
+        assert!(start.elapsed() < Duration::from_secs(20), "timed out waiting: {what}");
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
 }
@@ -172,7 +153,7 @@ pub fn physical_case(points: usize) -> Value {
 
 /// A valid force–deflection request.
 pub fn force_deflection_request() -> Value {
-    json!({ "k_bar": 4.812, "p": 0.5 })
+    json!({ "dimensionless": { "r": 61.663, "k_bar": 4.812, "p": 0.5 }, "xi": 0.5, "points": 21 })
 }
 
 /// The real engine behind a gate: each simulation waits until the gate is opened, so a test
@@ -209,8 +190,9 @@ impl Engine for GatedEngine {
     fn force_deflection(
         &self,
         req: &ForceDeflectionRequest,
+        limits: &Limits,
     ) -> Result<ForceDeflectionCurve, InvalidCase> {
-        ShaftslamEngine.force_deflection(req)
+        ShaftslamEngine.force_deflection(req, limits)
     }
 }
 
@@ -231,7 +213,8 @@ impl Engine for PanicOnceEngine {
     fn force_deflection(
         &self,
         req: &ForceDeflectionRequest,
+        limits: &Limits,
     ) -> Result<ForceDeflectionCurve, InvalidCase> {
-        ShaftslamEngine.force_deflection(req)
+        ShaftslamEngine.force_deflection(req, limits)
     }
 }

@@ -18,8 +18,9 @@ use super::{pool_error, represent};
 
 /// The static force–deflection curve of the guide at the impact point.
 ///
-/// Columnar: each quantity is one array, all of the same length. `Accept: text/csv` gives one
-/// row per point.
+/// One curve per guide model (secondary stiffening, linear, linear with continuity factor),
+/// each columnar: one array per quantity, all of the same length. `Accept: text/csv` gives
+/// one row per point, the columns of each curve prefixed by its model.
 #[utoipa::path(
     post,
     path = "/v1/force-deflection",
@@ -47,16 +48,15 @@ pub async fn create(
     let format = negotiate::format(&headers)?;
     let req: ForceDeflectionRequest = body::parse(&headers, body)?;
     let engine = state.engine.clone();
+    let limits = state.limits;
     let json = state
         .pool
         .run(move || {
-            engine
-                .force_deflection(&req)
-                .map(|c: ForceDeflectionCurve| serde_json::to_vec(&c))
+            engine.force_deflection(&req, &limits).map(|c: ForceDeflectionCurve| serde_json::to_vec(&c))
         })
         .await
         .map_err(|e| pool_error(&state, e))?
         .map_err(invalid_case)?
         .map_err(|e| ApiError::internal(format!("the curve could not be serialised: {e}")))?;
-    represent(&state, format, Bytes::from(json), csv::columnar).await
+    represent(&state, format, Bytes::from(json), csv::force_deflection).await
 }

@@ -25,10 +25,7 @@ pub struct Health {
 #[utoipa::path(get, path = "/healthz", tag = "operations", operation_id = "healthz",
     responses((status = 200, description = "Alive.", body = Health)))]
 pub async fn healthz() -> Json<Health> {
-    Json(Health {
-        status: "ok",
-        engine_version: crate::service::domain::ENGINE_VERSION,
-    })
+    Json(Health { status: "ok", engine_version: crate::service::domain::ENGINE_VERSION })
 }
 
 /// Readiness: the server accepts work (503 once shutdown has begun).
@@ -39,10 +36,7 @@ pub async fn healthz() -> Json<Health> {
     ))]
 pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
     if state.ready.load(Ordering::Relaxed) {
-        Ok(Json(Health {
-            status: "ready",
-            engine_version: crate::service::domain::ENGINE_VERSION,
-        }))
+        Ok(Json(Health { status: "ready", engine_version: crate::service::domain::ENGINE_VERSION }))
     } else {
         Err(ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,

@@ -15,10 +15,7 @@ use crate::service::state::AppState;
 pub async fn metrics(State(state): State<AppState>) -> Response<Body> {
     let text = state.metrics.render(state.cache.stats().await);
     let mut res = Response::new(Body::from(text));
-    res.headers_mut().insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static(METRICS_CONTENT_TYPE),
-    );
+    res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(METRICS_CONTENT_TYPE));
     res
 }
 
@@ -28,9 +25,6 @@ pub async fn metrics(State(state): State<AppState>) -> Response<Body> {
                body = Object, content_type = "application/json")))]
 pub async fn openapi(State(state): State<AppState>) -> Response<Body> {
     let mut res = Response::new(Body::from(state.openapi_json.clone()));
-    res.headers_mut().insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/json"),
-    );
+    res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
     res
 }

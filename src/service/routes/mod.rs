@@ -49,10 +49,8 @@ pub(crate) async fn represent(
         }
     };
     let mut res = Response::new(body);
-    res.headers_mut()
-        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
-    res.headers_mut()
-        .insert(header::VARY, HeaderValue::from_static("accept"));
+    res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    res.headers_mut().insert(header::VARY, HeaderValue::from_static("accept"));
     Ok(res)
 }
 
@@ -63,8 +61,7 @@ pub(crate) fn not_modified(etag: &str) -> Response<Body> {
     if let Ok(v) = HeaderValue::from_str(etag) {
         res.headers_mut().insert(header::ETAG, v);
     }
-    res.headers_mut()
-        .insert(header::VARY, HeaderValue::from_static("accept"));
+    res.headers_mut().insert(header::VARY, HeaderValue::from_static("accept"));
     res
 }
 

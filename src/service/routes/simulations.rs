@@ -158,10 +158,8 @@ pub async fn get(
     };
     let mut res = represent(&state, format, json, csv::simulation).await?;
     decorate(&mut res, &id, &tag, true);
-    res.headers_mut().insert(
-        header::CACHE_CONTROL,
-        HeaderValue::from_static("public, max-age=86400, immutable"),
-    );
+    res.headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("public, max-age=86400, immutable"));
     Ok(res)
 }
 
@@ -169,10 +167,7 @@ fn decorate(res: &mut Response<Body>, _id: &str, tag: &str, hit: bool) {
     if let Ok(v) = HeaderValue::from_str(tag) {
         res.headers_mut().insert(header::ETAG, v);
     }
-    res.headers_mut().insert(
-        X_CACHE,
-        HeaderValue::from_static(if hit { "hit" } else { "miss" }),
-    );
+    res.headers_mut().insert(X_CACHE, HeaderValue::from_static(if hit { "hit" } else { "miss" }));
 }
 
 pub(crate) fn invalid_case(e: crate::service::domain::InvalidCase) -> ApiError {
@@ -192,11 +187,7 @@ pub(crate) fn invalid_case(e: crate::service::domain::InvalidCase) -> ApiError {
 
 /// The result JSON for a case: from the cache, or computed once however many ask at once.
 /// Returns the JSON and whether it was a cache hit.
-async fn result(
-    state: &AppState,
-    id: String,
-    case: NormalisedCase,
-) -> Result<(Bytes, bool), ApiError> {
+async fn result(state: &AppState, id: String, case: NormalisedCase) -> Result<(Bytes, bool), ApiError> {
     if let Some(json) = state.cache.get(&id).await {
         state.metrics.cache_hits.inc();
         return Ok((json, true));
@@ -228,21 +219,13 @@ async fn compute(state: &AppState, id: String, case: NormalisedCase) -> Result<B
         .pool
         .run(move || {
             let start = Instant::now();
-            let out = engine
-                .simulate(&case)
-                .map(|r: SimulationResult| serde_json::to_vec(&r));
-            metrics
-                .simulation_duration
-                .observe(start.elapsed().as_secs_f64());
+            let out = engine.simulate(&case).map(|r: SimulationResult| serde_json::to_vec(&r));
+            metrics.simulation_duration.observe(start.elapsed().as_secs_f64());
             out
         })
         .await;
     let count = |outcome: &'static str| {
-        state
-            .metrics
-            .simulations
-            .get_or_create(&OutcomeLabels { outcome })
-            .inc();
+        state.metrics.simulations.get_or_create(&OutcomeLabels { outcome }).inc();
     };
     match outcome {
         Ok(Ok(Ok(json))) => {
@@ -253,9 +236,7 @@ async fn compute(state: &AppState, id: String, case: NormalisedCase) -> Result<B
         }
         Ok(Ok(Err(e))) => {
             count("failed");
-            Err(ApiError::internal(format!(
-                "the result could not be serialised: {e}"
-            )))
+            Err(ApiError::internal(format!("the result could not be serialised: {e}")))
         }
         Ok(Err(e)) => {
             count("failed");
