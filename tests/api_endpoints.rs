@@ -209,6 +209,7 @@ async fn error_classes_are_problems() {
     let res = s.post_json("/v1/simulations", &wrong).send().await.unwrap();
     let p = problem(res, 422).await;
     assert_eq!(p["errors"][0]["pointer"], "/dimensionless/p", "{p}");
+    assert_eq!(p["errors"][0]["value"], "half", "{p}");
 
     // The failures were counted by route and status.
     assert_eq!(

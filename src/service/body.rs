@@ -43,8 +43,11 @@ pub fn parse<T: DeserializeOwned>(
                 format!("{inner} (at {})", display_pointer(&pointer)),
             )
             .with_errors(vec![FieldError {
+                value: serde_json::from_slice::<serde_json::Value>(&bytes)
+                    .ok()
+                    .and_then(|doc| doc.pointer(&pointer).cloned())
+                    .unwrap_or(serde_json::Value::Null),
                 pointer,
-                value: serde_json::Value::Null,
                 allowed: "see the schema in /openapi.json".to_string(),
                 message: inner.to_string(),
             }]),

@@ -215,7 +215,6 @@ pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
     telemetry::init(&settings.log);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(settings.worker_threads())
-        .max_blocking_threads(settings.pool_size() + 8)
         .thread_name("shaftslam-worker")
         .enable_all()
         .build()
