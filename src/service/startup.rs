@@ -223,9 +223,11 @@ pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
         let listener = TcpListener::bind(&settings.server.bind)
             .await
             .map_err(|e| ServeError::Io(format!("binding {}", settings.server.bind), e))?;
-        let addr: Option<SocketAddr> = listener.local_addr().ok();
+        let addr = listener
+            .local_addr()
+            .map_or_else(|_| settings.server.bind.clone(), |a: SocketAddr| a.to_string());
         tracing::info!(
-            addr = ?addr,
+            addr = %addr,
             workers = settings.worker_threads(),
             pool = settings.pool_size(),
             queue = settings.pool.queue,
