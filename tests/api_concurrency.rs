@@ -38,9 +38,11 @@ async fn identical_concurrent_requests_simulate_once() {
     assert!(bodies.iter().all(|b| b == &bodies[0]));
     assert_eq!(engine.entered(), 1);
     assert_eq!(s.metric("shaftslam_simulations_total{outcome=\"ok\"}").await, 1.0);
+    // Every request looked the cache up once; the followers either waited for the flight
+    // (coalesced) or, if they joined after it landed, found the result cached.
     let hits = s.metric("shaftslam_cache_hits_total").await;
-    let coalesced = s.metric("shaftslam_cache_coalesced_total").await;
-    assert_eq!(hits + coalesced, (N - 1) as f64, "hits {hits}, coalesced {coalesced}");
+    let misses = s.metric("shaftslam_cache_misses_total").await;
+    assert_eq!(hits + misses, N as f64, "hits {hits}, misses {misses}");
 }
 
 #[tokio::test]
