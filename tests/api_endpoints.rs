@@ -413,3 +413,24 @@ async fn metrics_docs_and_request_ids() {
     assert!(!res.headers()["x-request-id"].is_empty());
     s.stop().await.unwrap();
 }
+
+#[tokio::test]
+async fn cache_is_bounded_by_bytes() {
+    let mut settings = settings();
+    // Smaller than one 200-point result: nothing of that size is kept.
+    settings.cache.max_bytes = 4096;
+    let s = start(settings).await;
+    let res = s.post_json("/v1/simulations", &case(0.5, 200)).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    assert!(res.bytes().await.unwrap().len() > 4096);
+    let res = s.client.get(s.url(&location)).send().await.unwrap();
+    let p = problem(res, 404).await;
+    assert!(p["detail"].as_str().unwrap().contains("evicted"), "{p}");
+    assert!(s.metric("shaftslam_cache_size_bytes").await <= 4096.0);
+    // The same case computes again (a miss), with the same id.
+    let res = s.post_json("/v1/simulations", &case(0.5, 200)).send().await.unwrap();
+    assert_eq!(res.headers()["x-cache"], "miss");
+    assert_eq!(res.headers()["location"].to_str().unwrap(), location);
+    s.stop().await.unwrap();
+}

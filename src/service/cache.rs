@@ -34,6 +34,7 @@ pub trait ResultCache: Send + Sync + 'static {
 /// In-memory cache (moka), bounded by the bytes of JSON it holds.
 pub struct MemoryCache {
     inner: moka::future::Cache<Arc<str>, Bytes>,
+    max_bytes: u64,
 }
 
 impl MemoryCache {
@@ -46,7 +47,7 @@ impl MemoryCache {
         if let Some(idle) = idle {
             builder = builder.time_to_idle(idle);
         }
-        MemoryCache { inner: builder.build() }
+        MemoryCache { inner: builder.build(), max_bytes }
     }
 }
 
@@ -59,7 +60,12 @@ impl ResultCache for MemoryCache {
     }
 
     fn insert(&self, id: String, json: Bytes) -> BoxFuture<'_, ()> {
-        Box::pin(async move { self.inner.insert(Arc::from(id), json).await })
+        Box::pin(async move {
+            // What could never fit is not stored at all (moka would evict it only later).
+            if (id.len() + json.len() + ENTRY_OVERHEAD) as u64 <= self.max_bytes {
+                self.inner.insert(Arc::from(id), json).await
+            }
+        })
     }
 
     fn stats(&self) -> BoxFuture<'_, CacheStats> {

@@ -16,7 +16,7 @@ use crate::service::state::AppState;
 use super::simulations::invalid_case;
 use super::{pool_error, represent};
 
-/// The static force–deflection curve of the guide at the impact point.
+/// The static force–deflection curves of the guide at a load point.
 ///
 /// One curve per guide model (secondary stiffening, linear, linear with continuity factor),
 /// each columnar: one array per quantity, all of the same length. `Accept: text/csv` gives
