@@ -97,4 +97,7 @@ printf '%-34s %12s %9s %9s %9s %9s %8s\n' "scenario" "req/s" "p50" "p90" "p99" "
 cat "$results"
 echo
 echo "server metrics after the run:"
-curl -fsS "http://$ADDR/metrics" | grep -E '^shaftslam_(simulations_total|cache_(hits|misses|coalesced)_total|blocking_pool_rejected_total|cache_entries)' || true
+metrics="$(curl -fsS "http://$ADDR/metrics")"
+grep -E '^shaftslam_(simulations_total|cache_(hits|misses|coalesced)_total|blocking_pool_rejected_total|cache_entries)' <<<"$metrics" || true
+awk '/^shaftslam_simulation_duration_seconds_sum/ {s=$2} /^shaftslam_simulation_duration_seconds_count/ {n=$2}
+     END { if (n > 0) printf "mean simulation time (engine + JSON serialisation, on the pool): %.1f us over %d simulations\n", 1e6*s/n, n }' <<<"$metrics"
