@@ -10,6 +10,7 @@ pub mod engine;
 pub mod force_deflection;
 pub mod result;
 pub mod service;
+pub mod studies;
 
 pub use case::{Case, InvalidCase, Limits, NormalisedCase, ENGINE_VERSION};
 pub use force_deflection::{force_deflection, ForceDeflectionCurve, ForceDeflectionRequest};
