@@ -98,7 +98,7 @@ pub async fn create(
     }
     let (json, hit) = result(&state, id.clone(), normalised).await?;
     let mut res = represent(&state, format, json, csv::simulation).await?;
-    decorate(&mut res, &id, &tag, hit);
+    decorate(&mut res, &tag, hit);
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/simulations/{id}")) {
         res.headers_mut().insert(header::LOCATION, v);
     }
@@ -157,13 +157,14 @@ pub async fn get(
         ));
     };
     let mut res = represent(&state, format, json, csv::simulation).await?;
-    decorate(&mut res, &id, &tag, true);
+    decorate(&mut res, &tag, true);
     res.headers_mut()
         .insert(header::CACHE_CONTROL, HeaderValue::from_static("public, max-age=86400, immutable"));
     Ok(res)
 }
 
-fn decorate(res: &mut Response<Body>, _id: &str, tag: &str, hit: bool) {
+/// Sets `ETag` and `x-cache`.
+fn decorate(res: &mut Response<Body>, tag: &str, hit: bool) {
     if let Ok(v) = HeaderValue::from_str(tag) {
         res.headers_mut().insert(header::ETAG, v);
     }
