@@ -3,12 +3,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: shaftslam run CASE.json|-";
+const USAGE: &str = "usage: shaftslam run CASE.json|-\n       shaftslam serve [--config FILE] [--bind ADDR]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("run") if args.len() == 2 => shaftslam::cli::run(&PathBuf::from(&args[1])),
+        Some("serve") => shaftslam::service::serve_command(&args[1..]),
         _ => {
             eprintln!("{USAGE}");
             ExitCode::from(2)
