@@ -70,29 +70,7 @@ pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
     );
     let description = doc.info.description.get_or_insert_with(String::new);
     description.push_str(&limits);
-    any_value_field_error(&mut doc);
     doc
-}
-
-/// `FieldError.value` is any JSON value (a number, a string, `null`, ...), but its schema in
-/// `case.rs` says `object`, so validating clients reject real answers. Until that attribute is
-/// fixed at the source, the document says "any value" here (a no-op once it is).
-fn any_value_field_error(doc: &mut utoipa::openapi::OpenApi) {
-    use utoipa::openapi::schema::{ObjectBuilder, Schema, SchemaType, Type};
-    use utoipa::openapi::RefOr;
-    let Some(components) = doc.components.as_mut() else {
-        return;
-    };
-    let Some(RefOr::T(Schema::Object(field_error))) = components.schemas.get_mut("FieldError") else {
-        return;
-    };
-    let Some(RefOr::T(Schema::Object(value))) = field_error.properties.get_mut("value") else {
-        return;
-    };
-    if value.schema_type == SchemaType::Type(Type::Object) {
-        let description = value.description.take();
-        *value = ObjectBuilder::new().schema_type(SchemaType::AnyValue).description(description).build();
-    }
 }
 
 /// The document as pretty JSON with a trailing newline, exactly as committed and served.
