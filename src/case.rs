@@ -50,23 +50,23 @@ pub struct Case {
 #[schema(example = json!({"r": 61.663, "k_bar": 4.812, "p": 0.5, "v_bar": 0.3187, "xi0": 0.5, "y_dot0": 3.41}))]
 pub struct DimensionlessInput {
     /// Bunton to guide stiffness `k_b/k_g`; 0 < r ≤ 1e6.
-    #[schema(example = 61.663)]
+    #[schema(example = 61.663, exclusive_minimum = 0.0, maximum = 1e6)]
     pub r: Option<f64>,
     /// Axial stiffness of guide to end springs `EA/(k_a l)`; 0 < k_bar ≤ 1e12. `null` or
     /// absent: no axial springs (no secondary stiffening).
-    #[schema(example = 4.812)]
+    #[schema(example = 4.812, exclusive_minimum = 0.0, maximum = 1e12)]
     pub k_bar: Option<f64>,
     /// Axial compression ratio `P/P_cr`; −100 ≤ p < 1 (negative: tension).
-    #[schema(example = 0.5)]
+    #[schema(example = 0.5, minimum = -100.0, exclusive_maximum = 1.0)]
     pub p: Option<f64>,
     /// Hoisting speed `v_s/(ω l)`; 0 < v_bar ≤ 100.
-    #[schema(example = 0.3187)]
+    #[schema(example = 0.3187, exclusive_minimum = 0.0, maximum = 100.0)]
     pub v_bar: Option<f64>,
     /// Impact position in spans above the bunton below; 0 ≤ xi0 < 1.
-    #[schema(example = 0.5)]
+    #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub xi0: Option<f64>,
     /// Impact velocity `(u0/ω)·sqrt(A/I)`; 0 < y_dot0 ≤ 1e4.
-    #[schema(example = 3.41)]
+    #[schema(example = 3.41, exclusive_minimum = 0.0, maximum = 1e4)]
     pub y_dot0: Option<f64>,
 }
 
@@ -76,63 +76,63 @@ pub struct DimensionlessInput {
 pub struct PhysicalInput {
     /// Effective mass of the skip at the impacting corner, kg (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 6950.0)]
+    #[schema(example = 6950.0, exclusive_minimum = 0.0)]
     pub effective_mass_kg: Option<f64>,
     /// The skip as a rigid body, instead of `effective_mass_kg`: `m_e = m·I_G/(I_G + m·l_1²)`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub skip: Option<SkipInput>,
     /// Guide span = bunton spacing `l`, m (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 6.1)]
+    #[schema(example = 6.1, exclusive_minimum = 0.0)]
     pub span_m: Option<f64>,
     /// Young's modulus of the guide `E`, Pa (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 2.0e11)]
+    #[schema(example = 2.0e11, exclusive_minimum = 0.0)]
     pub youngs_modulus_pa: Option<f64>,
     /// Cross-section area of the guide `A`, m² (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 7.213e-3)]
+    #[schema(example = 7.213e-3, exclusive_minimum = 0.0)]
     pub area_m2: Option<f64>,
     /// Second moment of area of the guide `I`, m⁴ (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.0096e-5)]
+    #[schema(example = 1.0096e-5, exclusive_minimum = 0.0)]
     pub second_moment_m4: Option<f64>,
     /// Midspan stiffness of the simply supported guide `48EI/l³`, N/m, instead of
     /// `second_moment_m4` (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 427000.0)]
+    #[schema(example = 427000.0, exclusive_minimum = 0.0)]
     pub midspan_stiffness_n_per_m: Option<f64>,
     /// SDRC's continuity factor multiplying the midspan stiffness (default 1; SDRC used 1.9);
     /// 1 ≤ f ≤ 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.0)]
+    #[schema(example = 1.0, minimum = 1.0, maximum = 10.0)]
     pub continuity_factor: Option<f64>,
     /// Lateral stiffness of a bunton `k_b`, N/m (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 2.633e7)]
+    #[schema(example = 2.633e7, exclusive_minimum = 0.0)]
     pub bunton_stiffness_n_per_m: Option<f64>,
     /// Axial end-spring stiffness `k_a`, N/m (≥ 0); 0 or absent: no axial springs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 4.9145e7)]
+    #[schema(example = 4.9145e7, minimum = 0.0)]
     pub axial_spring_stiffness_n_per_m: Option<f64>,
     /// Axial compression as a fraction of the Euler load, `P/P_cr` (−100 ≤ p < 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.5)]
+    #[schema(example = 0.5, minimum = -100.0, exclusive_maximum = 1.0)]
     pub axial_load_ratio: Option<f64>,
     /// Axial compressive force `P`, N, instead of `axial_load_ratio` (below the Euler load).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axial_force_n: Option<f64>,
     /// Hoisting speed `v_s`, m/s (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 15.24)]
+    #[schema(example = 15.24, exclusive_minimum = 0.0)]
     pub hoisting_speed_m_s: Option<f64>,
     /// Lateral impact velocity of the corner `u_0`, m/s (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.0)]
+    #[schema(example = 1.0, exclusive_minimum = 0.0)]
     pub impact_velocity_m_s: Option<f64>,
     /// Impact position as a fraction of the span above the bunton below, in [0, 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.5)]
+    #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub impact_position: Option<f64>,
     /// Impact height above the bunton below, m, instead of `impact_position` (in [0, span)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -202,16 +202,16 @@ pub struct SolverInput {
     pub method: Option<MethodInput>,
     /// Newmark's fixed dimensionless step Δτ (default 0.01; 1e-5 ≤ Δτ ≤ 0.5). Newmark only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.01)]
+    #[schema(example = 0.01, minimum = 1e-5, maximum = 0.5)]
     pub time_step: Option<f64>,
     /// Adaptive local relative tolerance (default 1e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1e-8)]
+    #[schema(example = 1e-8, minimum = 1e-13, maximum = 1e-3)]
     pub tolerance: Option<f64>,
     /// Spans the corner may travel in contact before the event is reported as not ended
     /// (default 10).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 10.0)]
+    #[schema(example = 10.0, exclusive_minimum = 0.0, maximum = 100.0)]
     pub max_spans: Option<f64>,
 }
 
@@ -232,7 +232,7 @@ pub enum SamplingInput {
 pub struct HistoryInput {
     /// Number of points (default 200; 0: summary only). Bounded by the service's limit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 200)]
+    #[schema(example = 200, minimum = 0)]
     pub points: Option<u64>,
     /// `uniform` (default) or `steps`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
