@@ -60,7 +60,7 @@ impl Station {
     /// A station at fractional position `xi` (clamped into `[0, 1]`).
     pub fn new(xi: f64) -> Self {
         let xi = xi.clamp(0.0, 1.0);
-        let (sin1, cos1) = (PI * xi).sin_cos();
+        let (sin1, cos1) = sin_cos_pi(xi);
         Station { xi, sin1, cos1 }
     }
 
@@ -78,6 +78,46 @@ impl Station {
             s
         })
     }
+}
+
+/// `(sin πx, cos πx)` for `x` in `[0, 1]`, to within a few ulp of the library functions.
+///
+/// Every force-law solve starts here, so this replaces the general `sin_cos` (which must
+/// reduce arbitrary arguments) by exact reductions to `[0, 1/4]` — `1 − x` and `1/2 − y` are
+/// exact in floating point — and Taylor polynomials in `t = πy ≤ π/4`, truncated where the
+/// next term is below 1e-19.
+#[inline]
+pub(crate) fn sin_cos_pi(x: f64) -> (f64, f64) {
+    // sin(π(1−x)) = sin(πx), cos(π(1−x)) = −cos(πx).
+    let (y, cos_sign) = if x <= 0.5 { (x, 1.0) } else { (1.0 - x, -1.0) };
+    // y ∈ [0, 1/2]; beyond 1/4 use the complement z = 1/2 − y: sin(πy) = cos(πz).
+    let (z, swap) = if y <= 0.25 { (y, false) } else { (0.5 - y, true) };
+    let t = PI * z;
+    let t2 = t * t;
+    // sin t = t·(1 − t²/3! + t⁴/5! − … − t¹⁸/19!… ) truncated after t¹⁷/17!.
+    let sin = t
+        * (1.0
+            + t2 * (-1.0 / 6.0
+                + t2 * (1.0 / 120.0
+                    + t2 * (-1.0 / 5040.0
+                        + t2 * (1.0 / 362_880.0
+                            + t2 * (-1.0 / 39_916_800.0
+                                + t2 * (1.0 / 6_227_020_800.0
+                                    + t2 * (-1.0 / 1_307_674_368_000.0
+                                        + t2 * (1.0 / 355_687_428_096_000.0)))))))));
+    // cos t = 1 − t²/2! + … + t¹⁸/18!.
+    let cos = 1.0
+        + t2 * (-0.5
+            + t2 * (1.0 / 24.0
+                + t2 * (-1.0 / 720.0
+                    + t2 * (1.0 / 40_320.0
+                        + t2 * (-1.0 / 3_628_800.0
+                            + t2 * (1.0 / 479_001_600.0
+                                + t2 * (-1.0 / 87_178_291_200.0
+                                    + t2 * (1.0 / 20_922_789_888_000.0
+                                        + t2 * (-1.0 / 6_402_373_705_728_000.0)))))))));
+    let (sin, cos) = if swap { (cos, sin) } else { (sin, cos) };
+    (sin, cos_sign * cos)
 }
 
 impl GuideSeries {
@@ -368,6 +408,21 @@ mod tests {
         let theta2 = PI * PI * 1.0e7;
         let asymptote = 48.0 / theta2 * 0.4 * 0.6;
         assert!(relative(c.g, asymptote) < 1e-3);
+    }
+
+    /// The reduced-range sine and cosine agree with the library's to 4e-16 absolute over a
+    /// dense grid of [0, 1] including the reduction boundaries (a few ulp of values ≤ 1).
+    #[test]
+    fn sin_cos_pi_matches_the_library() {
+        let mut points: Vec<f64> = (0..=100_000).map(|i| i as f64 / 100_000.0).collect();
+        for edge in [0.25f64, 0.5, 0.75] {
+            points.extend([edge.next_down(), edge, edge.next_up()]);
+        }
+        for x in points {
+            let (s, c) = sin_cos_pi(x);
+            let (rs, rc) = (PI * x).sin_cos();
+            assert!((s - rs).abs() <= 4e-16 && (c - rc).abs() <= 4e-16, "x = {x}: {s} {c} vs {rs} {rc}");
+        }
     }
 
     #[test]
