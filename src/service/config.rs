@@ -36,6 +36,32 @@ pub struct Settings {
     pub limits: LimitSettings,
     pub cors: CorsSettings,
     pub log: LogSettings,
+    pub studies: StudySettings,
+    pub jobs: JobSettings,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudySettings {
+    pub max_events: usize,
+    pub max_sync_events: usize,
+    pub threads: usize,
+    pub max_concurrent: usize,
+    pub retry_after_s: u64,
+    pub max_p_values: usize,
+    pub max_grid_points: usize,
+    pub max_parameter_values: usize,
+    pub max_scan_points: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JobSettings {
+    pub max_active: usize,
+    pub max_running: usize,
+    pub threads: usize,
+    pub retry_after_s: u64,
+    pub data_dir: PathBuf,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -148,6 +174,15 @@ impl Settings {
         if self.cache.max_bytes == 0 {
             return Err(ConfigError("cache.max_bytes must be > 0".into()));
         }
+        if self.studies.max_concurrent == 0 {
+            return Err(ConfigError("studies.max_concurrent must be > 0".into()));
+        }
+        if self.studies.max_sync_events > self.studies.max_events {
+            return Err(ConfigError("studies.max_sync_events must be <= studies.max_events".into()));
+        }
+        if self.jobs.max_running == 0 {
+            return Err(ConfigError("jobs.max_running must be > 0".into()));
+        }
         if self.limits.max_spans.is_nan() || self.limits.max_spans <= 0.0 {
             return Err(ConfigError("limits.max_spans must be > 0".into()));
         }
@@ -187,6 +222,37 @@ impl Settings {
             max_spans: self.limits.max_spans,
             max_fourier_terms: self.limits.max_fourier_terms,
             max_steps: self.limits.max_steps,
+        }
+    }
+}
+
+impl Settings {
+    /// The bounds of one study (events per study from `studies.max_events`).
+    pub fn study_limits(&self) -> crate::studies::StudyLimits {
+        let st = &self.studies;
+        crate::studies::StudyLimits {
+            case: self.engine_limits(),
+            max_events: st.max_events,
+            max_p_values: st.max_p_values,
+            max_grid_points: st.max_grid_points,
+            max_parameter_values: st.max_parameter_values,
+            max_scan_points: st.max_scan_points,
+        }
+    }
+
+    /// Threads of the pool of synchronous studies (`studies.threads`, 0 meaning one per core).
+    pub fn study_threads(&self) -> usize {
+        match self.studies.threads {
+            0 => cores(),
+            n => n,
+        }
+    }
+
+    /// Threads of the pool of jobs (`jobs.threads`, 0 meaning one per core).
+    pub fn job_threads(&self) -> usize {
+        match self.jobs.threads {
+            0 => cores(),
+            n => n,
         }
     }
 }

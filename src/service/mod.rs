@@ -9,6 +9,7 @@ pub mod config;
 pub mod csv;
 pub mod docs;
 pub mod domain;
+pub mod jobs;
 pub mod metrics;
 pub mod negotiate;
 pub mod openapi;
@@ -18,6 +19,8 @@ pub mod routes;
 pub mod singleflight;
 pub mod startup;
 pub mod state;
+pub mod store;
+pub mod studies;
 pub mod telemetry;
 
 pub use config::{ServeArgs, Settings};

@@ -24,21 +24,52 @@ use tracing::Level;
 use super::cache::{MemoryCache, ResultCache};
 use super::compute::{Engine, ShaftslamEngine};
 use super::config::{ServeArgs, Settings};
+use super::jobs::Jobs;
 use super::metrics::{self, Metrics};
 use super::pool::BlockingPool;
 use super::problem::{self, ApiError};
 use super::singleflight::SingleFlight;
 use super::state::{AppState, Inner};
+use super::store::{JobStore, StoreError};
+use super::studies::StudyPool;
 use super::{docs, openapi, routes, telemetry};
 
 const X_REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
 
-/// The state of a server with the given settings, engine and cache.
+/// The job store of `settings` (`jobs.data_dir`; an empty path: none, jobs in memory only).
+pub fn open_store(settings: &Settings) -> Result<Option<JobStore>, StoreError> {
+    let dir = &settings.jobs.data_dir;
+    if dir.as_os_str().is_empty() {
+        return Ok(None);
+    }
+    JobStore::open(dir).map(Some)
+}
+
+/// The state of a server with the given settings, engine and cache; the job store is opened
+/// from the settings (panics if it cannot be: use [`state_with_store`] to handle that).
 pub fn state_with(settings: Settings, engine: Arc<dyn Engine>, cache: Arc<dyn ResultCache>) -> AppState {
+    let store = open_store(&settings).unwrap_or_else(|e| panic!("{e}"));
+    state_with_store(settings, engine, cache, store)
+}
+
+/// The state of a server with the given settings, engine, cache and job store.
+pub fn state_with_store(
+    settings: Settings,
+    engine: Arc<dyn Engine>,
+    cache: Arc<dyn ResultCache>,
+    store: Option<JobStore>,
+) -> AppState {
+    let j = &settings.jobs;
+    let jobs = Jobs::new(settings.job_threads(), j.max_running, j.max_active, j.retry_after_s, store);
     let metrics = Arc::new(Metrics::new());
     let pool = BlockingPool::new(settings.pool_size(), settings.pool.queue, metrics.clone());
+    let study_pool =
+        StudyPool::new("shaftslam-study", settings.study_threads(), settings.studies.max_concurrent);
     AppState::new(Inner {
         limits: settings.engine_limits(),
+        study_limits: settings.study_limits(),
+        study_pool,
+        jobs,
         openapi_json: Bytes::from(openapi::json(&settings)),
         engine,
         cache,
@@ -51,13 +82,13 @@ pub fn state_with(settings: Settings, engine: Arc<dyn Engine>, cache: Arc<dyn Re
 }
 
 /// The state of a server with the real engine and the in-memory cache.
-pub fn state(settings: Settings) -> AppState {
+pub fn state(settings: Settings, store: Option<JobStore>) -> AppState {
     let idle = match settings.cache.idle_timeout_s {
         0 => None,
         s => Some(Duration::from_secs(s)),
     };
     let cache = Arc::new(MemoryCache::new(settings.cache.max_bytes, idle));
-    state_with(settings, Arc::new(ShaftslamEngine), cache)
+    state_with_store(settings, Arc::new(ShaftslamEngine), cache, store)
 }
 
 /// The whole HTTP application: routes and middleware.
@@ -66,6 +97,11 @@ pub fn router(state: AppState) -> Router {
     let api = Router::new()
         .route("/v1/simulations", post(routes::simulations::create))
         .route("/v1/simulations/{id}", get(routes::simulations::get))
+        .route("/v1/studies/impact-sweep", post(routes::studies::impact_sweep))
+        .route("/v1/studies/worst-case", post(routes::studies::worst_case))
+        .route("/v1/studies/parametric", post(routes::studies::parametric))
+        .route("/v1/jobs/{id}", get(routes::jobs::get).delete(routes::jobs::cancel))
+        .route("/v1/jobs/{id}/result", get(routes::jobs::result))
         .route("/v1/force-deflection", post(routes::force_deflection::create))
         .route("/healthz", get(routes::health::healthz))
         .route("/readyz", get(routes::health::readyz))
@@ -121,7 +157,7 @@ fn cors(s: &Settings) -> Option<CorsLayer> {
     Some(
         CorsLayer::new()
             .allow_origin(allow)
-            .allow_methods([Method::GET, Method::POST, Method::OPTIONS])
+            .allow_methods([Method::GET, Method::POST, Method::DELETE, Method::OPTIONS])
             .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::IF_NONE_MATCH, X_REQUEST_ID])
             .expose_headers([
                 header::ETAG,
@@ -154,6 +190,9 @@ pub async fn serve(
     let signal = async move {
         shutdown.await;
         state.ready.store(false, Ordering::Relaxed);
+        // Jobs cannot finish once the process ends: say so now (a crash is caught at the next
+        // start instead).
+        state.jobs.interrupt_all();
         tracing::info!("shutting down: no new connections, finishing in-flight requests");
         let _ = tx.send(());
     };
@@ -213,6 +252,8 @@ impl std::error::Error for ServeError {}
 pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
     let settings = Settings::load(args).map_err(ServeError::Config)?;
     telemetry::init(&settings.log);
+    let store = open_store(&settings)
+        .map_err(|e| ServeError::Io("opening the job store".into(), std::io::Error::other(e.to_string())))?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(settings.worker_threads())
         .thread_name("shaftslam-worker")
@@ -234,7 +275,7 @@ pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
             engine_version = super::domain::ENGINE_VERSION,
             "shaftslam serving; API docs at /docs"
         );
-        let state = state(settings);
+        let state = state(settings, store);
         serve(listener, state, shutdown_signal()).await.map_err(|e| ServeError::Io("serving".into(), e))
     })?;
     tracing::info!("stopped");

@@ -28,9 +28,25 @@ pub struct TestServer {
     handle: Option<JoinHandle<std::io::Result<()>>>,
 }
 
-/// Settings for tests: the defaults, quiet.
+/// Settings for tests: the defaults, quiet, jobs in memory only (no data directory; the
+/// persistence tests set one of their own).
 pub fn settings() -> Settings {
-    Settings::defaults()
+    let mut s = Settings::defaults();
+    s.jobs.data_dir = Default::default();
+    s
+}
+
+/// A fresh, empty directory under the system's temporary directory.
+pub fn temp_dir(what: &str) -> std::path::PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "shaftslam-test-{what}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
 
 pub async fn start(settings: Settings) -> TestServer {

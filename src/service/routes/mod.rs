@@ -2,8 +2,10 @@
 
 pub mod force_deflection;
 pub mod health;
+pub mod jobs;
 pub mod meta;
 pub mod simulations;
+pub mod studies;
 
 use axum::body::Body;
 use axum::http::{header, HeaderValue, Response, StatusCode};

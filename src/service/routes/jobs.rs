@@ -1,0 +1,134 @@
+//! `GET /v1/jobs/{id}`, `DELETE /v1/jobs/{id}`, `GET /v1/jobs/{id}/result`.
+
+use axum::body::Body;
+use axum::extract::{Path, State};
+use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
+
+use crate::service::jobs::{JobState, JobStatus};
+use crate::service::negotiate;
+use crate::service::problem::{ApiError, Problem};
+use crate::service::state::AppState;
+
+use super::{etag, not_modified, represent};
+
+fn unknown(id: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "unknown-job",
+        "Unknown job",
+        format!("no job with id {id:?} was ever issued by this server"),
+    )
+}
+
+fn status_response(status: &JobStatus, code: StatusCode) -> Response<Body> {
+    let mut res = Response::new(Body::from(serde_json::to_vec(status).expect("a status serialises")));
+    *res.status_mut() = code;
+    res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    res.headers_mut().insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    res
+}
+
+/// The status of a job: state, progress and, once succeeded, where its result is.
+///
+/// States: `queued`, `running`, `succeeded`, `failed`, `cancelled`, `interrupted` (the server
+/// stopped while the job was queued or running; it will not finish — submit the study again).
+/// Progress counts events done against the study's expected and maximum count, with the time
+/// spent and an estimate of the time remaining. Job records are kept in the server's embedded
+/// store, so an id it issued stays valid across restarts.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}",
+    tag = "studies",
+    operation_id = "getJob",
+    params(("id" = String, Path, description = "The job id from the `Location` of a 202.")),
+    responses(
+        (status = 200, description = "The job's status.", body = JobStatus),
+        (status = 404, description = "No such job was ever issued by this server.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response<Body>, ApiError> {
+    let status = state.jobs.status(&id).ok_or_else(|| unknown(&id))?;
+    Ok(status_response(&status, StatusCode::OK))
+}
+
+/// Cancel a job.
+///
+/// A queued job is cancelled at once; a running one stops before its next event (events
+/// already running finish), so its state may still read `running` for a moment. A finished
+/// job is left as it is. Answers the status after the request.
+#[utoipa::path(
+    delete,
+    path = "/v1/jobs/{id}",
+    tag = "studies",
+    operation_id = "cancelJob",
+    params(("id" = String, Path, description = "The job id.")),
+    responses(
+        (status = 202, description = "Cancellation requested (the job was running; it stops before its next event).", body = JobStatus),
+        (status = 200, description = "The job is cancelled, or had already finished (its status says how).", body = JobStatus),
+        (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response<Body>, ApiError> {
+    let after = state.jobs.cancel(&id).ok_or_else(|| unknown(&id))?;
+    let status = state.jobs.status(&id).ok_or_else(|| unknown(&id))?;
+    let code = if after == JobState::Running { StatusCode::ACCEPTED } else { StatusCode::OK };
+    Ok(status_response(&status, code))
+}
+
+/// The result of a succeeded job: the study's result document (`Accept: text/csv` for CSV).
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}/result",
+    tag = "studies",
+    operation_id = "getJobResult",
+    params(
+        ("id" = String, Path, description = "The job id."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds; when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The result: an impact sweep, worst-case or parametric result as the job's `kind` says.",
+         headers(("etag" = String, description = "`\"<study id>\"` (`\"<study id>.csv\"` for CSV).")),
+         content(
+             (crate::studies::ImpactSweepResult = "application/json"),
+             (String = "text/csv"),
+         )),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no result (yet): it is queued, running, failed, cancelled or interrupted.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn result(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let format = negotiate::format(&headers)?;
+    let (kind, job_state, json) = state.jobs.result(&id).ok_or_else(|| unknown(&id))?;
+    let Some(json) = json else {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "job-has-no-result",
+            "The job has no result",
+            format!(
+                "job {id} is {}; only a succeeded job has a result (see /v1/jobs/{id})",
+                serde_json::to_value(job_state)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default()
+            ),
+        ));
+    };
+    let study_id = state.jobs.status(&id).map(|s| s.study_id).unwrap_or_default();
+    let tag = etag(&study_id, format);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let mut res = represent(&state, format, json, kind.csv()).await?;
+    if let Ok(v) = HeaderValue::from_str(&tag) {
+        res.headers_mut().insert(header::ETAG, v);
+    }
+    Ok(res)
+}
