@@ -19,9 +19,9 @@ fn datum_base() -> Value {
     }})
 }
 
-/// A sweep of `p_count` × 1000 positions × 2 guides: 2000 events per `p`.
+/// A sweep of `p_count` × 1000 positions × 2 guides: 2000 events per `p` (p in [0, 0.9)).
 fn big_sweep(p_count: usize) -> Value {
-    let p: Vec<f64> = (0..p_count).map(|i| 0.05 * i as f64).collect();
+    let p: Vec<f64> = (0..p_count).map(|i| 0.9 * i as f64 / p_count as f64).collect();
     json!({"base": datum_base(), "p_values": p, "xi0": {"start": 0.0, "stop": 0.999, "step": 0.001},
            "compare_with": {}})
 }
@@ -150,10 +150,10 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
 async fn jobs_are_bounded_in_number_and_size() {
     let mut settings = settings();
     settings.studies.max_sync_events = 1000;
-    settings.studies.max_events = 100_000;
+    settings.studies.max_events = 30_000;
     settings.jobs.max_active = 1;
     let s = start(settings).await;
-    let res = s.post_json("/v1/studies/impact-sweep", &big_sweep(20)).send().await.unwrap();
+    let res = s.post_json("/v1/studies/impact-sweep", &big_sweep(10)).send().await.unwrap();
     assert_eq!(res.status(), 202);
     let first = s.url(res.headers()["location"].to_str().unwrap());
     // A second active job is refused with Retry-After.
@@ -162,9 +162,12 @@ async fn jobs_are_bounded_in_number_and_size() {
     assert_eq!(res.headers()["retry-after"], "10");
     let p: Value = res.json().await.unwrap();
     assert_eq!(p["type"], "urn:shaftslam:problem:too-many-jobs");
-    // Too large for any job: 422 before anything runs (51 × 2000 events > 100 000).
-    let res = s.post_json("/v1/studies/impact-sweep", &big_sweep(51)).send().await.unwrap();
+    // Too large for any job: 422 before anything runs (20 × 2000 events > 30 000).
+    let res = s.post_json("/v1/studies/impact-sweep", &big_sweep(20)).send().await.unwrap();
     assert_eq!(res.status(), 422);
+    let p: Value = res.json().await.unwrap();
+    assert_eq!(p["errors"][0]["pointer"], "", "{p}");
+    assert_eq!(p["errors"][0]["value"], 40_000, "{p}");
     // Once the first is finished (here: cancelled), another is accepted.
     s.client.delete(&first).send().await.unwrap();
     wait_for(&s.client, &first, "cancellation", state_is("cancelled")).await;
