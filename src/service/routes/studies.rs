@@ -146,8 +146,8 @@ pub async fn worst_case(
 /// `/v1/studies/worst-case`).
 ///
 /// The example: the datum shaft with skip masses 3 to 12 t (20 values) at p = 0, 0.3, 0.6,
-/// 0.9, worst bunton force: about 3 700 events — larger than the default synchronous bound,
-/// so it is answered 202 and runs as a job.
+/// 0.9, worst bunton force, with amplification factors: about 3 700 events (fewer than
+/// `studies.max_sync_events` expected, so answered at once, in well under a second).
 #[utoipa::path(
     post,
     path = "/v1/studies/parametric",
