@@ -220,7 +220,7 @@ impl Drop for Process {
 }
 
 #[tokio::test]
-async fn jobs_survive_a_real_restart_and_a_killed_job_reports_interrupted() {
+async fn jobs_survive_real_restarts_and_killed_or_stopped_jobs_report_interrupted() {
     let dir = temp_dir("restart");
     let client = client();
     let post = |base: &str, body: Value| {
@@ -273,6 +273,26 @@ async fn jobs_survive_a_real_restart_and_a_killed_job_reports_interrupted() {
     assert!(st["finished_unix_s"].is_number());
     let res = client.get(format!("{}{running}/result", server.base)).send().await.unwrap();
     assert_eq!(res.status(), 409);
+
+    // A graceful stop (SIGTERM) while a job runs: recorded as interrupted at once.
+    let mut server = server;
+    let res = post(&server.base, big_sweep(29)).send().await.unwrap();
+    assert_eq!(res.status(), 202);
+    let stopped = res.headers()["location"].to_str().unwrap().to_string();
+    wait_for(&client, &format!("{}{stopped}", server.base), "running", |st| {
+        st["state"] == "running" && st["progress"]["events_done"].as_u64().unwrap() > 0
+    })
+    .await;
+    let term = Command::new("kill").args(["-TERM", &server.child.id().to_string()]).status().unwrap();
+    assert!(term.success());
+    let exit = server.child.wait().unwrap();
+    assert!(exit.success(), "{exit:?}");
+    drop(server);
+    let server = spawn_server(&dir);
+    let st = status(&client, &format!("{}{stopped}", server.base)).await;
+    assert_eq!(st["state"], "interrupted", "{st}");
+    assert!(st["progress"]["events_done"].as_u64().unwrap() > 0, "{st}");
+    assert_eq!(status(&client, &format!("{}{finished}", server.base)).await["state"], "succeeded");
     drop(server);
     let _ = std::fs::remove_dir_all(&dir);
 }
