@@ -45,6 +45,7 @@ pub struct ServerSettings {
     pub worker_threads: usize,
     pub body_limit_bytes: usize,
     pub request_timeout_ms: u64,
+    pub header_read_timeout_ms: u64,
     pub shutdown_grace_s: u64,
 }
 

@@ -1,6 +1,6 @@
 //! Building the application, binding, serving, and shutting down gracefully.
 
-use std::future::{Future, IntoFuture};
+use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -143,26 +143,80 @@ async fn not_found(uri: axum::http::Uri) -> ApiError {
 
 /// Serves `router` on `listener` until `shutdown` completes, then stops accepting, lets
 /// in-flight requests finish (at most `grace`), and returns.
+///
+/// The accept loop is hyper-util's, not `axum::serve`, because `axum::serve` sets no timer and
+/// so no header read timeout: a client trickling its request head would hold a connection
+/// forever. Here HTTP/1 request heads must arrive within `server.header_read_timeout_ms`.
 pub async fn serve(
     listener: TcpListener,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
+    use hyper_util::server::conn::auto::Builder;
+    use hyper_util::service::TowerToHyperService;
+    use tower::ServiceExt;
+
     let grace = Duration::from_secs(state.settings.server.shutdown_grace_s);
+    let header_timeout = Duration::from_millis(state.settings.server.header_read_timeout_ms.max(1));
     let app = router(state.clone());
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    // Every connection task holds a clone of `open_rx`; `open_tx.closed()` = all ended.
+    let (open_tx, open_rx) = tokio::sync::watch::channel(());
     let signal = async move {
         shutdown.await;
         state.ready.store(false, Ordering::Relaxed);
         tracing::info!("shutting down: no new connections, finishing in-flight requests");
-        let _ = tx.send(());
     };
-    let server = axum::serve(listener, app).with_graceful_shutdown(signal);
-    let server = server.into_future();
-    tokio::pin!(server);
+    tokio::pin!(signal);
+    loop {
+        let (stream, _peer) = tokio::select! {
+            _ = &mut signal => break,
+            accepted = listener.accept() => match accepted {
+                Ok(a) => a,
+                Err(e) => {
+                    // Out of file descriptors and the like: keep serving the open ones.
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                    continue;
+                }
+            },
+        };
+        let service = TowerToHyperService::new(
+            app.clone().map_request(|req: Request<hyper::body::Incoming>| req.map(axum::body::Body::new)),
+        );
+        let mut stop = stop_rx.clone();
+        let open = open_rx.clone();
+        tokio::spawn(async move {
+            let mut builder = Builder::new(TokioExecutor::new());
+            builder.http1().timer(TokioTimer::new()).header_read_timeout(header_timeout);
+            builder.http2().timer(TokioTimer::new());
+            let conn = builder.serve_connection_with_upgrades(TokioIo::new(stream), service);
+            tokio::pin!(conn);
+            let mut stopping = false;
+            loop {
+                tokio::select! {
+                    res = conn.as_mut() => {
+                        if let Err(e) = res {
+                            tracing::debug!(error = %e, "connection ended with an error");
+                        }
+                        break;
+                    }
+                    _ = stop.changed(), if !stopping => {
+                        stopping = true;
+                        conn.as_mut().graceful_shutdown();
+                    }
+                }
+            }
+            drop(open);
+        });
+    }
+    drop(listener);
+    let _ = stop_tx.send(true);
+    drop(open_rx);
     tokio::select! {
-        res = &mut server => res,
-        _ = async { let _ = rx.await; tokio::time::sleep(grace).await } => {
+        _ = open_tx.closed() => Ok(()),
+        _ = tokio::time::sleep(grace) => {
             tracing::warn!(grace_s = grace.as_secs(), "in-flight requests did not finish in time; exiting anyway");
             Ok(())
         }
