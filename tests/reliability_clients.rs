@@ -234,3 +234,28 @@ fn serde_json_stops_recursing_at_its_limit() {
     assert!(err.to_string().contains("recursion limit exceeded"), "{err}");
     assert!(err.is_syntax(), "classified as syntax: the service answers 400");
 }
+
+#[tokio::test]
+async fn arrays_in_place_of_objects_are_refused() {
+    // serde's derived structs accept positional arrays; the schema says objects (found by
+    // schemathesis: `"history": [null, null]` was answered 200).
+    let s = start(settings()).await;
+    let datum = json!({"r": 61.663, "k_bar": 4.812, "p": 0.5, "v_bar": 0.3187, "xi0": 0.5, "y_dot0": 3.41});
+    for (doc, pointer) in [
+        (json!([datum]), ""),
+        (json!({"dimensionless": [61.663, 4.812, 0.5, 0.3187, 0.5, 3.41]}), "/dimensionless"),
+        (json!({"dimensionless": datum, "history": [null, null]}), "/history"),
+        (json!({"dimensionless": datum, "solver": [3]}), "/solver"),
+    ] {
+        let (status, ctype, p) = post_raw(&s, serde_json::to_vec(&doc).unwrap()).await;
+        assert_eq!((status, ctype.as_str()), (422, "application/problem+json"), "{doc}");
+        assert_eq!(p["errors"][0]["pointer"], pointer, "{p}");
+    }
+    let fd = s
+        .post_json("/v1/force-deflection", &json!([{"r": 61.663, "k_bar": 4.812, "p": 0.5}, 0.5]))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(fd.status(), 422);
+    s.stop().await.unwrap();
+}

@@ -59,6 +59,61 @@ pub fn parse<T: DeserializeOwned>(
     Ok(value)
 }
 
+/// [`parse`], and refuses a document that gives an array where the type is an object.
+///
+/// serde's derived `Deserialize` of a struct also accepts a JSON array of its fields in
+/// declaration order (`deny_unknown_fields` does not prevent it), so `[{"r": ...}]` would be
+/// taken as a case although the OpenAPI schema says every document and sub-document is an
+/// object. The check compares the raw JSON with the parsed value serialised back: wherever the
+/// latter is an object, the former must be one too.
+pub fn parse_document<T: DeserializeOwned + serde::Serialize>(
+    headers: &HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<T, ApiError> {
+    let bytes = body.as_ref().ok().cloned();
+    let value: T = parse(headers, body)?;
+    let raw = bytes.and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok());
+    let typed = serde_json::to_value(&value).ok();
+    if let (Some(raw), Some(typed)) = (raw, typed) {
+        if let Some((pointer, found)) = not_an_object(&raw, &typed, String::new()) {
+            let message = "invalid type: array, expected an object".to_string();
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid-document",
+                "Request body does not match the schema",
+                format!("{message} (at {})", display_pointer(&pointer)),
+            )
+            .with_errors(vec![FieldError {
+                value: found,
+                pointer,
+                allowed: "a JSON object; see the schema in /openapi.json".to_string(),
+                message,
+            }]));
+        }
+    }
+    Ok(value)
+}
+
+/// The JSON pointer and value of the first place where `raw` has an array and `typed` an object.
+fn not_an_object(
+    raw: &serde_json::Value,
+    typed: &serde_json::Value,
+    at: String,
+) -> Option<(String, serde_json::Value)> {
+    use serde_json::Value;
+    match (raw, typed) {
+        (Value::Array(_), Value::Object(_)) => Some((at, raw.clone())),
+        (Value::Object(r), Value::Object(t)) => t.iter().find_map(|(k, tv)| {
+            let rv = r.get(k)?;
+            not_an_object(rv, tv, format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")))
+        }),
+        (Value::Array(r), Value::Array(t)) => {
+            r.iter().zip(t).enumerate().find_map(|(i, (rv, tv))| not_an_object(rv, tv, format!("{at}/{i}")))
+        }
+        _ => None,
+    }
+}
+
 fn display_pointer(p: &str) -> &str {
     if p.is_empty() {
         "the document root"

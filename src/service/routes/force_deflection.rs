@@ -46,7 +46,7 @@ pub async fn create(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let req: ForceDeflectionRequest = body::parse(&headers, body)?;
+    let req: ForceDeflectionRequest = body::parse_document(&headers, body)?;
     let engine = state.engine.clone();
     let limits = state.limits;
     let json = state

@@ -89,7 +89,7 @@ pub async fn create(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let case: Case = body::parse(&headers, body)?;
+    let case: Case = body::parse_document(&headers, body)?;
     let normalised = case.normalise(&state.limits).map_err(invalid_case)?;
     let id = normalised.id();
     let tag = etag(&id, format);
