@@ -83,7 +83,7 @@ pub async fn impact_sweep(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::ImpactSweep(body::parse(&headers, body)?);
+    let request = StudyRequest::ImpactSweep(body::parse_document(&headers, body)?);
     handle(state, headers, request, run_async).await
 }
 
@@ -133,7 +133,7 @@ pub async fn worst_case(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::WorstCase(body::parse(&headers, body)?);
+    let request = StudyRequest::WorstCase(body::parse_document(&headers, body)?);
     handle(state, headers, request, run_async).await
 }
 
@@ -184,7 +184,7 @@ pub async fn parametric(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::Parametric(body::parse(&headers, body)?);
+    let request = StudyRequest::Parametric(body::parse_document(&headers, body)?);
     handle(state, headers, request, run_async).await
 }
 
