@@ -78,6 +78,20 @@ pub async fn cancel(
     Ok(status_response(&status, code))
 }
 
+/// The schema of a job's result: one of the three study results (the job's `kind` says
+/// which). Only for the OpenAPI document; the handler serves the stored bytes.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+#[allow(dead_code)]
+pub enum StudyResultDocument {
+    /// `kind: impact_sweep`.
+    ImpactSweep(crate::studies::ImpactSweepResult),
+    /// `kind: worst_case`.
+    WorstCase(crate::studies::WorstCaseResult),
+    /// `kind: parametric`.
+    Parametric(crate::studies::ParametricResult),
+}
+
 /// The result of a succeeded job: the study's result document (`Accept: text/csv` for CSV).
 #[utoipa::path(
     get,
@@ -92,7 +106,7 @@ pub async fn cancel(
         (status = 200, description = "The result: an impact sweep, worst-case or parametric result as the job's `kind` says.",
          headers(("etag" = String, description = "`\"<study id>\"` (`\"<study id>.csv\"` for CSV).")),
          content(
-             (crate::studies::ImpactSweepResult = "application/json"),
+             (StudyResultDocument = "application/json"),
              (String = "text/csv"),
          )),
         (status = 304, description = "Not modified."),
