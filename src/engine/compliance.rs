@@ -41,6 +41,11 @@ pub struct Compliance {
     /// `∂²h/∂q²` where it is cheap (Fourier sums); NaN for the exact guide. It lets the
     /// tension solve take Halley steps (cubic convergence) instead of Newton steps.
     pub d2h_dq2: f64,
+    /// `∂g/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide). Only used to predict
+    /// how the tension moves with the load position, for the next solve's warm start.
+    pub dg_dxi: f64,
+    /// `∂h/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide), for the same purpose.
+    pub dh_dxi: f64,
 }
 
 /// The load position, with everything about it that does not depend on the tension.
@@ -167,52 +172,105 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
     }
 }
 
-/// The four sums of the Fourier compliance, assembled: with `w_n = s_n²/n²` and
-/// `c_n = π⁴n²/96`, `g = (96/π⁴)Σ w/λ`, `h = (96/π⁴)²Σ w/λ²`, `h' = −2(96/π⁴)²Σ w/λ³`,
-/// `h'' = 6(96/π⁴)²Σ w/λ⁴`.
-#[inline(always)]
-fn fourier_assemble(sums: [f64; 4]) -> Compliance {
-    let k = NINETY_SIX_OVER_PI4;
-    let k2 = k * k;
-    Compliance { g: k * sums[0], h: k2 * sums[1], dh_dq: -2.0 * k2 * sums[2], d2h_dq2: 6.0 * k2 * sums[3] }
+/// The sums of the Fourier compliance, assembled: with `w_n = s_n²/n²`, `c_n = π⁴n²/96` and
+/// `k = 96/π⁴`, `g = kΣw/λ`, `h = k²Σw/λ²`, `h' = −2k²Σw/λ³`, `h'' = 6k²Σw/λ⁴`, and with
+/// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`.
+#[derive(Default)]
+struct FourierSums {
+    by_power: [f64; 4],
+    xi_by_power: [f64; 2],
 }
 
-/// Adds term `n` (weight `s²/n²` given) to the four sums.
-#[inline(always)]
-fn fourier_term(sums: &mut [f64; 4], weight: f64, n2: f64, shift: f64) {
-    let inv_lambda = 1.0 / (n2 + shift);
-    let t1 = weight * inv_lambda;
-    let t2 = t1 * inv_lambda;
-    let t3 = t2 * inv_lambda;
-    sums[0] += t1;
-    sums[1] += t2;
-    sums[2] += t3;
-    sums[3] += t3 * inv_lambda;
+impl FourierSums {
+    /// Adds term `n`: weight `w = s²/n²`, its ξ-derivative, and `1/λ_n`.
+    #[inline(always)]
+    fn add(&mut self, weight: f64, weight_xi: f64, inv_lambda: f64) {
+        let t1 = weight * inv_lambda;
+        let t2 = t1 * inv_lambda;
+        let t3 = t2 * inv_lambda;
+        self.by_power[0] += t1;
+        self.by_power[1] += t2;
+        self.by_power[2] += t3;
+        self.by_power[3] += t3 * inv_lambda;
+        let x1 = weight_xi * inv_lambda;
+        self.xi_by_power[0] += x1;
+        self.xi_by_power[1] += x1 * inv_lambda;
+    }
+
+    #[inline(always)]
+    fn assemble(&self) -> Compliance {
+        let k = NINETY_SIX_OVER_PI4;
+        let k2 = k * k;
+        let [s1, s2, s3, s4] = self.by_power;
+        Compliance {
+            g: k * s1,
+            h: k2 * s2,
+            dh_dq: -2.0 * k2 * s3,
+            d2h_dq2: 6.0 * k2 * s4,
+            dg_dxi: k * self.xi_by_power[0],
+            dh_dxi: k2 * self.xi_by_power[1],
+        }
+    }
 }
 
+/// The sum for a term count known at compile time: unrolled, `1/n²` folded to constants, and
+/// all `N` reciprocals `1/λ_n` from one division (inverting the product `λ_1⋯λ_N` and peeling
+/// the factors off again). Divisions, not multiplications, set the pace of the tension solve,
+/// whose every iteration starts here.
 #[inline(always)]
 fn fourier_fixed<const N: usize>(station: &Station, shift: f64) -> Compliance {
-    let two_cos = 2.0 * station.cos1;
-    let (mut previous, mut current) = (0.0, station.sin1);
-    let mut sums = [0.0; 4];
+    let mut lambda = [0.0; N];
+    let mut prefix = [1.0; N]; // prefix[i] = λ_1⋯λ_i (empty product first)
+    let mut product = 1.0;
     for index in 0..N {
         let n = (index + 1) as f64;
-        fourier_term(&mut sums, current * current * (1.0 / (n * n)), n * n, shift);
-        let next = two_cos * current - previous;
-        previous = current;
-        current = next;
+        lambda[index] = n * n + shift;
+        prefix[index] = product;
+        product *= lambda[index];
     }
-    fourier_assemble(sums)
+    let mut inv_lambda = [0.0; N];
+    // All λ_n > 0 (p < 1, q ≥ 0); the product only leaves the normal range for absurd
+    // tensions, where the terms are divided one by one.
+    if product.is_normal() && product < 1e300 {
+        let mut inv_rest = 1.0 / product; // 1/(λ_1⋯λ_i) as i falls
+        for index in (0..N).rev() {
+            inv_lambda[index] = inv_rest * prefix[index];
+            inv_rest *= lambda[index];
+        }
+    } else {
+        for (inv, &value) in inv_lambda.iter_mut().zip(&lambda) {
+            *inv = 1.0 / value;
+        }
+    }
+    let two_cos = 2.0 * station.cos1;
+    let (mut sin_previous, mut sin_current) = (0.0, station.sin1);
+    let (mut cos_previous, mut cos_current) = (1.0, station.cos1);
+    let mut sums = FourierSums::default();
+    for (index, &inv) in inv_lambda.iter().enumerate() {
+        let n = (index + 1) as f64;
+        let weight = sin_current * sin_current * (1.0 / (n * n));
+        let weight_xi = sin_current * cos_current * (2.0 * PI / n);
+        sums.add(weight, weight_xi, inv);
+        let sin_next = two_cos * sin_current - sin_previous;
+        let cos_next = two_cos * cos_current - cos_previous;
+        (sin_previous, sin_current) = (sin_current, sin_next);
+        (cos_previous, cos_current) = (cos_current, cos_next);
+    }
+    sums.assemble()
 }
 
 fn fourier_any(station: &Station, terms: usize, shift: f64) -> Compliance {
-    let mut sums = [0.0; 4];
+    let two_cos = 2.0 * station.cos1;
+    let (mut cos_previous, mut cos_current) = (1.0, station.cos1);
+    let mut sums = FourierSums::default();
     for (index, s) in station.sines(terms).enumerate() {
         let n = (index + 1) as f64;
         let n2 = n * n;
-        fourier_term(&mut sums, s * s / n2, n2, shift);
+        sums.add(s * s / n2, s * cos_current * (2.0 * PI / n), 1.0 / (n2 + shift));
+        let cos_next = two_cos * cos_current - cos_previous;
+        (cos_previous, cos_current) = (cos_current, cos_next);
     }
-    fourier_assemble(sums)
+    sums.assemble()
 }
 
 /// Closed-form compliance of the exact beam-column, `net = p − q` the net compression ratio.
@@ -228,7 +286,14 @@ pub(crate) fn exact_compliance(xi: f64, net: f64) -> Compliance {
     } else {
         exact_tension(xi, (-u).sqrt())
     };
-    Compliance { g: value, h: 96.0 / (PI * PI) * d1, dh_dq: -96.0 * d2, d2h_dq2: f64::NAN }
+    Compliance {
+        g: value,
+        h: 96.0 / (PI * PI) * d1,
+        dh_dq: -96.0 * d2,
+        d2h_dq2: f64::NAN,
+        dg_dxi: f64::NAN,
+        dh_dxi: f64::NAN,
+    }
 }
 
 /// Number of power-series terms for |u| < 1; the k-th term is below 1/(2k+4)!, so 12 terms
@@ -435,6 +500,44 @@ mod tests {
             let (s, c) = sin_cos_pi(x);
             let (rs, rc) = (PI * x).sin_cos();
             assert!((s - rs).abs() <= 4e-16 && (c - rc).abs() <= 4e-16, "x = {x}: {s} {c} vs {rs} {rc}");
+        }
+    }
+
+    #[test]
+    fn position_derivatives_match_central_differences() {
+        // ∂g/∂ξ and ∂h/∂ξ at fixed q, for the unrolled sums (N = 3) and the general loop
+        // (N = 12), at points away from the ends where ξ is clamped. δξ = 1e-6: truncation
+        // ~1e-12, round-off ~1e-10 relative.
+        for terms in [3, 12] {
+            let series = GuideSeries::Fourier(terms);
+            for &xi in &[0.1, 0.37, 0.5, 0.81] {
+                let (p, q, dxi) = (0.4, 0.7, 1e-6);
+                let up = series.compliance(&Station::new(xi + dxi), p, q);
+                let down = series.compliance(&Station::new(xi - dxi), p, q);
+                let mid = series.compliance(&Station::new(xi), p, q);
+                let numeric_dg = (up.g - down.g) / (2.0 * dxi);
+                let numeric_dh = (up.h - down.h) / (2.0 * dxi);
+                let scale_g = mid.g / xi.min(1.0 - xi); // ∂g/∂ξ passes through 0 at midspan
+                assert!((mid.dg_dxi - numeric_dg).abs() < 1e-8 * scale_g, "N={terms} ξ={xi}");
+                let scale_h = mid.h / xi.min(1.0 - xi);
+                assert!((mid.dh_dxi - numeric_dh).abs() < 1e-8 * scale_h, "N={terms} ξ={xi}");
+            }
+        }
+    }
+
+    #[test]
+    fn one_division_sums_equal_term_by_term_sums() {
+        // The unrolled N ≤ 8 path inverts all λ_n from one product; the general path divides
+        // term by term. Both must give the same compliance to round-off.
+        let station = Station::new(0.2718);
+        for q in [0.0, 0.3, 17.0, 1e9] {
+            let fixed = fourier_fixed::<8>(&station, q - 0.6);
+            let any = fourier_any(&station, 8, q - 0.6);
+            for (a, b) in
+                [(fixed.g, any.g), (fixed.h, any.h), (fixed.dh_dq, any.dh_dq), (fixed.dg_dxi, any.dg_dxi)]
+            {
+                assert!(relative(a, b) < 1e-14, "q={q}: {a} vs {b}");
+            }
         }
     }
 

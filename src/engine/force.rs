@@ -48,6 +48,59 @@ pub struct ContactState {
     pub stiffness: f64,
     /// `dq/d|Y|` at fixed `ξ`: lets a caller predict the tension of a nearby solve.
     pub tension_slope: f64,
+    /// `dq/dξ` at fixed `Y` (0 where not computed: the exact guide, no tension): with
+    /// `tension_slope`, the tangent plane of `q(|Y|, ξ)` a [`TensionPredictor`] extrapolates.
+    /// Good to ~1e-5 relative (it is taken one Halley step before the root): a warm start,
+    /// not a result.
+    pub tension_xi_slope: f64,
+}
+
+/// A solved state remembered for predicting the tension of the next solve nearby.
+///
+/// The tension solve converges in one evaluation when its start is within ~1e-5 of the root
+/// (see [`ForceLaw::solve`]), so the warm start matters more than anything else in the force
+/// law. `q` grows like `Y²` at small `Y`, and the load moves along the guide between two
+/// solves, so the prediction extrapolates `ψ = q/Y²` along both `|Y|` and `ξ`:
+/// `q ≈ Y²·(ψ₀ + ∂ψ/∂|Y|·Δ|Y| + ∂ψ/∂ξ·Δξ)`, exact for the leading `q ∝ Y²` behaviour.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TensionPredictor {
+    displacement: f64,
+    xi: f64,
+    tension: f64,
+    slope_displacement: f64,
+    slope_xi: f64,
+}
+
+impl TensionPredictor {
+    /// Remembers `state`, solved at displacement `y` and position `xi` (unwrapped: whole
+    /// spans included, so that a step across a bunton does not look like a jump of −1).
+    #[inline]
+    pub fn new(y: f64, xi: f64, state: &ContactState) -> Self {
+        TensionPredictor {
+            displacement: y.abs(),
+            xi,
+            tension: state.tension,
+            slope_displacement: state.tension_slope,
+            slope_xi: state.tension_xi_slope,
+        }
+    }
+
+    /// The predicted tension at displacement `y`, position `xi`: a non-negative warm start.
+    #[inline]
+    pub fn predict(&self, y: f64, xi: f64) -> f64 {
+        if !(self.displacement > 0.0 && self.tension > 0.0) {
+            return self.tension.max(0.0);
+        }
+        let ratio = y.abs() / self.displacement;
+        let along_y = (self.slope_displacement * self.displacement - 2.0 * self.tension) * (ratio - 1.0);
+        let along_xi = self.slope_xi * (xi - self.xi);
+        let guess = ratio * ratio * (self.tension + along_y + along_xi);
+        if guess > 0.0 && guess.is_finite() {
+            guess
+        } else {
+            self.tension
+        }
+    }
 }
 
 /// `β` of model.md §4 from `k̄` (`None`: no axial springs, β = 0).
@@ -71,13 +124,28 @@ struct Evaluation {
     slope: f64,
     curvature: f64,
     compliance: Compliance,
+    /// `1/(c_b + g)`.
+    inv_total: f64,
     fixed_point: f64,
 }
 
-/// The largest number of tension iterations. Newton from a warm start needs two or three;
+/// The solved tension equation: `q` with the compliance, `1/(c_b + g)` and `1/F'` there.
+struct Tension {
+    q: f64,
+    compliance: Compliance,
+    inv_total: f64,
+    inv_slope: f64,
+}
+
+/// The largest number of tension iterations. From a predicted start one or two suffice;
 /// bisection on the bracket needs at most ~1100 halvings of the whole f64 range, so this bound
 /// is never the one that stops a healthy solve, only a guard against an infinite loop.
 const MAX_TENSION_ITERATIONS: usize = 1200;
+
+/// Error in `q`, relative to `q`, at which a solve stops. Far below anything the integrator
+/// can see (its local tolerance is ~1e-8), yet three orders above the 1e-10 agreement with the
+/// thesis' N×N Newton that the tests demand.
+const TENSION_TOLERANCE: f64 = 1e-13;
 
 impl ForceLaw {
     /// Linear stiffness (β = 0, q = 0) at `station`: the first guess of any solve and the
@@ -90,7 +158,7 @@ impl ForceLaw {
 
     /// Equilibrium at displacement `y` (any sign) at `station`.
     ///
-    /// `tension_hint` is a warm start for `q` (the previous solve's value is ideal); it is
+    /// `tension_hint` is a warm start for `q` (a [`TensionPredictor`]'s is ideal); it is
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
@@ -107,18 +175,23 @@ impl ForceLaw {
                 bunton_displacement: force * c_b,
                 stiffness,
                 tension_slope: 0.0,
+                tension_xi_slope: 0.0,
             };
         }
-        let (q, c, slope) = self.solve_tension(station, c_b, magnitude, *tension_hint);
+        let Tension { q, compliance: c, inv_total, inv_slope } =
+            self.solve_tension(station, c_b, magnitude, *tension_hint);
         *tension_hint = q;
-        let compliance = c_b + c.g;
-        let force_magnitude = magnitude / compliance;
+        let force_magnitude = magnitude * inv_total;
         // dT/dY = [1 − T·g'(q)·q'(Y)] / (c_b + g), with g' = −(π⁴/96)·h and
         // q'(Y) = 2βYφ / F'(q), φ = h/(c_b+g)².
-        let phi = c.h / (compliance * compliance);
-        let dq_dy = 2.0 * self.beta * magnitude * phi / slope;
+        let beta_y_inv2 = self.beta * magnitude * inv_total * inv_total;
+        let dq_dy = 2.0 * beta_y_inv2 * c.h * inv_slope;
         let dg_dq = -c.h * PI4_OVER_NINETY_SIX;
-        let stiffness = (1.0 - force_magnitude * dg_dq * dq_dy) / compliance;
+        let stiffness = (1.0 - force_magnitude * dg_dq * dq_dy) * inv_total;
+        // q'(ξ) = −F_ξ/F' with F_ξ = −βY²·∂φ/∂ξ, ∂φ/∂ξ = [h_ξ − 2h·(c_b' + g_ξ)/(c_b+g)]/(c_b+g)².
+        let dc_b_dxi = (4.0 * station.xi - 2.0) / self.r;
+        let dphi_dxi_scaled = c.dh_dxi - 2.0 * c.h * (dc_b_dxi + c.dg_dxi) * inv_total;
+        let dq_dxi = beta_y_inv2 * magnitude * dphi_dxi_scaled * inv_slope;
         let force = force_magnitude.copysign(y);
         ContactState {
             skip_force: force,
@@ -127,18 +200,25 @@ impl ForceLaw {
             bunton_displacement: force * c_b,
             stiffness,
             tension_slope: dq_dy,
+            tension_xi_slope: if dq_dxi.is_finite() { dq_dxi } else { 0.0 },
         }
     }
 
-    /// Root of `F(q)` for displacement magnitude `y > 0`; returns `q`, the compliance at `q`
-    /// and `F'(q)`.
-    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64) -> (f64, Compliance, f64) {
+    /// Root of `F(q)` for displacement magnitude `y > 0`.
+    ///
+    /// Halley steps where `F''` is known (the Fourier sums), Newton's otherwise, inside a
+    /// bracket that bisection falls back on. A solve stops after the step whose error bound
+    /// is below [`TENSION_TOLERANCE`]: every singularity of `F` lies on the real axis at
+    /// `q ≤ p − 1` (the poles `λ_n = 0` and the zeros of `c_b + g`, which interlace them), so
+    /// the Taylor coefficients of `F` about `q` shrink like `d^{−k}` with `d = q + 1 − p`,
+    /// and a Halley step `δ` leaves an error of about `(x² + (δ/d)²)·|δ|` with `x = δF''/2F'`.
+    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64) -> Tension {
         let beta_y2 = self.beta * y * y;
         let evaluate = |q: f64| {
             let c = self.series.compliance(station, self.p, q);
-            let compliance = c_b + c.g;
-            let inv = 1.0 / compliance;
-            let phi = c.h * inv * inv;
+            let inv = 1.0 / (c_b + c.g);
+            let inv2 = inv * inv;
+            let phi = c.h * inv2;
             let fixed_point = beta_y2 * phi;
             let residual = q - fixed_point;
             // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
@@ -146,41 +226,44 @@ impl ForceLaw {
             // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
             let dg = -c.h * PI4_OVER_NINETY_SIX;
             let d2g = -c.dh_dq * PI4_OVER_NINETY_SIX;
-            let inv2 = inv * inv;
             let inv3 = inv2 * inv;
             let dphi = c.dh_dq * inv2 - 2.0 * c.h * dg * inv3;
             let d2phi = c.d2h_dq2 * inv2 - (4.0 * c.dh_dq * dg + 2.0 * c.h * d2g) * inv3
                 + 6.0 * c.h * dg * dg * inv3 * inv;
             let slope = 1.0 - beta_y2 * dphi;
             let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
-            Evaluation { residual, slope, curvature, compliance: c, fixed_point }
+            Evaluation { residual, slope, curvature, compliance: c, inv_total: inv, fixed_point }
         };
-        // Bracket: F(lo) ≤ 0 < F(hi). hi unknown (∞) until a positive residual is seen.
+        let singularity_gap = 1.0 - self.p; // d = q + (1 − p)
+                                            // Bracket: F(lo) ≤ 0 < F(hi). hi unknown (∞) until a positive residual is seen.
         let mut lo = 0.0f64;
         let mut hi = f64::INFINITY;
         let mut q = if hint.is_finite() && hint > 0.0 { hint } else { 0.0 };
         let mut last = evaluate(q);
         for _ in 0..MAX_TENSION_ITERATIONS {
-            let Evaluation { residual, slope, curvature, compliance: c, fixed_point } = last;
+            let Evaluation { residual, slope, curvature, compliance: c, inv_total, fixed_point } = last;
             if residual == 0.0 {
-                return (q, c, slope);
+                return Tension { q, compliance: c, inv_total, inv_slope: 1.0 / slope };
             }
             if residual < 0.0 {
                 lo = lo.max(q);
             } else {
                 hi = hi.min(q);
             }
-            // Halley's step where F'' is known (cubic convergence), Newton's otherwise.
-            let halley_denominator = 2.0 * slope * slope - residual * curvature;
-            let newton_step = -residual / slope;
-            let (candidate, converged) = if curvature.is_finite() && halley_denominator > 0.0 {
-                // Halley removes the quadratic error term |F''|·δ²/(2F') of a Newton step δ;
-                // once that term itself is below 1e-15·q, what remains (cubic) is far smaller.
-                let quadratic_term = 0.5 * (curvature * newton_step * newton_step / slope).abs();
-                (q - 2.0 * residual * slope / halley_denominator, quadratic_term <= 1e-15 * q)
+            let inv_slope = 1.0 / slope;
+            let newton_step = -residual * inv_slope;
+            let (candidate, error_bound) = if curvature.is_finite() {
+                // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'); near the root |x| ≪ 1 and the
+                // series 1 − x + x² replaces the division (its error x³·δ_N is of the next
+                // order).
+                let x = 0.5 * newton_step * curvature * inv_slope;
+                let step =
+                    if x.abs() < 1e-2 { newton_step * (1.0 - x + x * x) } else { newton_step / (1.0 + x) };
+                let relative_to_gap = newton_step / (q + singularity_gap);
+                (q + step, (x * x + relative_to_gap * relative_to_gap) * newton_step.abs())
             } else {
-                // Newton: after a relative step below 1e-6 the error left is ~1e-12.
-                (q + newton_step, newton_step.abs() <= 1e-6 * q)
+                // Newton: the step leaves an error of about |δ|²/d.
+                (q + newton_step, newton_step * newton_step / (q + singularity_gap))
             };
             // The fixed-point value β·Y²·φ(q) = q − F(q) is never negative: when the step
             // leaves the bracket from a hint far above a tiny root (a nearly unloaded guide),
@@ -198,24 +281,34 @@ impl ForceLaw {
             };
             let step = next - q;
             q = next;
-            // Once the step is that small, `next` is accepted with a first-order update of the
-            // compliance instead of one more evaluation.
-            if inside && converged && q > 0.0 {
-                let corrected = Compliance {
-                    g: c.g - c.h * PI4_OVER_NINETY_SIX * step,
-                    h: c.h + c.dh_dq * step,
-                    dh_dq: c.dh_dq,
-                    d2h_dq2: c.d2h_dq2,
+            // A converged step is accepted with a second-order Taylor update of g, h and
+            // 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the
+            // order of the step's own error. (1/F' is first-order only: it feeds derivatives,
+            // the tangent stiffness and the predictor's slopes, never the force.)
+            if inside && error_bound <= TENSION_TOLERANCE * q && q > 0.0 {
+                let half_step2 = 0.5 * step * step;
+                let dg = -PI4_OVER_NINETY_SIX * (c.h * step + c.dh_dq * half_step2);
+                // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
+                let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
+                let dh = c.dh_dq * step + curvature_term;
+                let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
+                let relative_change = dg * inv_total;
+                let slope_change = if curvature.is_finite() { curvature * step } else { 0.0 };
+                return Tension {
+                    q,
+                    compliance: corrected,
+                    inv_total: inv_total * (1.0 - relative_change + relative_change * relative_change),
+                    inv_slope: inv_slope * (1.0 - slope_change * inv_slope),
                 };
-                return (q, corrected, slope);
-            }
-            if hi.is_finite() && hi - lo <= 4.0 * f64::EPSILON * hi {
-                let e = evaluate(q);
-                return (q, e.compliance, e.slope);
             }
             last = evaluate(q);
+            if hi.is_finite() && hi - lo <= 4.0 * f64::EPSILON * hi {
+                let Evaluation { compliance, inv_total, slope, .. } = last;
+                return Tension { q, compliance, inv_total, inv_slope: 1.0 / slope };
+            }
         }
-        (q, last.compliance, last.slope)
+        let Evaluation { compliance, inv_total, slope, .. } = last;
+        Tension { q, compliance, inv_total, inv_slope: 1.0 / slope }
     }
 
     /// Bending moment at the load point, model.md §7:
@@ -295,6 +388,45 @@ mod tests {
         let mid = law.solve(&station, y, &mut hint);
         let numeric = (up - down) / (2.0 * dy);
         assert!((mid.stiffness - numeric).abs() <= 1e-7 * numeric);
+    }
+
+    #[test]
+    fn tension_slopes_match_finite_differences() {
+        // dq/d|Y| and dq/dξ of the solved state against central differences of the solve.
+        // d = 1e-4: truncation ~q'''·d²/6 ~ 1e-9 relative, and the solve's own 1e-13 leaves
+        // ~1e-9 of noise. dq/dξ uses ∂g/∂ξ, ∂h/∂ξ of the last evaluation, one Halley step
+        // δ before the root (relative error ~δ/d, observed 2e-6): it only seeds warm starts,
+        // and is documented as good to ~1e-5.
+        let law = law(0.05, GuideSeries::Fourier(3));
+        let (xi, y, d) = (0.4, 2.0, 1e-4);
+        let solve = |xi: f64, y: f64| {
+            let mut hint = 0.0;
+            law.solve(&Station::new(xi), y, &mut hint)
+        };
+        let mid = solve(xi, y);
+        let along_y = (solve(xi, y + d).tension - solve(xi, y - d).tension) / (2.0 * d);
+        let along_xi = (solve(xi + d, y).tension - solve(xi - d, y).tension) / (2.0 * d);
+        assert!((mid.tension_slope - along_y).abs() <= 1e-7 * along_y.abs());
+        assert!((mid.tension_xi_slope - along_xi).abs() <= 1e-5 * along_xi.abs());
+    }
+
+    #[test]
+    fn predicted_warm_start_is_close_and_harmless() {
+        // The predictor's guess for a nearby solve is within 1e-3 of the root (second-order
+        // error for steps of 1 % in Y and 0.005 in ξ), and the solve from it equals a cold one.
+        let law = law(0.05, GuideSeries::Fourier(3));
+        let (xi, y) = (0.4, 2.0);
+        let mut hint = 0.0;
+        let here = law.solve(&Station::new(xi), y, &mut hint);
+        let predictor = TensionPredictor::new(y, xi, &here);
+        let (next_xi, next_y) = (xi + 0.005, 1.01 * y);
+        let guess = predictor.predict(next_y, next_xi);
+        let mut cold = 0.0;
+        let truth = law.solve(&Station::new(next_xi), next_y, &mut cold);
+        assert!((guess - truth.tension).abs() <= 1e-3 * truth.tension, "{guess} vs {}", truth.tension);
+        let mut warm = guess;
+        let from_guess = law.solve(&Station::new(next_xi), next_y, &mut warm);
+        assert!((from_guess.skip_force - truth.skip_force).abs() <= 1e-13 * truth.skip_force);
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! number of spans the skip may travel in contact.
 
 use super::compliance::Station;
-use super::force::{ContactState, ForceLaw};
+use super::force::{ContactState, ForceLaw, TensionPredictor};
 use super::trajectory::{fractional, hermite, Node, Trajectory};
 use super::EventError;
 
@@ -47,27 +47,24 @@ struct Dynamics<'a> {
     law: &'a ForceLaw,
     xi0: f64,
     v_bar: f64,
-    tension_hint: f64,
-    hint_displacement: f64,
-    hint_slope: f64,
+    /// The last solve, for the next one's warm start (stages of a step are close together).
+    predictor: TensionPredictor,
     evaluations: usize,
 }
 
-impl Dynamics<'_> {
+impl<'a> Dynamics<'a> {
+    fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64) -> Self {
+        Dynamics { law, xi0, v_bar, predictor: TensionPredictor::default(), evaluations: 0 }
+    }
+
     #[inline]
     fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
         self.evaluations += 1;
-        let station = Station::new(fractional(self.xi0 + self.v_bar * tau));
-        // Warm start: the last solution moved along its tangent dq/d|Y| to the new |Y| (the
-        // change of ξ between stages is small). Any positive start is safe; a close one saves
-        // iterations.
-        let predicted =
-            self.tension_hint + self.hint_slope * (displacement.abs() - self.hint_displacement.abs());
-        let mut hint = if predicted > 0.0 { predicted } else { self.tension_hint };
+        let xi = self.xi0 + self.v_bar * tau;
+        let station = Station::new(fractional(xi));
+        let mut hint = self.predictor.predict(displacement, xi);
         let state = self.law.solve(&station, displacement, &mut hint);
-        self.tension_hint = hint;
-        self.hint_displacement = displacement;
-        self.hint_slope = state.tension_slope;
+        self.predictor = TensionPredictor::new(displacement, xi, &state);
         state
     }
 }
@@ -165,15 +162,7 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics {
-        law,
-        xi0,
-        v_bar,
-        tension_hint: 0.0,
-        hint_displacement: 0.0,
-        hint_slope: 0.0,
-        evaluations: 0,
-    };
+    let mut dynamics = Dynamics::new(law, xi0, v_bar);
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -257,33 +246,42 @@ pub fn adaptive(
 }
 
 /// Final node at the separation: located on the interpolant, then reached by a step of
-/// exactly that length from `start` and polished by Newton's method on the step length, so
-/// that the rebound velocity is the integrator's, not the interpolant's.
+/// that length from `start`, so that the rebound velocity is the integrator's, not the
+/// interpolant's. The step lands within the interpolation error of `Y = 0`; the remaining
+/// offset `δ` is closed by Taylor's formula (`Y + Vδ + ½Aδ² = 0`, `V ← V + Aδ`), exact to
+/// `O(δ²)` in the velocity. Only if `δ` is not small against the step (an interpolant far
+/// off the solution) is the step repeated, with the length corrected by Newton's method.
 fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacement_scale: f64) -> Node {
     let mut length = separation_on_interpolant(start, overshoot) - start.tau;
     let mut node = dormand_prince_step(dynamics, start, length).0;
+    let mut velocity = node.velocity;
     for _ in 0..4 {
         if node.displacement.abs() <= 1e-15 * displacement_scale || node.velocity >= 0.0 {
+            velocity = node.velocity;
             break;
         }
-        let correction = node.displacement / node.velocity;
-        let candidate = length - correction;
+        let newton = -node.displacement / node.velocity;
+        // |δ| ≤ 1e-6 of the step: the neglected ½A'δ² is ~1e-12 of the velocity change
+        // over a step, far below the step's own error.
+        if newton.abs() <= 1e-6 * length {
+            let offset = -node.displacement / (node.velocity + 0.5 * node.acceleration * newton);
+            length += offset;
+            velocity = node.velocity + node.acceleration * offset;
+            break;
+        }
+        let candidate = length + newton;
         if !(candidate > 0.0 && candidate <= overshoot.tau - start.tau) {
+            velocity = node.velocity;
             break;
         }
         length = candidate;
         node = dormand_prince_step(dynamics, start, length).0;
+        velocity = node.velocity;
     }
     // At the separation the corner is at the guide surface and the force is zero.
     let mut hint = 0.0;
     let rest = dynamics.law.solve(&Station::new(0.5), 0.0, &mut hint);
-    Node {
-        tau: start.tau + length,
-        displacement: 0.0,
-        velocity: node.velocity,
-        acceleration: 0.0,
-        state: rest,
-    }
+    Node { tau: start.tau + length, displacement: 0.0, velocity, acceleration: 0.0, state: rest }
 }
 
 /// The thesis' Newmark average-acceleration method (δ = 1/2, α = 1/4) at fixed `time_step`,
@@ -296,15 +294,7 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics {
-        law,
-        xi0,
-        v_bar,
-        tension_hint: 0.0,
-        hint_displacement: 0.0,
-        hint_slope: 0.0,
-        evaluations: 0,
-    };
+    let mut dynamics = Dynamics::new(law, xi0, v_bar);
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -377,15 +367,7 @@ mod tests {
         let k = law.linear_stiffness(&Station::new(0.4));
         let omega = k.sqrt();
         let local_error = |h: f64| {
-            let mut dynamics = Dynamics {
-                law: &law,
-                xi0: 0.4,
-                v_bar: 0.0,
-                tension_hint: 0.0,
-                hint_displacement: 0.0,
-                hint_slope: 0.0,
-                evaluations: 0,
-            };
+            let mut dynamics = Dynamics::new(&law, 0.4, 0.0);
             let start = Node {
                 tau: 0.0,
                 displacement: 0.0,

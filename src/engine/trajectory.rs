@@ -8,7 +8,7 @@
 //! is only ever asked to follow a smooth solution.
 
 use super::compliance::Station;
-use super::force::{ContactState, ForceLaw};
+use super::force::{ContactState, ForceLaw, TensionPredictor};
 
 /// One accepted step end.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,7 +145,9 @@ impl Trajectory {
         let displacement = displacement.max(0.0);
         let xi = self.xi0 + self.v_bar * tau;
         let station = Station::new(fractional(xi));
-        let mut hint = left.state.tension;
+        let left_xi = self.xi0 + self.v_bar * left.tau;
+        let mut hint =
+            TensionPredictor::new(left.displacement, left_xi, &left.state).predict(displacement, xi);
         let state = self.law.solve(&station, displacement, &mut hint);
         self.sample_from(tau, xi, displacement, velocity, &state)
     }
@@ -237,6 +239,7 @@ mod tests {
                 bunton_displacement: 0.0,
                 stiffness: 1.0,
                 tension_slope: 0.0,
+                tension_xi_slope: 0.0,
             },
         }
     }
