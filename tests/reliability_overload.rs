@@ -26,16 +26,6 @@ fn expensive(i: usize) -> Value {
     })
 }
 
-/// Resident memory of this process (server and client share it), in KiB.
-fn rss_kib() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-        .unwrap_or(0)
-}
-
 struct Flood {
     ok: usize,
     busy: usize,

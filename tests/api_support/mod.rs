@@ -124,6 +124,17 @@ pub fn metric_in(text: &str, sample: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// Resident memory of this process (the server and the test's client share it), in KiB: VmRSS
+/// from /proc (0 where there is none). The overload tests measure memory with it.
+pub fn rss_kib() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .unwrap_or(0)
+}
+
 /// Polls `cond` every 10 ms until it holds, failing after 20 s.
 pub async fn eventually<F, Fut>(what: &str, mut cond: F)
 where
