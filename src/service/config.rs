@@ -31,6 +31,7 @@ pub struct ServeArgs {
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     pub server: ServerSettings,
+    pub http2: Http2Settings,
     pub pool: PoolSettings,
     pub cache: CacheSettings,
     pub limits: LimitSettings,
@@ -73,6 +74,18 @@ pub struct ServerSettings {
     pub request_timeout_ms: u64,
     pub header_read_timeout_ms: u64,
     pub shutdown_grace_s: u64,
+}
+
+/// HTTP/2 without TLS (h2c, prior knowledge): off by default, see `[http2]` in
+/// config/default.toml for why and for what each limit bounds.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Http2Settings {
+    pub enabled: bool,
+    pub max_concurrent_streams: u32,
+    pub keep_alive_interval_ms: u64,
+    pub keep_alive_timeout_ms: u64,
+    pub max_header_list_bytes: u32,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -171,6 +184,19 @@ impl Settings {
         }
         if self.server.request_timeout_ms == 0 {
             return Err(ConfigError("server.request_timeout_ms must be > 0".into()));
+        }
+        let h2 = &self.http2;
+        if h2.max_concurrent_streams == 0 {
+            return Err(ConfigError("http2.max_concurrent_streams must be > 0".into()));
+        }
+        if h2.keep_alive_interval_ms == 0 || h2.keep_alive_timeout_ms == 0 {
+            // The pings are the only bound on a stalled HTTP/2 connection: no "off".
+            return Err(ConfigError(
+                "http2.keep_alive_interval_ms and keep_alive_timeout_ms must be > 0".into(),
+            ));
+        }
+        if h2.max_header_list_bytes < 1024 {
+            return Err(ConfigError("http2.max_header_list_bytes must be >= 1024".into()));
         }
         if self.cache.max_bytes == 0 {
             return Err(ConfigError("cache.max_bytes must be > 0".into()));

@@ -183,6 +183,11 @@ async fn not_found(uri: axum::http::Uri) -> ApiError {
 /// The accept loop is hyper-util's, not `axum::serve`, because `axum::serve` sets no timer and
 /// so no header read timeout: a client trickling its request head would hold a connection
 /// forever. Here HTTP/1 request heads must arrive within `server.header_read_timeout_ms`.
+///
+/// HTTP/2 (h2c, prior knowledge) is served only with `http2.enabled`; otherwise the
+/// connection speaks HTTP/1 only and an HTTP/2 preface ends it. HTTP/2 has no header read
+/// timeout, so there keep-alive pings (`http2.keep_alive_*`) cut off a client that stalls or
+/// vanishes, and the streams and header list of one connection are bounded.
 pub async fn serve(
     listener: TcpListener,
     state: AppState,
@@ -195,6 +200,7 @@ pub async fn serve(
 
     let grace = Duration::from_secs(state.settings.server.shutdown_grace_s);
     let header_timeout = Duration::from_millis(state.settings.server.header_read_timeout_ms.max(1));
+    let h2 = state.settings.http2.clone();
     let app = router(state.clone());
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     // Every connection task holds a clone of `open_rx`; `open_tx.closed()` = all ended.
@@ -226,11 +232,23 @@ pub async fn serve(
         );
         let mut stop = stop_rx.clone();
         let open = open_rx.clone();
+        let h2 = h2.clone();
         tokio::spawn(async move {
             let mut builder = Builder::new(TokioExecutor::new());
+            if !h2.enabled {
+                builder = builder.http1_only();
+            }
             builder.http1().timer(TokioTimer::new()).header_read_timeout(header_timeout);
-            builder.http2().timer(TokioTimer::new());
-            let conn = builder.serve_connection_with_upgrades(TokioIo::new(stream), service);
+            builder
+                .http2()
+                .timer(TokioTimer::new())
+                .max_concurrent_streams(h2.max_concurrent_streams)
+                .keep_alive_interval(Duration::from_millis(h2.keep_alive_interval_ms))
+                .keep_alive_timeout(Duration::from_millis(h2.keep_alive_timeout_ms))
+                .max_header_list_size(h2.max_header_list_bytes);
+            // Not `serve_connection_with_upgrades`: the API has no upgrades, and in hyper-util
+            // 0.1.22 that path switches to HTTP/2 at a preface even with `http1_only`.
+            let conn = builder.serve_connection(TokioIo::new(stream), service);
             tokio::pin!(conn);
             let mut stopping = false;
             loop {
