@@ -204,9 +204,9 @@ pub struct SolverInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.01, minimum = 1e-5, maximum = 0.5)]
     pub time_step: Option<f64>,
-    /// Adaptive local relative tolerance (default 2e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
+    /// Adaptive local relative tolerance (default 3e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 2e-8, minimum = 1e-13, maximum = 1e-3)]
+    #[schema(example = 3e-8, minimum = 1e-13, maximum = 1e-3)]
     pub tolerance: Option<f64>,
     /// Spans the corner may travel in contact before the event is reported as not ended
     /// (default 10).

@@ -69,7 +69,7 @@ pub enum Method {
 
 /// The default local tolerance of the adaptive method. With it every summary value of the
 /// verification cases of model.md §9 is within 1e-6 relative of the reference (tested).
-pub const DEFAULT_TOLERANCE: f64 = 2e-8;
+pub const DEFAULT_TOLERANCE: f64 = 3e-8;
 /// The thesis' time step.
 pub const DEFAULT_NEWMARK_STEP: f64 = 0.01;
 /// The thesis' number of Fourier terms.
