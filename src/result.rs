@@ -474,3 +474,132 @@ pub fn simulate(case: &NormalisedCase) -> Result<SimulationResult, SimulationErr
         None => Ok(result),
     }
 }
+
+/// The engine's summary of the result document `json`, exactly as it was computed — or
+/// `None` when `json` is not a result document with id `id`.
+///
+/// A study reuses cached single-case results through this (see
+/// [`crate::studies::EventCache`]), so it must give back the very `f64`s the engine
+/// produced: the document writes each number in its shortest round-trip form, and each is
+/// read back here with the standard library's correctly rounded parser rather than
+/// serde_json's default float parser, which may be one unit in the last place off. A study
+/// is then bit-identical whether its events were computed or found in the cache.
+pub fn engine_summary_of_document(json: &[u8], id: &str) -> Option<engine::Summary> {
+    let doc: exact::Document<'_> = serde_json::from_slice(json).ok()?;
+    (doc.id == id).then(|| doc.summary.engine())
+}
+
+/// The summary part of a result document, numbers read exactly.
+mod exact {
+    use serde::de::Error as _;
+    use serde::{Deserialize, Deserializer};
+    use serde_json::value::RawValue;
+
+    use crate::engine::{self, Peak};
+
+    /// A number parsed from its JSON text by `str::parse` (correctly rounded).
+    pub(super) struct Exact(pub(super) f64);
+
+    impl<'de> Deserialize<'de> for Exact {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            let raw = <&RawValue>::deserialize(d)?;
+            raw.get().parse().map(Exact).map_err(D::Error::custom)
+        }
+    }
+
+    #[derive(Deserialize)]
+    pub(super) struct Document<'a> {
+        #[serde(borrow)]
+        pub(super) id: std::borrow::Cow<'a, str>,
+        pub(super) summary: Summary,
+    }
+
+    #[derive(Deserialize)]
+    pub(super) struct Location {
+        tau: Exact,
+        xi: Exact,
+    }
+
+    #[derive(Deserialize)]
+    pub(super) struct Locations {
+        max_displacement: Location,
+        max_skip_force: Location,
+        max_bunton_force: Location,
+        max_bending_moment: Location,
+        max_axial_tension: Location,
+    }
+
+    #[derive(Deserialize)]
+    pub(super) struct Summary {
+        rebound_position: Exact,
+        contact_time: Exact,
+        rebound_velocity: Exact,
+        rebound_velocity_ratio: Exact,
+        max_displacement: Exact,
+        max_skip_force: Exact,
+        max_bunton_force: Exact,
+        max_bending_moment: Exact,
+        max_axial_tension: Exact,
+        locations: Locations,
+    }
+
+    impl Summary {
+        pub(super) fn engine(&self) -> engine::Summary {
+            let peak = |value: &Exact, at: &Location| Peak { value: value.0, tau: at.tau.0, xi: at.xi.0 };
+            let l = &self.locations;
+            engine::Summary {
+                rebound_position: self.rebound_position.0,
+                contact_time: self.contact_time.0,
+                rebound_velocity: self.rebound_velocity.0,
+                rebound_velocity_ratio: self.rebound_velocity_ratio.0,
+                max_displacement: peak(&self.max_displacement, &l.max_displacement),
+                max_skip_force: peak(&self.max_skip_force, &l.max_skip_force),
+                max_bunton_force: peak(&self.max_bunton_force, &l.max_bunton_force),
+                max_bending_moment: peak(&self.max_bending_moment, &l.max_bending_moment),
+                max_tension: peak(&self.max_axial_tension, &l.max_axial_tension),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{Case, Limits};
+
+    fn case(json: serde_json::Value) -> NormalisedCase {
+        serde_json::from_value::<Case>(json).unwrap().normalise(&Limits::default()).unwrap()
+    }
+
+    #[test]
+    fn the_engine_summary_comes_back_bit_for_bit_from_the_document() {
+        // Physical and dimensionless, several positions: many 17-digit numbers.
+        for xi0 in [0.0, 0.137, 0.5, 0.93] {
+            for c in [
+                case(serde_json::json!({"dimensionless": {"r": 61.663, "k_bar": 4.812, "p": 0.5,
+                    "v_bar": 0.3187, "xi0": xi0, "y_dot0": 3.41}, "history": {"points": 0}})),
+                case(serde_json::json!({"physical": {"effective_mass_kg": 6950.0, "span_m": 6.1,
+                    "youngs_modulus_pa": 2.0e11, "area_m2": 7.213e-3, "second_moment_m4": 1.0096e-5,
+                    "bunton_stiffness_n_per_m": 2.633e7, "axial_spring_stiffness_n_per_m": 4.9145e7,
+                    "axial_load_ratio": 0.3, "hoisting_speed_m_s": 15.24, "impact_velocity_m_s": 1.0,
+                    "impact_position": xi0}, "history": {"points": 0}})),
+            ] {
+                let event = engine::simulate_event(&c.parameters.into(), &c.engine_settings()).unwrap();
+                let json = serde_json::to_vec(&simulate(&c).unwrap()).unwrap();
+                let back = engine_summary_of_document(&json, &c.id()).expect("parses");
+                assert_eq!(format!("{back:?}"), format!("{:?}", event.summary));
+                assert_eq!(back, event.summary);
+            }
+        }
+    }
+
+    #[test]
+    fn a_document_of_another_id_or_no_document_gives_nothing() {
+        let c = case(serde_json::json!({"dimensionless": {"r": 61.663, "k_bar": 4.812, "p": 0.5,
+            "v_bar": 0.3187, "xi0": 0.5, "y_dot0": 3.41}, "history": {"points": 0}}));
+        let json = serde_json::to_vec(&simulate(&c).unwrap()).unwrap();
+        assert!(engine_summary_of_document(&json, "another id").is_none());
+        assert!(engine_summary_of_document(b"{\"id\": \"x\"}", "x").is_none());
+        assert!(engine_summary_of_document(b"not json", "x").is_none());
+    }
+}

@@ -14,13 +14,15 @@
 //! pointers — into a plan whose [`StudyCost`] is known before anything runs (so a service can
 //! choose between answering at once and running a job), and the plan is *run*, spreading the
 //! events over the rayon thread pool (`run`, or `run_with` a [`Progress`] that counts events and
-//! can cancel). Events are pure, so results are deterministic and in a fixed order whatever
-//! the number of threads. Results are columnar tables (JSON) with a CSV form, and carry a
+//! can cancel, or `run_using` [`Events`] that also look each event up in an [`EventCache`]).
+//! Events are pure, so results are deterministic and in a fixed order whatever the number of
+//! threads and whatever was cached. Results are columnar tables (JSON) with a CSV form, and carry a
 //! stable id of the normalised study.
 
 pub mod amplification;
 pub mod base;
 mod csv;
+pub mod events;
 pub mod parametric;
 pub mod sweep;
 pub mod table;
@@ -34,10 +36,11 @@ use serde_json::json;
 use utoipa::ToSchema;
 
 use crate::case::{DimensionlessParameters, InvalidCase, Limits, Problems, ENGINE_VERSION};
-use crate::engine::{self, EventError, Parameters, Settings, Summary};
+use crate::engine::EventError;
 
 pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR};
 pub use base::{NormalisedBase, StudyBase, Target, DEFAULT_P_VALUES};
+pub use events::{EventCache, Events};
 pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
 pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
 pub use table::{RatioTable, SummaryTable, SummaryTableSi};
@@ -192,29 +195,15 @@ impl Progress {
     pub fn is_cancelled(&self) -> bool {
         self.cancelled.load(Ordering::Relaxed)
     }
-}
 
-/// One event of a study: the study's guide, or the comparison guide (in the base's scales),
-/// counted in `progress`. `Err(None)`: the study was cancelled before the event started.
-pub(crate) fn study_event(
-    parameters: &Parameters,
-    settings: &Settings,
-    comparison: Option<&ComparisonModel>,
-    progress: &Progress,
-) -> Result<Summary, Option<EventError>> {
-    if progress.is_cancelled() {
-        return Err(None);
+    /// One more event finished.
+    pub(crate) fn count_event(&self) {
+        self.done.fetch_add(1, Ordering::Relaxed);
     }
-    let summary = match comparison {
-        None => engine::simulate_event(parameters, settings).map(|e| e.summary),
-        Some(model) => model.simulate(parameters, settings),
-    };
-    progress.done.fetch_add(1, Ordering::Relaxed);
-    summary.map_err(Some)
 }
 
 impl StudyError {
-    /// The error of a failed or cancelled event (see [`study_event`]).
+    /// The error of a failed or cancelled event (see [`Events`]).
     pub(crate) fn of_event(
         failure: Option<EventError>,
         (p, xi0): (f64, f64),

@@ -29,11 +29,10 @@ use super::worst_case::{
     amplification_of, rows, with_reference, worst_case_csv, FamilySearch, Search, SearchInput,
     SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
-use super::{check_cost, count_in_range, flag, Progress, StudyCost, StudyError, StudyLimits};
+use super::{check_cost, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{
     FieldError, InvalidCase, NormalisedSettings, PhysicalInput, Problems, Scales, ENGINE_VERSION,
 };
-use crate::engine::Parameters;
 
 /// The physical parameter a parametric study varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -435,20 +434,14 @@ impl ParametricStudy {
         base: &NormalisedBase,
         value: f64,
         comparison: Option<&ComparisonModel>,
-        progress: &Progress,
+        events: Events<'_>,
     ) -> Result<Vec<Search>, StudyError> {
         let p_values = match comparison {
             None => with_reference(&self.p_values, self.amplification),
             Some(_) => self.p_values.clone(),
         };
-        let family = FamilySearch {
-            settings: &base.engine_settings,
-            comparison,
-            targets: &self.targets,
-            search: &self.search,
-            progress,
-        };
-        family.run(&Parameters::from(base.parameters), &p_values, Some(value))
+        let family = FamilySearch { comparison, targets: &self.targets, search: &self.search, events };
+        family.run(base, &p_values, Some(value))
     }
 
     /// Runs every search (parameter values and `p` in parallel) and assembles the table.
@@ -459,13 +452,18 @@ impl ParametricStudy {
     /// [`ParametricStudy::run`], counting events in `progress` and stopping when it is
     /// cancelled.
     pub fn run_with(&self, progress: &Progress) -> Result<ParametricResult, StudyError> {
+        self.run_using(Events::new(progress))
+    }
+
+    /// [`ParametricStudy::run`] with its events from `events` (counted, cancellable, cached).
+    pub fn run_using(&self, events: Events<'_>) -> Result<ParametricResult, StudyError> {
         let computed = with_reference(&self.p_values, self.amplification);
         let per_value_rows = self.p_values.len() * self.targets.len();
         let main: Vec<Vec<Search>> = self
             .bases
             .par_iter()
             .zip(&self.parameter_values)
-            .map(|(base, &v)| self.family(base, v, None, progress))
+            .map(|(base, &v)| self.family(base, v, None, events))
             .collect::<Result<_, _>>()?;
         let other: Option<Vec<Vec<Search>>> = match &self.comparison {
             None => None,
@@ -473,7 +471,7 @@ impl ParametricStudy {
                 self.bases
                     .par_iter()
                     .zip(&self.parameter_values)
-                    .map(|(base, &v)| self.family(base, v, Some(model), progress))
+                    .map(|(base, &v)| self.family(base, v, Some(model), events))
                     .collect::<Result<_, _>>()?,
             ),
         };

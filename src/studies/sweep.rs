@@ -11,11 +11,10 @@ use super::base::{json_number, resolve_p_values, NormalisedBase, StudyBase};
 use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
 use super::{
-    check_cost, count_in_range, flag, study_event, Progress, StudyCost, StudyError, StudyLimits,
-    StudyParameters,
+    check_cost, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters,
 };
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
-use crate::engine::{self, Parameters, Summary};
+use crate::engine::Summary;
 
 /// The grid of impact positions: exactly one of `values`, or `start`/`stop`/`step`. Absent:
 /// the thesis' grid 0, 0.05, …, 0.95.
@@ -242,17 +241,17 @@ pub struct ImpactSweepResult {
 
 /// Runs `(p, ξ0)` events of one guide in parallel, in order.
 fn run_grid(
-    base: &Parameters,
-    settings: &engine::Settings,
+    base: &NormalisedBase,
     comparison: Option<&ComparisonModel>,
     points: &[(f64, f64)],
-    progress: &Progress,
+    events: &Events<'_>,
 ) -> Result<Vec<Summary>, StudyError> {
     points
         .par_iter()
-        .map(|&(p, xi0)| {
-            study_event(&Parameters { p, xi0, ..*base }, settings, comparison, progress)
-                .map_err(|failure| StudyError::of_event(failure, (p, xi0), comparison.is_some(), progress))
+        .map(|&point| {
+            events.event(base, point, comparison).map_err(|failure| {
+                StudyError::of_event(failure, point, comparison.is_some(), events.progress())
+            })
         })
         .collect()
 }
@@ -285,14 +284,17 @@ impl ImpactSweep {
 
     /// [`ImpactSweep::run`], counting events in `progress` and stopping when it is cancelled.
     pub fn run_with(&self, progress: &Progress) -> Result<ImpactSweepResult, StudyError> {
+        self.run_using(Events::new(progress))
+    }
+
+    /// [`ImpactSweep::run`] with its events from `events` (counted, cancellable, cached).
+    pub fn run_using(&self, events: Events<'_>) -> Result<ImpactSweepResult, StudyError> {
         let computed = self.computed_p_values();
         let points: Vec<(f64, f64)> =
             computed.iter().flat_map(|&p| self.xi0_values.iter().map(move |&x| (p, x))).collect();
-        let base = Parameters::from(self.base.parameters);
-        let settings = &self.base.engine_settings;
-        let main = run_grid(&base, settings, None, &points, progress)?;
+        let main = run_grid(&self.base, None, &points, &events)?;
         let compared = match &self.comparison {
-            Some(model) => Some(run_grid(&base, settings, Some(model), &points, progress)?),
+            Some(model) => Some(run_grid(&self.base, Some(model), &points, &events)?),
             None => None,
         };
         let rows = self.p_values.len() * self.xi0_values.len();

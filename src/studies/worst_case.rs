@@ -31,9 +31,9 @@ use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, C
 use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
-use super::{check_cost, flag, study_event, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
+use super::{check_cost, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
-use crate::engine::{Parameters, Settings, Summary};
+use crate::engine::Summary;
 
 /// Default number of coarse-scan points (spacing 0.025, half the thesis' grid).
 pub const DEFAULT_SCAN_POINTS: usize = 40;
@@ -262,21 +262,22 @@ fn brent_maximise<T: Copy, E>(
     Ok((x, -gx, best, false, max_iterations))
 }
 
-/// Finds the worst impact position of `base` (its `xi0` is ignored) for each target: coarse
+/// Finds the worst impact position of `base` at axial load ratio `p` for each target: coarse
 /// scan in parallel, then the refinements in parallel. `comparison`: search the comparison
-/// guide instead (its results in the base's scales). Events are counted in `progress`; a
-/// failed event is reported with its `p` and `ξ0`.
+/// guide instead (its results in the base's scales). Events come from `events` (counted,
+/// cancellable, looked up in its cache); a failed event is reported with its `p` and `ξ0`.
 pub fn find_worst(
-    base: &Parameters,
-    settings: &Settings,
+    base: &NormalisedBase,
+    p: f64,
     comparison: Option<&ComparisonModel>,
     targets: &[Target],
     search: &SearchSettings,
-    progress: &Progress,
+    events: &Events<'_>,
 ) -> Result<Search, StudyError> {
     let simulate = |xi0: f64| -> Result<Summary, StudyError> {
-        study_event(&Parameters { xi0, ..*base }, settings, comparison, progress)
-            .map_err(|failure| StudyError::of_event(failure, (base.p, xi0), comparison.is_some(), progress))
+        events.event(base, (p, xi0), comparison).map_err(|failure| {
+            StudyError::of_event(failure, (p, xi0), comparison.is_some(), events.progress())
+        })
     };
     let n = search.scan_points;
     let spacing = 1.0 / n as f64;
@@ -487,13 +488,12 @@ pub struct WorstCaseResult {
     pub warnings: Vec<String>,
 }
 
-/// What a family of searches shares: numerics, guide, targets, search, progress.
+/// What a family of searches shares: guide, targets, search, events.
 pub(crate) struct FamilySearch<'a> {
-    pub(crate) settings: &'a Settings,
     pub(crate) comparison: Option<&'a ComparisonModel>,
     pub(crate) targets: &'a [Target],
     pub(crate) search: &'a SearchSettings,
-    pub(crate) progress: &'a Progress,
+    pub(crate) events: Events<'a>,
 }
 
 impl FamilySearch<'_> {
@@ -501,19 +501,19 @@ impl FamilySearch<'_> {
     /// Errors name `parameter_value` when given (parametric studies).
     pub(crate) fn run(
         &self,
-        base: &Parameters,
+        base: &NormalisedBase,
         p_values: &[f64],
         parameter_value: Option<f64>,
     ) -> Result<Vec<Search>, StudyError> {
         p_values
             .par_iter()
             .map(|&p| {
-                let base = Parameters { p, ..*base };
-                find_worst(&base, self.settings, self.comparison, self.targets, self.search, self.progress)
-                    .map_err(|e| match parameter_value {
+                find_worst(base, p, self.comparison, self.targets, self.search, &self.events).map_err(|e| {
+                    match parameter_value {
                         Some(v) => e.at_parameter_value(v),
                         None => e,
-                    })
+                    }
+                })
             })
             .collect()
     }
@@ -557,17 +557,16 @@ impl WorstCaseStudy {
     /// [`WorstCaseStudy::run`], counting events in `progress` and stopping when it is
     /// cancelled.
     pub fn run_with(&self, progress: &Progress) -> Result<WorstCaseResult, StudyError> {
-        let base = Parameters::from(self.base.parameters);
-        let settings = &self.base.engine_settings;
+        self.run_using(Events::new(progress))
+    }
+
+    /// [`WorstCaseStudy::run`] with its events from `events` (counted, cancellable, cached).
+    pub fn run_using(&self, events: Events<'_>) -> Result<WorstCaseResult, StudyError> {
+        let base = &self.base;
         let computed = with_reference(&self.p_values, self.amplification);
-        let family = |comparison| FamilySearch {
-            settings,
-            comparison,
-            targets: &self.targets,
-            search: &self.search,
-            progress,
-        };
-        let main = family(None).run(&base, &computed, None)?;
+        let family =
+            |comparison| FamilySearch { comparison, targets: &self.targets, search: &self.search, events };
+        let main = family(None).run(base, &computed, None)?;
         let n_rows = self.p_values.len() * self.targets.len();
         let main_rows = rows(&main[..self.p_values.len()], &self.p_values);
         let scales = self.base.scales;
@@ -579,7 +578,7 @@ impl WorstCaseStudy {
         let comparison = match &self.comparison {
             None => None,
             Some(model) => {
-                let other = family(Some(model)).run(&base, &self.p_values, None)?;
+                let other = family(Some(model)).run(base, &self.p_values, None)?;
                 events += other.iter().map(|s| s.events).sum::<usize>();
                 let other_rows = rows(&other, &self.p_values);
                 let other_summary = SummaryTable::of(other_rows.iter().map(|(_, w)| &w.summary));
