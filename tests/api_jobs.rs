@@ -125,6 +125,9 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
     assert!(p["elapsed_s"].as_f64().unwrap() > 0.0);
     assert!(p["fraction"].as_f64().unwrap() < 1.0);
     assert_eq!(status(&s.client, &second).await["state"], "queued");
+    assert_eq!(s.metric("shaftslam_job_queue_depth").await, 1.0);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"queued\"}").await, 1.0);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"running\"}").await, 1.0);
     // No result yet: 409.
     let res = s.client.get(format!("{first}/result")).send().await.unwrap();
     assert_eq!(res.status(), 409);
@@ -143,6 +146,54 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
     // Cancelling again leaves it as it is.
     let res = s.client.delete(&first).send().await.unwrap();
     assert_eq!(res.status(), 200);
+    assert_eq!(s.metric("shaftslam_job_queue_depth").await, 0.0);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"running\"}").await, 0.0);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"cancelled\"}").await, 2.0);
+    // Only the running one ran: counted once, with the events it did.
+    assert_eq!(s.metric("shaftslam_studies_total{kind=\"impact-sweep\",outcome=\"cancelled\"}").await, 1.0);
+    assert_eq!(s.metric("shaftslam_study_events_total{source=\"computed\"}").await, done as f64);
+    s.stop().await.unwrap();
+}
+
+#[tokio::test]
+async fn finished_jobs_beyond_the_retention_bound_are_gone_410_unknown_ids_404() {
+    let mut settings = settings();
+    settings.jobs.keep_finished = 1;
+    let s = start(settings).await;
+    let submit = |p: f64| {
+        let body = json!({"base": datum_base(), "p_values": [p], "xi0": {"values": [0.5]}, "async": true});
+        s.post_json("/v1/studies/impact-sweep", &body).send()
+    };
+    let res = submit(0.1).await.unwrap();
+    let first = s.url(res.headers()["location"].to_str().unwrap());
+    wait_for(&s.client, &first, "success", state_is("succeeded")).await;
+    assert_eq!(s.metric("shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
+    let res = submit(0.2).await.unwrap();
+    let second = s.url(res.headers()["location"].to_str().unwrap());
+    wait_for(&s.client, &second, "success", state_is("succeeded")).await;
+
+    // The first is pruned (at the latest when the second finished): 410 problem everywhere.
+    for (method, url) in
+        [("GET", first.clone()), ("GET", format!("{first}/result")), ("DELETE", first.clone())]
+    {
+        let req = if method == "GET" { s.client.get(&url) } else { s.client.delete(&url) };
+        let res = req.send().await.unwrap();
+        assert_eq!(res.status(), 410, "{method} {url}");
+        assert_eq!(res.headers()["content-type"], "application/problem+json");
+        let p: Value = res.json().await.unwrap();
+        assert_eq!(p["type"], "urn:shaftslam:problem:job-gone", "{p}");
+        assert!(p["detail"].as_str().unwrap().contains("jobs.keep_finished"), "{p}");
+    }
+    assert_eq!(s.metric("shaftslam_jobs_pruned_total").await, 1.0);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
+    // The newest is kept.
+    let res = s.client.get(format!("{second}/result")).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    // An id this service never issued is 404, also one of the right length.
+    for id in ["nope", "5f0c3a9e2b7d41c8a6e1f0b2c3d4e5f6"] {
+        let res = s.client.get(s.url(&format!("/v1/jobs/{id}"))).send().await.unwrap();
+        assert_eq!(res.status(), 404, "{id}");
+    }
     s.stop().await.unwrap();
 }
 
@@ -183,8 +234,13 @@ struct Process {
 }
 
 fn spawn_server(dir: &std::path::Path) -> Process {
+    spawn_server_with(dir, &[])
+}
+
+fn spawn_server_with(dir: &std::path::Path, env: &[(&str, &str)]) -> Process {
     let mut child = Command::new(env!("CARGO_BIN_EXE_shaftslam"))
         .args(["serve", "--bind", "127.0.0.1:0"])
+        .envs(env.iter().copied())
         .env("SHAFTSLAM__LOG__FORMAT", "json")
         .env("SHAFTSLAM__JOBS__DATA_DIR", dir)
         .env("SHAFTSLAM__STUDIES__MAX_SYNC_EVENTS", "1000")
@@ -293,6 +349,21 @@ async fn jobs_survive_real_restarts_and_killed_or_stopped_jobs_report_interrupte
     assert_eq!(st["state"], "interrupted", "{st}");
     assert!(st["progress"]["events_done"].as_u64().unwrap() > 0, "{st}");
     assert_eq!(status(&client, &format!("{}{finished}", server.base)).await["state"], "succeeded");
+    drop(server);
+
+    // Restarted with room for one finished job: the newest (the stopped one) is kept, the
+    // others are removed from the store for good (410 on the next start, too).
+    let server = spawn_server_with(&dir, &[("SHAFTSLAM__JOBS__KEEP_FINISHED", "1")]);
+    assert_eq!(status(&client, &format!("{}{stopped}", server.base)).await["state"], "interrupted");
+    for gone in [&finished, &running] {
+        let res = client.get(format!("{}{gone}", server.base)).send().await.unwrap();
+        assert_eq!(res.status(), 410, "{gone}");
+    }
+    drop(server);
+    let server = spawn_server(&dir);
+    let res = client.get(format!("{}{finished}", server.base)).send().await.unwrap();
+    assert_eq!(res.status(), 410);
+    assert_eq!(status(&client, &format!("{}{stopped}", server.base)).await["state"], "interrupted");
     drop(server);
     let _ = std::fs::remove_dir_all(&dir);
 }

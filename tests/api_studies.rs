@@ -215,3 +215,64 @@ async fn concurrent_synchronous_studies_are_bounded_and_single_cases_still_answe
     assert!(saw_busy, "the second study was never refused while the first ran");
     s.stop().await.unwrap();
 }
+
+/// The summary-only single case of the datum base at `(p, ξ0)`.
+fn single_case_of_datum(p: f64, xi0: f64) -> Value {
+    let mut physical = datum_base()["physical"].clone();
+    physical["axial_load_ratio"] = json!(p);
+    physical["impact_position"] = json!(xi0);
+    json!({"physical": physical, "history": {"points": 0}})
+}
+
+#[tokio::test]
+async fn study_events_reuse_cached_single_cases_and_do_not_fill_the_case_cache() {
+    let s = start(settings()).await;
+    // A single case first: it is one event of the sweep below.
+    let res = s.post_json("/v1/simulations", &single_case_of_datum(0.3, 0.25)).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["x-cache"], "miss");
+    let single: Value = res.json().await.unwrap();
+
+    let sweep = json!({"base": datum_base(), "p_values": [0.3], "xi0": {"values": [0.25, 0.5, 0.75]}});
+    let res = s.post_json("/v1/studies/impact-sweep", &sweep).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let study: Value = res.json().await.unwrap();
+    assert_eq!(s.metric("shaftslam_study_events_total{source=\"cache\"}").await, 1.0);
+    assert_eq!(s.metric("shaftslam_study_events_total{source=\"computed\"}").await, 2.0);
+    assert_eq!(s.metric("shaftslam_studies_total{kind=\"impact-sweep\",outcome=\"ok\"}").await, 1.0);
+    // The row of that event is the single case's summary, number for number.
+    for (column, value) in single["summary"].as_object().unwrap() {
+        if column != "locations" {
+            assert_eq!(study["summary"][column][0], *value, "{column}");
+        }
+    }
+    assert_eq!(study["events"], 3, "events counts the study's events, cached or not");
+
+    // The same study on a server that had no single case: the same document.
+    let fresh = start(settings()).await;
+    let res = fresh.post_json("/v1/studies/impact-sweep", &sweep).send().await.unwrap();
+    assert_eq!(res.json::<Value>().await.unwrap(), study);
+    assert_eq!(fresh.metric("shaftslam_study_events_total{source=\"cache\"}").await, 0.0);
+    assert_eq!(fresh.metric("shaftslam_study_events_total{source=\"computed\"}").await, 3.0);
+    // Studies only read the case cache: a single case of one of its other events is computed.
+    let res = fresh.post_json("/v1/simulations", &single_case_of_datum(0.3, 0.5)).send().await.unwrap();
+    assert_eq!(res.headers()["x-cache"], "miss");
+    // A worst-case search looks its events up too: its scan at p = 0.3 over 0, 0.25, 0.5,
+    // 0.75 meets the single case at 0.5.
+    let worst = json!({"base": datum_base(), "p_values": [0.3], "targets": ["bunton_force"],
+                       "search": {"scan_points": 4, "refine": 1}});
+    let res = fresh.post_json("/v1/studies/worst-case", &worst).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(fresh.metric("shaftslam_study_events_total{source=\"cache\"}").await, 1.0);
+    assert_eq!(fresh.metric("shaftslam_studies_total{kind=\"worst-case\",outcome=\"ok\"}").await, 1.0);
+    // The comparison guide's events are never looked up, the study's own guide's are: one
+    // more hit (ξ0 = 0.5) of 2 + 2 events.
+    let compared = json!({"base": datum_base(), "p_values": [0.3], "xi0": {"values": [0.25, 0.5]},
+                          "compare_with": {}});
+    let res = fresh.post_json("/v1/studies/impact-sweep", &compared).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(fresh.metric("shaftslam_study_events_total{source=\"cache\"}").await, 2.0);
+    assert_eq!(fresh.metric("shaftslam_studies_total{kind=\"impact-sweep\",outcome=\"ok\"}").await, 2.0);
+    fresh.stop().await.unwrap();
+    s.stop().await.unwrap();
+}

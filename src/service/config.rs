@@ -46,6 +46,7 @@ pub struct StudySettings {
     pub max_events: usize,
     pub max_sync_events: usize,
     pub threads: usize,
+    pub nice: i32,
     pub max_concurrent: usize,
     pub retry_after_s: u64,
     pub max_p_values: usize,
@@ -60,8 +61,12 @@ pub struct JobSettings {
     pub max_active: usize,
     pub max_running: usize,
     pub threads: usize,
+    pub nice: i32,
     pub retry_after_s: u64,
     pub data_dir: PathBuf,
+    pub keep_finished: usize,
+    pub keep_finished_s: u64,
+    pub keep_finished_bytes: u64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -180,6 +185,14 @@ impl Settings {
         }
         if self.studies.max_sync_events > self.studies.max_events {
             return Err(ConfigError("studies.max_sync_events must be <= studies.max_events".into()));
+        }
+        for (name, nice) in [("studies.nice", self.studies.nice), ("jobs.nice", self.jobs.nice)] {
+            if !(0..=19).contains(&nice) {
+                return Err(ConfigError(format!("{name} must be from 0 to 19")));
+            }
+        }
+        if self.jobs.keep_finished == 0 {
+            return Err(ConfigError("jobs.keep_finished must be > 0".into()));
         }
         if self.jobs.max_running == 0 {
             return Err(ConfigError("jobs.max_running must be > 0".into()));

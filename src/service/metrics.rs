@@ -32,6 +32,40 @@ pub struct OutcomeLabels {
     pub outcome: &'static str,
 }
 
+/// Labels of the study counter.
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct StudyLabels {
+    /// `impact-sweep`, `worst-case` or `parametric`.
+    pub kind: &'static str,
+    /// `ok`, `failed` (an event did not complete), `cancelled` or `panicked`.
+    pub outcome: &'static str,
+}
+
+/// Labels of the study event counter.
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct EventSourceLabels {
+    /// `computed` (by the engine) or `cache` (a single case's cached result).
+    pub source: &'static str,
+}
+
+/// Labels of the job gauge.
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct JobStateLabels {
+    /// `queued`, `running`, `succeeded`, `failed`, `cancelled` or `interrupted`.
+    pub state: &'static str,
+}
+
+/// How many jobs the server holds in each state, at one moment.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct JobCounts {
+    pub queued: u64,
+    pub running: u64,
+    pub succeeded: u64,
+    pub failed: u64,
+    pub cancelled: u64,
+    pub interrupted: u64,
+}
+
 type HistogramFamily<L> = Family<L, Histogram, fn() -> Histogram>;
 
 /// All metrics of the service.
@@ -50,6 +84,11 @@ pub struct Metrics {
     pub pool_queue_depth: Gauge,
     pub pool_running: Gauge,
     pub pool_rejected: Counter,
+    pub studies: Family<StudyLabels, Counter>,
+    pub study_events: Family<EventSourceLabels, Counter>,
+    jobs: Family<JobStateLabels, Gauge>,
+    job_queue_depth: Gauge,
+    pub jobs_pruned: Counter,
 }
 
 fn latency_histogram() -> Histogram {
@@ -79,6 +118,11 @@ impl Metrics {
         let pool_queue_depth = Gauge::default();
         let pool_running = Gauge::default();
         let pool_rejected = Counter::default();
+        let studies = Family::<StudyLabels, Counter>::default();
+        let study_events = Family::<EventSourceLabels, Counter>::default();
+        let jobs = Family::<JobStateLabels, Gauge>::default();
+        let job_queue_depth = Gauge::default();
+        let jobs_pruned = Counter::default();
         registry.register(
             "http_requests",
             "HTTP requests answered, by method, route and status",
@@ -132,6 +176,23 @@ impl Metrics {
             "Requests refused with 503 because the blocking pool and its queue were full",
             pool_rejected.clone(),
         );
+        registry.register(
+            "studies",
+            "Studies run (not answered from the cache), synchronously or as jobs, by kind and outcome",
+            studies.clone(),
+        );
+        registry.register(
+            "study_events",
+            "Events of the studies run, by source: computed by the engine, or a single case's cached result",
+            study_events.clone(),
+        );
+        registry.register("jobs", "Jobs held by this server, by state", jobs.clone());
+        registry.register("job_queue_depth", "Jobs waiting for a job slot", job_queue_depth.clone());
+        registry.register(
+            "jobs_pruned",
+            "Finished jobs removed by the retention bounds (jobs.keep_finished*)",
+            jobs_pruned.clone(),
+        );
         Metrics {
             registry,
             http_requests,
@@ -147,13 +208,29 @@ impl Metrics {
             pool_queue_depth,
             pool_running,
             pool_rejected,
+            studies,
+            study_events,
+            jobs,
+            job_queue_depth,
+            jobs_pruned,
         }
     }
 
     /// The metrics in Prometheus/OpenMetrics text format.
-    pub fn render(&self, cache: CacheStats) -> String {
+    pub fn render(&self, cache: CacheStats, jobs: JobCounts) -> String {
         self.cache_entries.set(cache.entries as i64);
         self.cache_bytes.set(cache.bytes as i64);
+        for (state, n) in [
+            ("queued", jobs.queued),
+            ("running", jobs.running),
+            ("succeeded", jobs.succeeded),
+            ("failed", jobs.failed),
+            ("cancelled", jobs.cancelled),
+            ("interrupted", jobs.interrupted),
+        ] {
+            self.jobs.get_or_create(&JobStateLabels { state }).set(n as i64);
+        }
+        self.job_queue_depth.set(jobs.queued as i64);
         let mut out = String::with_capacity(8192);
         prometheus_client::encoding::text::encode(&mut out, &self.registry)
             .expect("writing to a String cannot fail");

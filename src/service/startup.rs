@@ -31,7 +31,7 @@ use super::problem::{self, ApiError};
 use super::singleflight::SingleFlight;
 use super::state::{AppState, Inner};
 use super::store::{JobStore, StoreError};
-use super::studies::StudyPool;
+use super::studies::{StudyContext, StudyPool};
 use super::{docs, openapi, routes, telemetry};
 
 const X_REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
@@ -59,12 +59,17 @@ pub fn state_with_store(
     cache: Arc<dyn ResultCache>,
     store: Option<JobStore>,
 ) -> AppState {
-    let j = &settings.jobs;
-    let jobs = Jobs::new(settings.job_threads(), j.max_running, j.max_active, j.retry_after_s, store);
     let metrics = Arc::new(Metrics::new());
+    let context = StudyContext { cache: cache.clone(), metrics: metrics.clone() };
+    let jobs = Jobs::new(&settings.jobs, settings.job_threads(), settings.jobs.nice, context.clone(), store);
     let pool = BlockingPool::new(settings.pool_size(), settings.pool.queue, metrics.clone());
-    let study_pool =
-        StudyPool::new("shaftslam-study", settings.study_threads(), settings.studies.max_concurrent);
+    let study_pool = StudyPool::new(
+        "shaftslam-study",
+        settings.study_threads(),
+        settings.studies.nice,
+        settings.studies.max_concurrent,
+        context,
+    );
     AppState::new(Inner {
         limits: settings.engine_limits(),
         study_limits: settings.study_limits(),
@@ -204,7 +209,7 @@ pub async fn serve(
         state.ready.store(false, Ordering::Relaxed);
         // Jobs cannot finish once the process ends: say so now (a crash is caught at the next
         // start instead).
-        state.jobs.interrupt_all();
+        state.jobs.interrupt_all().await;
         tracing::info!("shutting down: no new connections, finishing in-flight requests");
     };
     tokio::pin!(signal);

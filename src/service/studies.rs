@@ -1,8 +1,9 @@
 //! The studies library as the service uses it: the three kinds of study behind one plan type,
-//! and the dedicated, bounded thread pool that runs synchronous studies (never the simulation
-//! pool, never the async workers).
+//! the dedicated, bounded thread pools that run them (never the simulation pool, never the
+//! async workers), and the case cache as the studies' [`EventCache`].
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use bytes::Bytes;
@@ -10,10 +11,14 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::{oneshot, Semaphore};
 use utoipa::ToSchema;
 
+use super::cache::ResultCache;
+use super::metrics::{EventSourceLabels, Metrics, StudyLabels};
 use crate::case::InvalidCase;
+use crate::engine::Summary;
 use crate::studies::{
-    ImpactSweep, ImpactSweepRequest, ImpactSweepResult, ParametricRequest, ParametricResult, ParametricStudy,
-    Progress, StudyCost, StudyError, StudyLimits, WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
+    EventCache, Events, ImpactSweep, ImpactSweepRequest, ImpactSweepResult, ParametricRequest,
+    ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, WorstCaseRequest,
+    WorstCaseResult, WorstCaseStudy,
 };
 
 /// The kind of a study.
@@ -29,6 +34,15 @@ pub enum StudyKind {
 }
 
 impl StudyKind {
+    /// The kind's name, as in documents and metric labels.
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyKind::ImpactSweep => "impact-sweep",
+            StudyKind::WorstCase => "worst-case",
+            StudyKind::Parametric => "parametric",
+        }
+    }
+
     /// CSV of a result of this kind from its JSON.
     pub fn csv(self) -> fn(&[u8]) -> Result<String, String> {
         match self {
@@ -99,13 +113,13 @@ impl Plan {
         }
     }
 
-    /// Runs the study on the current thread pool (rayon), counting in `progress`; the result
-    /// as JSON.
-    pub fn run_json(&self, progress: &Progress) -> Result<Bytes, StudyError> {
+    /// Runs the study on the current thread pool (rayon), its events from `events`; the
+    /// result as JSON.
+    pub fn run_json(&self, events: Events<'_>) -> Result<Bytes, StudyError> {
         let json = match self {
-            Plan::ImpactSweep(p) => serde_json::to_vec(&p.run_with(progress)?),
-            Plan::WorstCase(p) => serde_json::to_vec(&p.run_with(progress)?),
-            Plan::Parametric(p) => serde_json::to_vec(&p.run_with(progress)?),
+            Plan::ImpactSweep(p) => serde_json::to_vec(&p.run_using(events)?),
+            Plan::WorstCase(p) => serde_json::to_vec(&p.run_using(events)?),
+            Plan::Parametric(p) => serde_json::to_vec(&p.run_using(events)?),
         };
         Ok(Bytes::from(json.expect("a study result always serialises")))
     }
@@ -122,24 +136,62 @@ pub enum RunError {
     Panicked(String),
 }
 
+/// The case cache as a study sees it: each event of the study's guide is looked up by the id
+/// the same single case would have, and a hit is read back from the cached result document
+/// (see [`crate::studies::events`] for why the key is exact and why studies only read).
+///
+/// The cache is asynchronous and the study's events run on rayon threads, so a lookup blocks
+/// its rayon thread on the runtime's handle (never an async worker). For the in-memory cache
+/// that is a hash lookup, ~1 µs with hashing the case, against ~50–80 µs for an event; a
+/// cache across the network would want a batched lookup instead.
+struct CaseCacheEvents {
+    cache: Arc<dyn ResultCache>,
+    runtime: tokio::runtime::Handle,
+    metrics: Arc<Metrics>,
+    hits: AtomicU64,
+}
+
+impl EventCache for CaseCacheEvents {
+    fn summary(&self, case_id: &str) -> Option<Summary> {
+        let json = self.runtime.block_on(self.cache.get(case_id))?;
+        let summary = crate::result::engine_summary_of_document(&json, case_id);
+        if summary.is_some() {
+            self.hits.fetch_add(1, Ordering::Relaxed);
+            self.metrics.study_events.get_or_create(&EventSourceLabels { source: "cache" }).inc();
+        }
+        summary
+    }
+}
+
+/// What every study run needs besides its plan: the case cache its events look up, and the
+/// metrics it counts in.
+#[derive(Clone)]
+pub struct StudyContext {
+    pub cache: Arc<dyn ResultCache>,
+    pub metrics: Arc<Metrics>,
+}
+
 /// A rayon thread pool of its own, with an admission bound: at most `max_concurrent` studies
 /// run or wait on it at once; beyond that a study is refused at once.
 #[derive(Clone)]
 pub struct StudyPool {
     pool: Arc<rayon::ThreadPool>,
     admitted: Arc<Semaphore>,
+    context: StudyContext,
 }
 
 impl StudyPool {
-    /// A pool of `threads` threads named `name-N`, admitting `max_concurrent` studies.
-    pub fn new(name: &str, threads: usize, max_concurrent: usize) -> Self {
+    /// A pool of `threads` threads named `name-N` at niceness `nice` (see
+    /// [`lower_priority`]), admitting `max_concurrent` studies.
+    pub fn new(name: &str, threads: usize, nice: i32, max_concurrent: usize, context: StudyContext) -> Self {
         let name = name.to_string();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .thread_name(move |i| format!("{name}-{i}"))
+            .start_handler(move |_| lower_priority(nice))
             .build()
             .expect("building a study thread pool");
-        StudyPool { pool: Arc::new(pool), admitted: Arc::new(Semaphore::new(max_concurrent.max(1))) }
+        StudyPool { pool: Arc::new(pool), admitted: Arc::new(Semaphore::new(max_concurrent.max(1))), context }
     }
 
     /// Runs `plan` on the pool, refusing at once when it is full. If the caller stops waiting
@@ -156,7 +208,9 @@ impl StudyPool {
         self.admitted.clone().acquire_owned().await.expect("the admission semaphore is never closed")
     }
 
-    /// Runs `plan` on the pool under a permit already taken.
+    /// Runs `plan` on the pool under a permit already taken; its events are looked up in the
+    /// case cache, and the run is counted in the metrics (`studies`, `study_events`) when it
+    /// ends, whatever its outcome.
     pub async fn run_admitted(
         &self,
         plan: Arc<Plan>,
@@ -164,8 +218,14 @@ impl StudyPool {
         permit: tokio::sync::OwnedSemaphorePermit,
     ) -> Result<Bytes, RunError> {
         let (tx, rx) = oneshot::channel();
+        let cache = CaseCacheEvents {
+            cache: self.context.cache.clone(),
+            runtime: tokio::runtime::Handle::current(),
+            metrics: self.context.metrics.clone(),
+            hits: AtomicU64::new(0),
+        };
         self.pool.spawn(move || {
-            let out = catch_unwind(AssertUnwindSafe(|| plan.run_json(&progress)));
+            let out = catch_unwind(AssertUnwindSafe(|| plan.run_json(Events::with_cache(&progress, &cache))));
             drop(permit);
             let out = match out {
                 Ok(Ok(json)) => Ok(json),
@@ -178,8 +238,48 @@ impl StudyPool {
                         .unwrap_or_else(|| "non-string panic payload".to_string()),
                 )),
             };
+            count_run(&cache, plan.kind(), &progress, &out);
             let _ = tx.send(out);
         });
         rx.await.unwrap_or_else(|_| Err(RunError::Panicked("the study thread went away".into())))
     }
+}
+
+/// Counts a finished study run: by kind and outcome, and its events by where they came from.
+fn count_run(cache: &CaseCacheEvents, kind: StudyKind, progress: &Progress, out: &Result<Bytes, RunError>) {
+    let metrics = &cache.metrics;
+    let outcome = match out {
+        Ok(_) => "ok",
+        Err(RunError::Study(StudyError::Cancelled { .. })) => "cancelled",
+        Err(RunError::Panicked(_)) => "panicked",
+        Err(_) => "failed",
+    };
+    metrics.studies.get_or_create(&StudyLabels { kind: kind.name(), outcome }).inc();
+    let computed = (progress.events_done() as u64).saturating_sub(cache.hits.load(Ordering::Relaxed));
+    metrics.study_events.get_or_create(&EventSourceLabels { source: "computed" }).inc_by(computed);
+}
+
+/// Lowers the calling thread's scheduling priority to niceness `nice` (Linux; 0 leaves it).
+///
+/// Why: on a machine with few cores, a study's threads and the threads answering single
+/// cases share the same cores, and the kernel's fair scheduler splits them evenly — a single
+/// case waited behind a study's events (BENCHMARKS.md, "single cases while a study runs").
+/// At niceness 10 a study thread weighs about a tenth of a normal thread: it still uses every
+/// core that is idle, but yields promptly to a single case that wakes up. Raising niceness
+/// needs no privilege. On Linux `setpriority(PRIO_PROCESS, 0, …)` applies to the calling
+/// thread only; elsewhere it would renice the whole process, so it is not called there.
+pub fn lower_priority(nice: i32) {
+    if nice == 0 {
+        return;
+    }
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: setpriority only reads its integer arguments; `who = 0` is the calling thread.
+        let rc = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, nice) };
+        if rc != 0 {
+            tracing::warn!(nice, error = %std::io::Error::last_os_error(), "could not lower a study thread's priority");
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    tracing::debug!(nice, "thread niceness is only set on Linux");
 }

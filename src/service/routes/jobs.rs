@@ -4,20 +4,38 @@ use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
 
-use crate::service::jobs::{JobState, JobStatus};
+use crate::service::jobs::{is_job_id, JobState, JobStatus};
 use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
 
 use super::{etag, not_modified, represent};
 
-fn unknown(id: &str) -> ApiError {
-    ApiError::new(
-        StatusCode::NOT_FOUND,
-        "unknown-job",
-        "Unknown job",
-        format!("no job with id {id:?} was ever issued by this server"),
-    )
+/// 410 for an id of the form this service issues whose job is no longer held (pruned by the
+/// retention bounds, or forgotten by a server without a data directory), else 404.
+fn unknown(state: &AppState, id: &str) -> ApiError {
+    if is_job_id(id) {
+        let j = &state.settings.jobs;
+        ApiError::new(
+            StatusCode::GONE,
+            "job-gone",
+            "Job no longer held",
+            format!(
+                "job {id} is no longer held: finished jobs are kept at most {} s after they finish, \
+                 {} at most (jobs.keep_finished_s, jobs.keep_finished), and a server without a \
+                 data directory forgets its jobs when it restarts. POST the study again (a \
+                 study still in the cache is answered at once).",
+                j.keep_finished_s, j.keep_finished
+            ),
+        )
+    } else {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown-job",
+            "Unknown job",
+            format!("no job with id {id:?} was ever issued by this service"),
+        )
+    }
 }
 
 fn status_response(status: &JobStatus, code: StatusCode) -> Response<Body> {
@@ -43,11 +61,12 @@ fn status_response(status: &JobStatus, code: StatusCode) -> Response<Body> {
     params(("id" = String, Path, description = "The job id from the `Location` of a 202.")),
     responses(
         (status = 200, description = "The job's status.", body = JobStatus),
-        (status = 404, description = "No such job was ever issued by this server.", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job was ever issued by this service.", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response<Body>, ApiError> {
-    let status = state.jobs.status(&id).ok_or_else(|| unknown(&id))?;
+    let status = state.jobs.status(&id).ok_or_else(|| unknown(&state, &id))?;
     Ok(status_response(&status, StatusCode::OK))
 }
 
@@ -66,14 +85,15 @@ pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Resul
         (status = 202, description = "Cancellation requested (the job was running; it stops before its next event).", body = JobStatus),
         (status = 200, description = "The job is cancelled, or had already finished (its status says how).", body = JobStatus),
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn cancel(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response<Body>, ApiError> {
-    let after = state.jobs.cancel(&id).ok_or_else(|| unknown(&id))?;
-    let status = state.jobs.status(&id).ok_or_else(|| unknown(&id))?;
+    let after = state.jobs.cancel(&id).await.ok_or_else(|| unknown(&state, &id))?;
+    let status = state.jobs.status(&id).ok_or_else(|| unknown(&state, &id))?;
     let code = if after == JobState::Running { StatusCode::ACCEPTED } else { StatusCode::OK };
     Ok(status_response(&status, code))
 }
@@ -111,6 +131,7 @@ pub enum StudyResultDocument {
          )),
         (status = 304, description = "Not modified."),
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no result (yet): it is queued, running, failed, cancelled or interrupted.", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -120,7 +141,7 @@ pub async fn result(
     headers: HeaderMap,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let (kind, job_state, json) = state.jobs.result(&id).ok_or_else(|| unknown(&id))?;
+    let (kind, job_state, json) = state.jobs.result(&id).await.ok_or_else(|| unknown(&state, &id))?;
     let Some(json) = json else {
         return Err(ApiError::new(
             StatusCode::CONFLICT,

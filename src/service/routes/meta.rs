@@ -8,12 +8,13 @@ use crate::service::metrics::METRICS_CONTENT_TYPE;
 use crate::service::state::AppState;
 
 /// Prometheus metrics (OpenMetrics text): request counts and latencies by route and status,
-/// simulations run, cache hits/misses/size, blocking-pool queue depth.
+/// simulations run, cache hits/misses/size, blocking-pool queue depth, studies run by kind and
+/// outcome, study events by source, jobs by state, job queue depth, jobs pruned.
 #[utoipa::path(get, path = "/metrics", tag = "operations", operation_id = "metrics",
     responses((status = 200, description = "The metrics.", body = String,
                content_type = "application/openmetrics-text")))]
 pub async fn metrics(State(state): State<AppState>) -> Response<Body> {
-    let text = state.metrics.render(state.cache.stats().await);
+    let text = state.metrics.render(state.cache.stats().await, state.jobs.counts());
     let mut res = Response::new(Body::from(text));
     res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(METRICS_CONTENT_TYPE));
     res
