@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use utoipa::ToSchema;
 
+use super::amplification::{resolve_comparison, ComparisonInput, ComparisonModel};
+use super::StudyLimits;
 use crate::case::{
     Case, DimensionlessInput, DimensionlessParameters, FieldError, GuideModelInput, HistoryInput,
     HistoryRequest, InvalidCase, Limits, NormalisedCase, NormalisedSettings, PhysicalInput, Problems,
@@ -172,6 +174,33 @@ impl StudyBase {
             has_axial_load: self.has_axial_load(),
             warnings: normalised.warnings,
         })
+    }
+}
+
+/// What every study request has besides its own inputs, checked: the base, the `p` family and
+/// the comparison guide.
+pub(crate) struct SharedInputs {
+    pub(crate) base: NormalisedBase,
+    pub(crate) p_values: Vec<f64>,
+    pub(crate) comparison: Option<ComparisonModel>,
+}
+
+impl SharedInputs {
+    /// Checks the shared inputs of a request (pointers `/base/…`, `/p_values/…`,
+    /// `/compare_with/…`), each on its own so that every problem is reported; `None` when any
+    /// is wrong.
+    pub(crate) fn resolve(
+        base: &StudyBase,
+        p_values: Option<&[f64]>,
+        compare_with: Option<&ComparisonInput>,
+        limits: &StudyLimits,
+        problems: &mut Problems,
+    ) -> Option<Self> {
+        let normalised = base.normalise_into("/base", &limits.case, problems);
+        let base_p = normalised.as_ref().map(|b| b.parameters.p);
+        let p_values = resolve_p_values(p_values, base, base_p, limits.max_p_values, problems);
+        let comparison = resolve_comparison(compare_with, problems);
+        Some(SharedInputs { base: normalised?, p_values: p_values?, comparison: comparison? })
     }
 }
 

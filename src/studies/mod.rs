@@ -259,6 +259,20 @@ pub(crate) fn check_cost(cost: StudyCost, limits: &StudyLimits, problems: &mut P
     }
 }
 
+/// The checked study, unless it or its cost (over `limits.max_events`, pointer `""`) has a
+/// problem: the common end of every request's normalisation.
+pub(crate) fn checked<T>(
+    study: Option<T>,
+    cost: impl Fn(&T) -> StudyCost,
+    limits: &StudyLimits,
+    mut problems: Problems,
+) -> Result<T, InvalidCase> {
+    if let Some(study) = &study {
+        check_cost(cost(study), limits, &mut problems);
+    }
+    problems.into_result(study)
+}
+
 /// A boolean option with a default.
 pub(crate) fn flag(value: Option<bool>) -> bool {
     value.unwrap_or(false)

@@ -21,15 +21,15 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::amplification::{resolve_comparison, ComparisonInput, ComparisonModel};
-use super::base::{json_number, resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::amplification::{ComparisonInput, ComparisonModel};
+use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::worst_case::{
-    amplification_of, rows, with_reference, worst_case_csv, FamilySearch, Search, SearchInput,
-    SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
+    amplification_of, resolve_search, rows, with_reference, worst_case_csv, FamilySearch, Search,
+    SearchInput, SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
-use super::{check_cost, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
+use super::{checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{
     FieldError, InvalidCase, NormalisedSettings, PhysicalInput, Problems, Scales, ENGINE_VERSION,
 };
@@ -277,20 +277,17 @@ impl ParametricRequest {
         if parameter.is_none() {
             problems.push("/parameter", json!(null), "one of the parameters", "required");
         }
-        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
-        let p_values = resolve_p_values(
-            self.p_values.as_deref(),
+        let shared = SharedInputs::resolve(
             &self.base,
-            base.as_ref().map(|b| b.parameters.p),
-            limits.max_p_values,
+            self.p_values.as_deref(),
+            self.compare_with.as_ref(),
+            limits,
             &mut problems,
         );
         let values =
             resolve_values(self.values.as_ref(), parameter, limits.max_parameter_values, &mut problems);
-        let targets = resolve_targets(self.targets.as_deref(), &mut problems);
-        let search = SearchSettings::resolve(self.search.as_ref(), limits.max_scan_points, &mut problems);
-        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
-        let bases = match (&base, &values, parameter, &self.base.physical) {
+        let searched = resolve_search(self.targets.as_deref(), self.search.as_ref(), limits, &mut problems);
+        let bases = match (&shared, &values, parameter, &self.base.physical) {
             (Some(_), Some(values), Some(parameter), Some(physical)) => {
                 let mut bases = Vec::with_capacity(values.len());
                 for (i, &v) in values.iter().enumerate() {
@@ -324,31 +321,24 @@ impl ParametricRequest {
             }
             _ => None,
         };
-        let study = match (parameter, values, bases, p_values, targets, search, comparison) {
-            (
-                Some(parameter),
-                Some(parameter_values),
-                Some(bases),
-                Some(p_values),
-                Some(targets),
-                Some(search),
-                Some(comparison),
-            ) if bases.len() == parameter_values.len() => Some(ParametricStudy {
-                parameter,
-                parameter_values,
-                bases,
-                p_values,
-                targets,
-                search,
-                amplification: flag(self.amplification),
-                comparison,
-            }),
+        let study = match (parameter, values, bases, shared, searched) {
+            (Some(parameter), Some(parameter_values), Some(bases), Some(shared), Some((targets, search)))
+                if bases.len() == parameter_values.len() =>
+            {
+                Some(ParametricStudy {
+                    parameter,
+                    parameter_values,
+                    bases,
+                    p_values: shared.p_values,
+                    targets,
+                    search,
+                    amplification: flag(self.amplification),
+                    comparison: shared.comparison,
+                })
+            }
             _ => None,
         };
-        if let Some(study) = &study {
-            check_cost(study.cost(), limits, &mut problems);
-        }
-        problems.into_result(study)
+        checked(study, ParametricStudy::cost, limits, problems)
     }
 }
 

@@ -6,12 +6,12 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
-use super::base::{json_number, resolve_p_values, NormalisedBase, StudyBase};
+use super::amplification::{index_of_zero, ComparisonInput, ComparisonModel};
+use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase};
 use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
 use super::{
-    check_cost, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters,
+    checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters,
 };
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
 use crate::engine::Summary;
@@ -156,30 +156,25 @@ impl ImpactSweepRequest {
     /// Checks the request against `limits`; every problem is reported together.
     pub fn normalise(&self, limits: &StudyLimits) -> Result<ImpactSweep, InvalidCase> {
         let mut problems = Problems::default();
-        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
-        let p_values = resolve_p_values(
-            self.p_values.as_deref(),
+        let shared = SharedInputs::resolve(
             &self.base,
-            base.as_ref().map(|b| b.parameters.p),
-            limits.max_p_values,
+            self.p_values.as_deref(),
+            self.compare_with.as_ref(),
+            limits,
             &mut problems,
         );
         let xi0_values = resolve_xi0_grid(self.xi0.as_ref(), limits.max_grid_points, &mut problems);
-        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
-        let sweep = match (base, p_values, xi0_values, comparison) {
-            (Some(base), Some(p_values), Some(xi0_values), Some(comparison)) => Some(ImpactSweep {
-                base,
-                p_values,
+        let sweep = match (shared, xi0_values) {
+            (Some(shared), Some(xi0_values)) => Some(ImpactSweep {
+                base: shared.base,
+                p_values: shared.p_values,
                 xi0_values,
                 amplification: flag(self.amplification),
-                comparison,
+                comparison: shared.comparison,
             }),
             _ => None,
         };
-        if let Some(sweep) = &sweep {
-            check_cost(sweep.cost(), limits, &mut problems);
-        }
-        problems.into_result(sweep)
+        checked(sweep, ImpactSweep::cost, limits, problems)
     }
 }
 

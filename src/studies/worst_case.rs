@@ -27,11 +27,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
-use super::base::{resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::amplification::{index_of_zero, ComparisonInput, ComparisonModel};
+use super::base::{resolve_targets, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
-use super::{check_cost, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
+use super::{checked, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
 use crate::engine::Summary;
 
@@ -372,35 +372,40 @@ impl WorstCaseRequest {
     /// Checks the request against `limits`; every problem is reported together.
     pub fn normalise(&self, limits: &StudyLimits) -> Result<WorstCaseStudy, InvalidCase> {
         let mut problems = Problems::default();
-        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
-        let p_values = resolve_p_values(
-            self.p_values.as_deref(),
+        let shared = SharedInputs::resolve(
             &self.base,
-            base.as_ref().map(|b| b.parameters.p),
-            limits.max_p_values,
+            self.p_values.as_deref(),
+            self.compare_with.as_ref(),
+            limits,
             &mut problems,
         );
-        let targets = resolve_targets(self.targets.as_deref(), &mut problems);
-        let search = SearchSettings::resolve(self.search.as_ref(), limits.max_scan_points, &mut problems);
-        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
-        let study = match (base, p_values, targets, search, comparison) {
-            (Some(base), Some(p_values), Some(targets), Some(search), Some(comparison)) => {
-                Some(WorstCaseStudy {
-                    base,
-                    p_values,
-                    targets,
-                    search,
-                    amplification: flag(self.amplification),
-                    comparison,
-                })
-            }
+        let searched = resolve_search(self.targets.as_deref(), self.search.as_ref(), limits, &mut problems);
+        let study = match (shared, searched) {
+            (Some(shared), Some((targets, search))) => Some(WorstCaseStudy {
+                base: shared.base,
+                p_values: shared.p_values,
+                targets,
+                search,
+                amplification: flag(self.amplification),
+                comparison: shared.comparison,
+            }),
             _ => None,
         };
-        if let Some(study) = &study {
-            check_cost(study.cost(), limits, &mut problems);
-        }
-        problems.into_result(study)
+        checked(study, WorstCaseStudy::cost, limits, problems)
     }
+}
+
+/// Checks what a search maximises and how (pointers `/targets/…`, `/search/…`), each on its
+/// own; shared by worst-case and parametric studies.
+pub(crate) fn resolve_search(
+    targets: Option<&[Target]>,
+    search: Option<&SearchInput>,
+    limits: &StudyLimits,
+    problems: &mut Problems,
+) -> Option<(Vec<Target>, SearchSettings)> {
+    let targets = resolve_targets(targets, problems);
+    let search = SearchSettings::resolve(search, limits.max_scan_points, problems);
+    Some((targets?, search?))
 }
 
 /// The `p` values a family needs computed: the family, plus `p = 0` for amplification.
