@@ -46,11 +46,8 @@ use crate::studies;
         FieldError,
         InvalidCase,
         routes::health::Health,
-        studies::ImpactSweepRequest,
         studies::ImpactSweepResult,
-        studies::WorstCaseRequest,
         studies::WorstCaseResult,
-        studies::ParametricRequest,
         studies::ParametricResult,
         jobs::JobStatus,
         jobs::JobState,
@@ -92,6 +89,11 @@ pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
            `studies.max_concurrent`); they run on a thread pool of their own, apart from single simulations\n\
          - at most {} jobs queued or running (429 with Retry-After beyond; setting `jobs.max_active`), \
            {} running at once (setting `jobs.max_running`)\n\
+         - finished jobs are kept at most {} s after they finish, {} at most (settings \
+           `jobs.keep_finished_s`, `jobs.keep_finished`, `jobs.keep_finished_bytes`); the id of a removed \
+           job answers 410 Gone, an id never issued 404\n\
+         - each event of a study is first looked up in the case cache under the id of the same \
+           summary-only single case\n\
          - studies are cached by their id like single cases (`x-cache`, `ETag`)\n\n\
          Errors are `application/problem+json` (RFC 9457).",
         l.max_history_points,
@@ -109,6 +111,8 @@ pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
         settings.studies.max_concurrent,
         settings.jobs.max_active,
         settings.jobs.max_running,
+        settings.jobs.keep_finished_s,
+        settings.jobs.keep_finished,
     );
     let description = doc.info.description.get_or_insert_with(String::new);
     description.push_str(&limits);

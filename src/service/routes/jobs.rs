@@ -52,7 +52,8 @@ fn status_response(status: &JobStatus, code: StatusCode) -> Response<Body> {
 /// stopped while the job was queued or running; it will not finish — submit the study again).
 /// Progress counts events done against the study's expected and maximum count, with the time
 /// spent and an estimate of the time remaining. Job records are kept in the server's embedded
-/// store, so an id it issued stays valid across restarts.
+/// store, so an id it issued stays valid across restarts, until the job has been finished for
+/// longer than the retention bounds allow (`jobs.keep_finished*`): then 410 Gone.
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}",

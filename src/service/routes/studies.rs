@@ -1,5 +1,6 @@
 //! `POST /v1/studies/impact-sweep`, `/v1/studies/worst-case`, `/v1/studies/parametric`.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use axum::body::Body;
@@ -7,8 +8,12 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::{Query, State};
 use axum::http::{HeaderMap, HeaderValue, Response, StatusCode};
 use bytes::Bytes;
+use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use serde_json::Value;
+use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
+use utoipa::openapi::RefOr;
+use utoipa::{PartialSchema, ToSchema};
 
 use crate::service::body;
 use crate::service::domain::FieldError;
@@ -24,6 +29,16 @@ use crate::studies::{
 use super::simulations::{invalid_case, X_CACHE};
 use super::{etag, not_modified, represent};
 
+/// The `If-None-Match` header of the study routes.
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Header)]
+#[allow(dead_code)]
+pub struct IfNoneMatch {
+    /// Entity tag(s) the client holds (`"<id>"`); when one matches, 304.
+    #[param(rename = "if-none-match")]
+    pub if_none_match: Option<String>,
+}
+
 /// Query parameters of the study routes.
 #[derive(Debug, Default, Deserialize, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -34,6 +49,141 @@ pub struct StudyQuery {
     #[serde(rename = "async")]
     #[param(rename = "async")]
     pub run_async: Option<bool>,
+}
+
+/// The answers every study route shares besides its 200 (the 400s, 429 and 503).
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+pub enum StudyResponses {
+    /// Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`.
+    #[response(status = 202, headers(("location" = String, description = "`/v1/jobs/<job id>`.")))]
+    Accepted(crate::service::jobs::JobStatus),
+    /// Not modified: `If-None-Match` matched.
+    #[response(status = 304)]
+    NotModified,
+    /// The body is not JSON.
+    #[response(status = 400, content_type = "application/problem+json")]
+    NotJson(Problem),
+    /// `Accept` allows neither JSON nor CSV.
+    #[response(status = 406, content_type = "application/problem+json")]
+    NotAcceptable(Problem),
+    /// The body exceeds the server's limit.
+    #[response(status = 413, content_type = "application/problem+json")]
+    TooLarge(Problem),
+    /// The body is not declared `application/json`.
+    #[response(status = 415, content_type = "application/problem+json")]
+    UnsupportedMediaType(Problem),
+    /// The study is invalid or too large (each offending field named by JSON pointer; pointer
+    /// `""` for a study over `studies.max_events` events), or one of its events did not
+    /// complete.
+    #[response(status = 422, content_type = "application/problem+json")]
+    Invalid(Problem),
+    /// Too many jobs queued or running; retry after `Retry-After` seconds.
+    #[response(status = 429, content_type = "application/problem+json",
+        headers(("retry-after" = u64, description = "Seconds to wait before retrying.")))]
+    TooManyJobs(Problem),
+    /// The study failed unexpectedly.
+    #[response(status = 500, content_type = "application/problem+json")]
+    Internal(Problem),
+    /// Busy: every slot for synchronous studies is taken, or the request timed out.
+    #[response(status = 503, content_type = "application/problem+json",
+        headers(("retry-after" = u64, description = "Seconds to wait before retrying.")))]
+    Busy(Problem),
+}
+
+/// The body of a study route: the library's request of its kind, and the one member the
+/// service adds, a top-level `"async"` (run as a job).
+///
+/// Parsing takes `async` off the top of the object first — the library's request types reject
+/// unknown fields, and should: `async` means nothing to a study — and then parses the rest as
+/// the request, so every other error keeps its JSON pointer. The schema is the request's
+/// schema, under the request's name, with `async` added, so the OpenAPI document describes
+/// exactly what the route accepts.
+pub struct StudyBody<R> {
+    /// The study.
+    pub request: R,
+    /// `"async"`, when given.
+    pub run_async: Option<bool>,
+}
+
+impl<R: DeserializeOwned + serde::Serialize> StudyBody<R> {
+    #[allow(clippy::result_large_err)]
+    fn parse(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Self, ApiError> {
+        let (body, run_async) = split_async(body)?;
+        Ok(StudyBody { request: body::parse_document(headers, body)?, run_async })
+    }
+}
+
+impl<R: ToSchema> PartialSchema for StudyBody<R> {
+    fn schema() -> RefOr<Schema> {
+        let mut schema = R::schema();
+        if let RefOr::T(Schema::Object(object)) = &mut schema {
+            let flag = ObjectBuilder::new()
+                .schema_type(Type::Boolean)
+                .description(Some(
+                    "Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` \
+                     (default false: a job only when the study is expected to need more than \
+                     `studies.max_sync_events` events). The same as `?async=true`; the query wins.",
+                ))
+                .build();
+            object.properties.insert("async".to_string(), flag.into());
+        }
+        schema
+    }
+}
+
+impl<R: ToSchema> ToSchema for StudyBody<R> {
+    fn name() -> Cow<'static, str> {
+        R::name()
+    }
+
+    fn schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+        R::schemas(schemas)
+    }
+}
+
+/// The body of `POST /v1/studies/impact-sweep` (named for the OpenAPI derive, which wants a
+/// plain path).
+pub type ImpactSweepBody = StudyBody<ImpactSweepRequest>;
+/// The body of `POST /v1/studies/worst-case`.
+pub type WorstCaseBody = StudyBody<WorstCaseRequest>;
+/// The body of `POST /v1/studies/parametric`.
+pub type ParametricBody = StudyBody<ParametricRequest>;
+
+/// A library request that a study route accepts.
+pub trait StudyRoute: DeserializeOwned + serde::Serialize {
+    /// The request as the service's [`StudyRequest`].
+    fn into_request(self) -> StudyRequest;
+}
+
+impl StudyRoute for ImpactSweepRequest {
+    fn into_request(self) -> StudyRequest {
+        StudyRequest::ImpactSweep(self)
+    }
+}
+
+impl StudyRoute for WorstCaseRequest {
+    fn into_request(self) -> StudyRequest {
+        StudyRequest::WorstCase(self)
+    }
+}
+
+impl StudyRoute for ParametricRequest {
+    fn into_request(self) -> StudyRequest {
+        StudyRequest::Parametric(self)
+    }
+}
+
+/// The handler of every study route, for the request type `R` of its kind.
+async fn study<R: StudyRoute>(
+    state: AppState,
+    query: StudyQuery,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response<Body>, ApiError> {
+    let body = StudyBody::<R>::parse(&headers, body)?;
+    let run_async = query.run_async.or(body.run_async).unwrap_or(false);
+    handle(state, headers, body.request.into_request(), run_async).await
 }
 
 /// Run an impact-position sweep (thesis figs 4.1–4.11).
@@ -52,39 +202,25 @@ pub struct StudyQuery {
     path = "/v1/studies/impact-sweep",
     tag = "studies",
     operation_id = "runImpactSweep",
-    params(StudyQuery,
-        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`\"<id>\"`); when one matches, 304."),
-    ),
-    request_body(content = ImpactSweepRequest, content_type = "application/json",
-        description = "The sweep. Unknown fields are rejected, except a top-level `\"async\": true|false` (run as a job)."),
+    params(StudyQuery, IfNoneMatch),
+    request_body(content = ImpactSweepBody, content_type = "application/json",
+        description = "The sweep. Unknown fields are rejected."),
     responses(
         (status = 200, description = "The sweep.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
          content((ImpactSweepResult = "application/json"), (String = "text/csv"))),
-        (status = 202, description = "Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`.", body = crate::service::jobs::JobStatus,
-         headers(("location" = String, description = "`/v1/jobs/<job id>`."))),
-        (status = 304, description = "Not modified: `If-None-Match` matched."),
-        (status = 400, description = "The body is not JSON.", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "The study is invalid or too large (each offending field named by JSON pointer; pointer `\"\"` for a study over `studies.max_events` events), or one of its events did not complete.", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Too many jobs queued or running; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
-        (status = 503, description = "Busy: every slot for synchronous studies is taken, or the request timed out.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+        StudyResponses,
     )
 )]
 pub async fn impact_sweep(
     State(state): State<AppState>,
-    query: Query<StudyQuery>,
+    Query(query): Query<StudyQuery>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
-    let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::ImpactSweep(body::parse_document(&headers, body)?);
-    handle(state, headers, request, run_async).await
+    study::<ImpactSweepRequest>(state, query, headers, body).await
 }
 
 /// Find the worst impact positions (thesis §4.3).
@@ -102,39 +238,25 @@ pub async fn impact_sweep(
     path = "/v1/studies/worst-case",
     tag = "studies",
     operation_id = "runWorstCase",
-    params(StudyQuery,
-        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`\"<id>\"`); when one matches, 304."),
-    ),
-    request_body(content = WorstCaseRequest, content_type = "application/json",
-        description = "The search. Unknown fields are rejected, except a top-level `\"async\": true|false` (run as a job)."),
+    params(StudyQuery, IfNoneMatch),
+    request_body(content = WorstCaseBody, content_type = "application/json",
+        description = "The search. Unknown fields are rejected."),
     responses(
         (status = 200, description = "The worst cases.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
          content((WorstCaseResult = "application/json"), (String = "text/csv"))),
-        (status = 202, description = "Accepted as a job; poll `Location`.", body = crate::service::jobs::JobStatus,
-         headers(("location" = String, description = "`/v1/jobs/<job id>`."))),
-        (status = 304, description = "Not modified: `If-None-Match` matched."),
-        (status = 400, description = "The body is not JSON.", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "The study is invalid or too large, or one of its events did not complete.", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Too many jobs queued or running.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
-        (status = 503, description = "Busy, or the request timed out.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+        StudyResponses,
     )
 )]
 pub async fn worst_case(
     State(state): State<AppState>,
-    query: Query<StudyQuery>,
+    Query(query): Query<StudyQuery>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
-    let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::WorstCase(body::parse_document(&headers, body)?);
-    handle(state, headers, request, run_async).await
+    study::<WorstCaseRequest>(state, query, headers, body).await
 }
 
 /// Run a parametric study (thesis figs 4.20–4.31).
@@ -153,57 +275,42 @@ pub async fn worst_case(
     path = "/v1/studies/parametric",
     tag = "studies",
     operation_id = "runParametric",
-    params(StudyQuery,
-        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`\"<id>\"`); when one matches, 304."),
-    ),
-    request_body(content = ParametricRequest, content_type = "application/json",
-        description = "The study. Unknown fields are rejected, except a top-level `\"async\": true|false` (run as a job)."),
+    params(StudyQuery, IfNoneMatch),
+    request_body(content = ParametricBody, content_type = "application/json",
+        description = "The study. Unknown fields are rejected."),
     responses(
         (status = 200, description = "The study.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
          content((ParametricResult = "application/json"), (String = "text/csv"))),
-        (status = 202, description = "Accepted as a job; poll `Location`.", body = crate::service::jobs::JobStatus,
-         headers(("location" = String, description = "`/v1/jobs/<job id>`."))),
-        (status = 304, description = "Not modified: `If-None-Match` matched."),
-        (status = 400, description = "The body is not JSON.", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "The study is invalid or too large, or one of its events did not complete.", body = Problem, content_type = "application/problem+json"),
-        (status = 429, description = "Too many jobs queued or running.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
-        (status = 503, description = "Busy, or the request timed out.", body = Problem, content_type = "application/problem+json",
-         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+        StudyResponses,
     )
 )]
 pub async fn parametric(
     State(state): State<AppState>,
-    query: Query<StudyQuery>,
+    Query(query): Query<StudyQuery>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
-    let (body, run_async) = split_async(body, query.run_async)?;
-    let request = StudyRequest::Parametric(body::parse_document(&headers, body)?);
-    handle(state, headers, request, run_async).await
+    study::<ParametricRequest>(state, query, headers, body).await
 }
 
 /// Takes the service-level `"async"` member off the top of a JSON object body (the library's
 /// request types reject unknown fields); the body is otherwise passed on untouched, so every
-/// other error keeps its pointer. `?async=` wins when both are given.
+/// other error keeps its pointer.
 #[allow(clippy::result_large_err)]
 fn split_async(
     body: Result<Bytes, BytesRejection>,
-    query: Option<bool>,
-) -> Result<(Result<Bytes, BytesRejection>, bool), ApiError> {
+) -> Result<(Result<Bytes, BytesRejection>, Option<bool>), ApiError> {
     let Ok(bytes) = body else {
-        return Ok((body, query.unwrap_or(false)));
+        return Ok((body, None));
     };
     let Ok(Value::Object(mut doc)) = serde_json::from_slice::<Value>(&bytes) else {
-        return Ok((Ok(bytes), query.unwrap_or(false)));
+        return Ok((Ok(bytes), None));
     };
     let Some(flag) = doc.remove("async") else {
-        return Ok((Ok(bytes), query.unwrap_or(false)));
+        return Ok((Ok(bytes), None));
     };
     let Value::Bool(flag) = flag else {
         return Err(ApiError::new(
@@ -220,7 +327,7 @@ fn split_async(
         }]));
     };
     let bytes = Bytes::from(serde_json::to_vec(&Value::Object(doc)).expect("JSON serialises"));
-    Ok((Ok(bytes), query.unwrap_or(flag)))
+    Ok((Ok(bytes), Some(flag)))
 }
 
 async fn handle(
