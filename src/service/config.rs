@@ -254,21 +254,32 @@ impl Settings {
         }
     }
 
-    /// Threads of the pool of synchronous studies (`studies.threads`, 0 meaning one per core).
+    /// Threads of the pool of synchronous studies (`studies.threads`; 0 meaning all cores but
+    /// one, at least one: see [`study_pool_default`]).
     pub fn study_threads(&self) -> usize {
         match self.studies.threads {
-            0 => cores(),
+            0 => study_pool_default(),
             n => n,
         }
     }
 
-    /// Threads of the pool of jobs (`jobs.threads`, 0 meaning one per core).
+    /// Threads of the pool of jobs (`jobs.threads`; 0 as for `studies.threads`).
     pub fn job_threads(&self) -> usize {
         match self.jobs.threads {
-            0 => cores(),
+            0 => study_pool_default(),
             n => n,
         }
     }
+}
+
+/// Default size of a study or job pool: one thread fewer than the cores (at least one), so
+/// that a study alone never has every core; with the lower priority of study threads
+/// (`studies.nice`) this kept single-case latency closest to that of an idle server
+/// (BENCHMARKS.md, "Single cases while studies run"). The price is study throughput on an
+/// otherwise idle server (half on two cores); set the threads to the core count to choose
+/// throughput instead.
+fn study_pool_default() -> usize {
+    cores().saturating_sub(1).max(1)
 }
 
 fn cores() -> usize {
