@@ -5,10 +5,13 @@
 //! * A parametric study of 20 skip masses × 4 p, each at its worst impact position for the
 //!   bunton force (default search: 40-point scan, 3 refinements, tolerance 1e-4). Target
 //!   ≤ 0.5 s. Also with both default targets (bunton force and rebound velocity).
+//! * The datum sweep with every event looked up in an empty `EventCache` first: the cost of
+//!   the service's lookups (hashing each event's single-case id) when nothing is cached.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use serde_json::{json, Value};
-use shaftslam::studies::{ImpactSweepRequest, ParametricRequest, StudyLimits};
+use shaftslam::engine::Summary;
+use shaftslam::studies::{EventCache, Events, ImpactSweepRequest, ParametricRequest, Progress, StudyLimits};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -25,6 +28,28 @@ fn impact_sweep(c: &mut Criterion) {
     let limits = StudyLimits::default();
     c.bench_function("datum impact sweep 4 p x 20 xi0 (80 events)", |b| {
         b.iter(|| black_box(request.normalise(&limits).unwrap().run().unwrap()))
+    });
+}
+
+/// A cache that never holds anything.
+struct Empty;
+
+impl EventCache for Empty {
+    fn summary(&self, case_id: &str) -> Option<Summary> {
+        black_box(case_id);
+        None
+    }
+}
+
+fn impact_sweep_with_lookups(c: &mut Criterion) {
+    let request: ImpactSweepRequest = serde_json::from_value(json!({"base": datum()})).unwrap();
+    let limits = StudyLimits::default();
+    c.bench_function("datum impact sweep, 80 misses of an empty event cache", |b| {
+        b.iter(|| {
+            let progress = Progress::new();
+            let sweep = request.normalise(&limits).unwrap();
+            black_box(sweep.run_using(Events::with_cache(&progress, &Empty)).unwrap())
+        })
     });
 }
 
@@ -46,5 +71,5 @@ fn parametric(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, impact_sweep, parametric);
+criterion_group!(benches, impact_sweep, impact_sweep_with_lookups, parametric);
 criterion_main!(benches);

@@ -142,8 +142,9 @@ pub enum RunError {
 ///
 /// The cache is asynchronous and the study's events run on rayon threads, so a lookup blocks
 /// its rayon thread on the runtime's handle (never an async worker). For the in-memory cache
-/// that is a hash lookup, ~1 µs with hashing the case, against ~50–80 µs for an event; a
-/// cache across the network would want a batched lookup instead.
+/// that is a hash-map lookup; with hashing the event's case it costs about 6 % of an event
+/// when nothing is cached (BENCHMARKS.md). A cache across the network would want a batched
+/// lookup instead.
 struct CaseCacheEvents {
     cache: Arc<dyn ResultCache>,
     runtime: tokio::runtime::Handle,
