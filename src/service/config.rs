@@ -47,6 +47,7 @@ pub struct StudySettings {
     pub max_events: usize,
     pub max_sync_events: usize,
     pub threads: usize,
+    pub nice: i32,
     pub max_concurrent: usize,
     pub retry_after_s: u64,
     pub max_p_values: usize,
@@ -61,8 +62,12 @@ pub struct JobSettings {
     pub max_active: usize,
     pub max_running: usize,
     pub threads: usize,
+    pub nice: i32,
     pub retry_after_s: u64,
     pub data_dir: PathBuf,
+    pub keep_finished: usize,
+    pub keep_finished_s: u64,
+    pub keep_finished_bytes: u64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -207,6 +212,14 @@ impl Settings {
         if self.studies.max_sync_events > self.studies.max_events {
             return Err(ConfigError("studies.max_sync_events must be <= studies.max_events".into()));
         }
+        for (name, nice) in [("studies.nice", self.studies.nice), ("jobs.nice", self.jobs.nice)] {
+            if !(0..=19).contains(&nice) {
+                return Err(ConfigError(format!("{name} must be from 0 to 19")));
+            }
+        }
+        if self.jobs.keep_finished == 0 {
+            return Err(ConfigError("jobs.keep_finished must be > 0".into()));
+        }
         if self.jobs.max_running == 0 {
             return Err(ConfigError("jobs.max_running must be > 0".into()));
         }
@@ -267,21 +280,32 @@ impl Settings {
         }
     }
 
-    /// Threads of the pool of synchronous studies (`studies.threads`, 0 meaning one per core).
+    /// Threads of the pool of synchronous studies (`studies.threads`; 0 meaning all cores but
+    /// one, at least one: see [`study_pool_default`]).
     pub fn study_threads(&self) -> usize {
         match self.studies.threads {
-            0 => cores(),
+            0 => study_pool_default(),
             n => n,
         }
     }
 
-    /// Threads of the pool of jobs (`jobs.threads`, 0 meaning one per core).
+    /// Threads of the pool of jobs (`jobs.threads`; 0 as for `studies.threads`).
     pub fn job_threads(&self) -> usize {
         match self.jobs.threads {
-            0 => cores(),
+            0 => study_pool_default(),
             n => n,
         }
     }
+}
+
+/// Default size of a study or job pool: one thread fewer than the cores (at least one), so
+/// that a study alone never has every core; with the lower priority of study threads
+/// (`studies.nice`) this kept single-case latency closest to that of an idle server
+/// (BENCHMARKS.md, "Single cases while studies run"). The price is study throughput on an
+/// otherwise idle server (half on two cores); set the threads to the core count to choose
+/// throughput instead.
+fn study_pool_default() -> usize {
+    cores().saturating_sub(1).max(1)
 }
 
 fn cores() -> usize {

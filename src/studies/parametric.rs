@@ -21,19 +21,18 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::amplification::{resolve_comparison, ComparisonInput, ComparisonModel};
-use super::base::{json_number, resolve_p_values, resolve_targets, NormalisedBase, StudyBase, Target};
+use super::amplification::{ComparisonInput, ComparisonModel};
+use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
 use super::worst_case::{
-    amplification_of, rows, with_reference, worst_case_csv, FamilySearch, Search, SearchInput,
-    SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
+    amplification_of, resolve_search, rows, with_reference, worst_case_csv, FamilySearch, Search,
+    SearchInput, SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
-use super::{check_cost, count_in_range, flag, Progress, StudyCost, StudyError, StudyLimits};
+use super::{checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{
     FieldError, InvalidCase, NormalisedSettings, PhysicalInput, Problems, Scales, ENGINE_VERSION,
 };
-use crate::engine::Parameters;
 
 /// The physical parameter a parametric study varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -278,20 +277,17 @@ impl ParametricRequest {
         if parameter.is_none() {
             problems.push("/parameter", json!(null), "one of the parameters", "required");
         }
-        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
-        let p_values = resolve_p_values(
-            self.p_values.as_deref(),
+        let shared = SharedInputs::resolve(
             &self.base,
-            base.as_ref().map(|b| b.parameters.p),
-            limits.max_p_values,
+            self.p_values.as_deref(),
+            self.compare_with.as_ref(),
+            limits,
             &mut problems,
         );
         let values =
             resolve_values(self.values.as_ref(), parameter, limits.max_parameter_values, &mut problems);
-        let targets = resolve_targets(self.targets.as_deref(), &mut problems);
-        let search = SearchSettings::resolve(self.search.as_ref(), limits.max_scan_points, &mut problems);
-        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
-        let bases = match (&base, &values, parameter, &self.base.physical) {
+        let searched = resolve_search(self.targets.as_deref(), self.search.as_ref(), limits, &mut problems);
+        let bases = match (&shared, &values, parameter, &self.base.physical) {
             (Some(_), Some(values), Some(parameter), Some(physical)) => {
                 let mut bases = Vec::with_capacity(values.len());
                 for (i, &v) in values.iter().enumerate() {
@@ -325,31 +321,24 @@ impl ParametricRequest {
             }
             _ => None,
         };
-        let study = match (parameter, values, bases, p_values, targets, search, comparison) {
-            (
-                Some(parameter),
-                Some(parameter_values),
-                Some(bases),
-                Some(p_values),
-                Some(targets),
-                Some(search),
-                Some(comparison),
-            ) if bases.len() == parameter_values.len() => Some(ParametricStudy {
-                parameter,
-                parameter_values,
-                bases,
-                p_values,
-                targets,
-                search,
-                amplification: flag(self.amplification),
-                comparison,
-            }),
+        let study = match (parameter, values, bases, shared, searched) {
+            (Some(parameter), Some(parameter_values), Some(bases), Some(shared), Some((targets, search)))
+                if bases.len() == parameter_values.len() =>
+            {
+                Some(ParametricStudy {
+                    parameter,
+                    parameter_values,
+                    bases,
+                    p_values: shared.p_values,
+                    targets,
+                    search,
+                    amplification: flag(self.amplification),
+                    comparison: shared.comparison,
+                })
+            }
             _ => None,
         };
-        if let Some(study) = &study {
-            check_cost(study.cost(), limits, &mut problems);
-        }
-        problems.into_result(study)
+        checked(study, ParametricStudy::cost, limits, problems)
     }
 }
 
@@ -435,20 +424,14 @@ impl ParametricStudy {
         base: &NormalisedBase,
         value: f64,
         comparison: Option<&ComparisonModel>,
-        progress: &Progress,
+        events: Events<'_>,
     ) -> Result<Vec<Search>, StudyError> {
         let p_values = match comparison {
             None => with_reference(&self.p_values, self.amplification),
             Some(_) => self.p_values.clone(),
         };
-        let family = FamilySearch {
-            settings: &base.engine_settings,
-            comparison,
-            targets: &self.targets,
-            search: &self.search,
-            progress,
-        };
-        family.run(&Parameters::from(base.parameters), &p_values, Some(value))
+        let family = FamilySearch { comparison, targets: &self.targets, search: &self.search, events };
+        family.run(base, &p_values, Some(value))
     }
 
     /// Runs every search (parameter values and `p` in parallel) and assembles the table.
@@ -459,13 +442,18 @@ impl ParametricStudy {
     /// [`ParametricStudy::run`], counting events in `progress` and stopping when it is
     /// cancelled.
     pub fn run_with(&self, progress: &Progress) -> Result<ParametricResult, StudyError> {
+        self.run_using(Events::new(progress))
+    }
+
+    /// [`ParametricStudy::run`] with its events from `events` (counted, cancellable, cached).
+    pub fn run_using(&self, events: Events<'_>) -> Result<ParametricResult, StudyError> {
         let computed = with_reference(&self.p_values, self.amplification);
         let per_value_rows = self.p_values.len() * self.targets.len();
         let main: Vec<Vec<Search>> = self
             .bases
             .par_iter()
             .zip(&self.parameter_values)
-            .map(|(base, &v)| self.family(base, v, None, progress))
+            .map(|(base, &v)| self.family(base, v, None, events))
             .collect::<Result<_, _>>()?;
         let other: Option<Vec<Vec<Search>>> = match &self.comparison {
             None => None,
@@ -473,7 +461,7 @@ impl ParametricStudy {
                 self.bases
                     .par_iter()
                     .zip(&self.parameter_values)
-                    .map(|(base, &v)| self.family(base, v, Some(model), progress))
+                    .map(|(base, &v)| self.family(base, v, Some(model), events))
                     .collect::<Result<_, _>>()?,
             ),
         };

@@ -6,16 +6,15 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::amplification::{index_of_zero, resolve_comparison, ComparisonInput, ComparisonModel};
-use super::base::{json_number, resolve_p_values, NormalisedBase, StudyBase};
+use super::amplification::{index_of_zero, ComparisonInput, ComparisonModel};
+use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase};
 use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
 use super::{
-    check_cost, count_in_range, flag, study_event, Progress, StudyCost, StudyError, StudyLimits,
-    StudyParameters,
+    checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters,
 };
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
-use crate::engine::{self, Parameters, Summary};
+use crate::engine::Summary;
 
 /// The grid of impact positions: exactly one of `values`, or `start`/`stop`/`step`. Absent:
 /// the thesis' grid 0, 0.05, …, 0.95.
@@ -157,30 +156,25 @@ impl ImpactSweepRequest {
     /// Checks the request against `limits`; every problem is reported together.
     pub fn normalise(&self, limits: &StudyLimits) -> Result<ImpactSweep, InvalidCase> {
         let mut problems = Problems::default();
-        let base = self.base.normalise_into("/base", &limits.case, &mut problems);
-        let p_values = resolve_p_values(
-            self.p_values.as_deref(),
+        let shared = SharedInputs::resolve(
             &self.base,
-            base.as_ref().map(|b| b.parameters.p),
-            limits.max_p_values,
+            self.p_values.as_deref(),
+            self.compare_with.as_ref(),
+            limits,
             &mut problems,
         );
         let xi0_values = resolve_xi0_grid(self.xi0.as_ref(), limits.max_grid_points, &mut problems);
-        let comparison = resolve_comparison(self.compare_with.as_ref(), &mut problems);
-        let sweep = match (base, p_values, xi0_values, comparison) {
-            (Some(base), Some(p_values), Some(xi0_values), Some(comparison)) => Some(ImpactSweep {
-                base,
-                p_values,
+        let sweep = match (shared, xi0_values) {
+            (Some(shared), Some(xi0_values)) => Some(ImpactSweep {
+                base: shared.base,
+                p_values: shared.p_values,
                 xi0_values,
                 amplification: flag(self.amplification),
-                comparison,
+                comparison: shared.comparison,
             }),
             _ => None,
         };
-        if let Some(sweep) = &sweep {
-            check_cost(sweep.cost(), limits, &mut problems);
-        }
-        problems.into_result(sweep)
+        checked(sweep, ImpactSweep::cost, limits, problems)
     }
 }
 
@@ -242,17 +236,17 @@ pub struct ImpactSweepResult {
 
 /// Runs `(p, ξ0)` events of one guide in parallel, in order.
 fn run_grid(
-    base: &Parameters,
-    settings: &engine::Settings,
+    base: &NormalisedBase,
     comparison: Option<&ComparisonModel>,
     points: &[(f64, f64)],
-    progress: &Progress,
+    events: &Events<'_>,
 ) -> Result<Vec<Summary>, StudyError> {
     points
         .par_iter()
-        .map(|&(p, xi0)| {
-            study_event(&Parameters { p, xi0, ..*base }, settings, comparison, progress)
-                .map_err(|failure| StudyError::of_event(failure, (p, xi0), comparison.is_some(), progress))
+        .map(|&point| {
+            events.event(base, point, comparison).map_err(|failure| {
+                StudyError::of_event(failure, point, comparison.is_some(), events.progress())
+            })
         })
         .collect()
 }
@@ -285,14 +279,17 @@ impl ImpactSweep {
 
     /// [`ImpactSweep::run`], counting events in `progress` and stopping when it is cancelled.
     pub fn run_with(&self, progress: &Progress) -> Result<ImpactSweepResult, StudyError> {
+        self.run_using(Events::new(progress))
+    }
+
+    /// [`ImpactSweep::run`] with its events from `events` (counted, cancellable, cached).
+    pub fn run_using(&self, events: Events<'_>) -> Result<ImpactSweepResult, StudyError> {
         let computed = self.computed_p_values();
         let points: Vec<(f64, f64)> =
             computed.iter().flat_map(|&p| self.xi0_values.iter().map(move |&x| (p, x))).collect();
-        let base = Parameters::from(self.base.parameters);
-        let settings = &self.base.engine_settings;
-        let main = run_grid(&base, settings, None, &points, progress)?;
+        let main = run_grid(&self.base, None, &points, &events)?;
         let compared = match &self.comparison {
-            Some(model) => Some(run_grid(&base, settings, Some(model), &points, progress)?),
+            Some(model) => Some(run_grid(&self.base, Some(model), &points, &events)?),
             None => None,
         };
         let rows = self.p_values.len() * self.xi0_values.len();
