@@ -434,3 +434,26 @@ async fn cache_is_bounded_by_bytes() {
     assert_eq!(res.headers()["location"].to_str().unwrap(), location);
     s.stop().await.unwrap();
 }
+
+/// Studies share the result cache (and the form of their ids) with single cases; a study's id
+/// under `/v1/simulations/{id}` is not a simulation result and must be 404, not the study
+/// document (found by schemathesis' stateful phase: a 200 that violated `SimulationResult`).
+#[tokio::test]
+async fn a_study_id_is_not_a_simulation() {
+    let s = start(settings()).await;
+    let mut base = case(0.5, 0);
+    base.as_object_mut().unwrap().remove("history");
+    base["dimensionless"].as_object_mut().unwrap().remove("xi0");
+    base["dimensionless"].as_object_mut().unwrap().remove("p");
+    let res = s.post_json("/v1/studies/impact-sweep", &json!({"base": base})).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let id = res.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_string();
+    let res = s.client.get(s.url(&format!("/v1/simulations/{id}"))).send().await.unwrap();
+    let body = problem(res, 404).await;
+    assert_eq!(body["status"], 404);
+    // A simulation is still found by its id.
+    let res = s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
+    let id = res.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_string();
+    let res = s.client.get(s.url(&format!("/v1/simulations/{id}"))).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+}

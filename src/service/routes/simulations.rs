@@ -144,7 +144,9 @@ pub async fn get(
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
     }
-    let Some(json) = state.cache.get(&id).await else {
+    // The cache is shared with studies (their ids are hashes too): only a simulation result
+    // is one here, anything else under this id is unknown to this resource.
+    let Some(json) = state.cache.get(&id).await.filter(|json| is_simulation_result(json)) else {
         return Err(ApiError::new(
             StatusCode::NOT_FOUND,
             "unknown-result",
@@ -161,6 +163,20 @@ pub async fn get(
     res.headers_mut()
         .insert(header::CACHE_CONTROL, HeaderValue::from_static("public, max-age=86400, immutable"));
     Ok(res)
+}
+
+/// Whether cached JSON is a [`SimulationResult`] rather than a study's result: only a
+/// simulation result has both `summary` and `accuracy` objects at the top level. Checked
+/// without building the document (`IgnoredAny`).
+fn is_simulation_result(json: &[u8]) -> bool {
+    #[derive(serde::Deserialize)]
+    struct Shape {
+        #[allow(dead_code)]
+        summary: serde::de::IgnoredAny,
+        #[allow(dead_code)]
+        accuracy: serde::de::IgnoredAny,
+    }
+    serde_json::from_slice::<Shape>(json).is_ok()
 }
 
 /// Sets `ETag` and `x-cache`.
