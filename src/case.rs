@@ -134,8 +134,10 @@ pub struct PhysicalInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub impact_position: Option<f64>,
-    /// Impact height above the bunton below, m, instead of `impact_position` (in [0, span)).
+    /// Impact height above the bunton below, m, instead of `impact_position` (in [0, span);
+    /// the upper bound is the span, which a schema cannot compare with).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0)]
     pub impact_height_m: Option<f64>,
 }
 
@@ -144,10 +146,13 @@ pub struct PhysicalInput {
 #[serde(deny_unknown_fields)]
 pub struct SkipInput {
     /// Skip mass `m`, kg (> 0).
+    #[schema(exclusive_minimum = 0.0)]
     pub mass_kg: Option<f64>,
     /// Mass moment of inertia about the centre of gravity `I_G`, kg·m² (> 0).
+    #[schema(exclusive_minimum = 0.0)]
     pub inertia_kg_m2: Option<f64>,
     /// Distance of the centre of gravity below the impacting corner `l_1`, m (≥ 0).
+    #[schema(minimum = 0.0)]
     pub cg_to_corner_m: Option<f64>,
 }
 
@@ -173,7 +178,8 @@ pub enum ExactKeyword {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum FourierTermsInput {
-    /// Truncated Fourier sine series with this many terms.
+    /// Truncated Fourier sine series with this many terms (1 ≤ N ≤ 1000; the server's
+    /// `limits.max_fourier_terms` may be lower).
     Count(u64),
     /// The exact guide.
     Exact(ExactKeyword),
@@ -230,7 +236,8 @@ pub enum SamplingInput {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HistoryInput {
-    /// Number of points (default 200; 0: summary only). Bounded by the service's limit.
+    /// Number of points (default 200; 0: summary only). At most the service's
+    /// `limits.max_history_points` (stated in the served document).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 200, minimum = 0)]
     pub points: Option<u64>,

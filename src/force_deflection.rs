@@ -20,13 +20,13 @@ use crate::engine::{self, domain, force, ForceLaw, GuideSeries};
 #[serde(deny_unknown_fields)]
 pub struct GuideDimensionless {
     /// Bunton to guide stiffness `k_b/k_g`; 0 < r ≤ 1e6.
-    #[schema(example = 61.663)]
+    #[schema(example = 61.663, exclusive_minimum = 0.0, maximum = 1e6)]
     pub r: Option<f64>,
-    /// `EA/(k_a l)`; `null` or absent: no axial springs.
-    #[schema(example = 4.812)]
+    /// `EA/(k_a l)`; 0 < k_bar ≤ 1e12; `null` or absent: no axial springs.
+    #[schema(example = 4.812, exclusive_minimum = 0.0, maximum = 1e12)]
     pub k_bar: Option<f64>,
     /// Axial compression ratio; −100 ≤ p < 1.
-    #[schema(example = 0.5)]
+    #[schema(example = 0.5, minimum = -100.0, exclusive_maximum = 1.0)]
     pub p: Option<f64>,
 }
 
@@ -45,12 +45,15 @@ pub struct ForceDeflectionRequest {
     pub physical: Option<PhysicalInput>,
     /// Load position within the span, 0 ≤ xi ≤ 1 (default 0.5, midspan, as the thesis).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 0.5, minimum = 0.0, maximum = 1.0)]
     pub xi: Option<f64>,
     /// Largest dimensionless displacement of the curve (default 5; 0 < Y ≤ 1e4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 5.0, exclusive_minimum = 0.0, maximum = 1e4)]
     pub max_displacement: Option<f64>,
     /// Number of points on each curve (default 51; 2 ≤ points ≤ 10 000).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 51, minimum = 2, maximum = 10000)]
     pub points: Option<u64>,
     /// Fourier terms or `"exact"` (default 3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -58,6 +61,7 @@ pub struct ForceDeflectionRequest {
     pub fourier_terms: Option<FourierTermsInput>,
     /// Continuity factor of the third curve (default 1.9, SDRC's; 1 ≤ f ≤ 10).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 1.9, minimum = 1.0, maximum = 10.0)]
     pub continuity_factor: Option<f64>,
 }
 

@@ -22,3 +22,107 @@ async fn committed_openapi_matches_served() {
          SHAFTSLAM_UPDATE_OPENAPI=1 cargo test --release --test api_openapi"
     );
 }
+
+fn committed() -> serde_json::Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/openapi/openapi.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn refs(one_of: &serde_json::Value) -> Vec<String> {
+    one_of.as_array().unwrap().iter().map(|b| b["$ref"].as_str().unwrap().to_string()).collect()
+}
+
+/// The two branches of "exactly one of `own` or `other`": `own` required, `other` only null.
+fn assert_branch(schemas: &serde_json::Value, name: &str, own: &str, other: &str) {
+    let branch = &schemas[name];
+    assert_eq!(branch["type"], "object", "{name}");
+    assert_eq!(branch["additionalProperties"], false, "{name}");
+    assert!(branch["required"].as_array().unwrap().iter().any(|r| r == own), "{name} requires {own}");
+    assert_eq!(branch["properties"][other]["type"], "null", "{name} forbids {other}");
+    assert!(branch["properties"][own]["allOf"].is_array(), "{name}.{own} adds its required members");
+}
+
+/// A structural stand-in for a JSON Schema validator (none is a dependency): the example and
+/// every file in cases/ have exactly one of the two members, as the branches require.
+fn matching_branch(case: &serde_json::Value) -> &'static str {
+    let given = |m: &str| !case.get(m).unwrap_or(&serde_json::Value::Null).is_null();
+    match (given("dimensionless"), given("physical")) {
+        (true, false) => "DimensionlessCase",
+        (false, true) => "PhysicalCase",
+        _ => panic!("neither branch matches {case}"),
+    }
+}
+
+#[test]
+fn case_schema_is_one_of_dimensionless_or_physical() {
+    let doc = committed();
+    let schemas = &doc["components"]["schemas"];
+    assert_eq!(
+        refs(&schemas["Case"]["oneOf"]),
+        ["#/components/schemas/DimensionlessCase", "#/components/schemas/PhysicalCase"]
+    );
+    assert_branch(schemas, "DimensionlessCase", "dimensionless", "physical");
+    assert_branch(schemas, "PhysicalCase", "physical", "dimensionless");
+    // The datum-shaft example is a physical case whose members the PhysicalCase branch knows.
+    let example = &schemas["Case"]["example"];
+    assert_eq!(matching_branch(example), "PhysicalCase");
+    let physical_members = schemas["PhysicalInput"]["properties"].as_object().unwrap();
+    for member in example["physical"].as_object().unwrap().keys() {
+        assert!(physical_members.contains_key(member), "example member {member}");
+    }
+    let datum: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/datum-shaft.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(matching_branch(&datum), "PhysicalCase");
+    for (member, value) in datum["physical"].as_object().unwrap() {
+        assert_eq!(
+            value.as_f64(),
+            example["physical"][member].as_f64(),
+            "the example is the datum shaft: {member}"
+        );
+    }
+}
+
+#[test]
+fn solver_and_force_deflection_schemas_state_the_servers_rules() {
+    let doc = committed();
+    let schemas = &doc["components"]["schemas"];
+    assert_eq!(
+        refs(&schemas["SolverInput"]["oneOf"]),
+        ["#/components/schemas/AdaptiveSolverInput", "#/components/schemas/NewmarkSolverInput"]
+    );
+    assert_eq!(schemas["AdaptiveSolverInput"]["properties"]["time_step"]["type"], "null");
+    assert_eq!(schemas["NewmarkSolverInput"]["properties"]["tolerance"]["type"], "null");
+    assert_eq!(schemas["NewmarkSolverInput"]["properties"]["method"]["enum"], serde_json::json!(["newmark"]));
+    assert_eq!(
+        refs(&schemas["ForceDeflectionRequest"]["oneOf"]),
+        ["#/components/schemas/ForceDeflectionDimensionless", "#/components/schemas/ForceDeflectionPhysical"]
+    );
+    for branch in ["ForceDeflectionDimensionless", "ForceDeflectionPhysical"] {
+        let points = &schemas[branch]["properties"]["points"];
+        assert_eq!(
+            (points["minimum"].as_u64(), points["maximum"].as_u64()),
+            (Some(2), Some(10_000)),
+            "{branch}"
+        );
+    }
+    let count = &schemas["FourierTermsInput"]["oneOf"][0];
+    assert_eq!((count["minimum"].as_u64(), count["maximum"].as_u64()), (Some(1), Some(1000)));
+}
+
+/// The bounds in the schemas follow the running server's limits, not only its description.
+#[tokio::test]
+async fn served_schema_bounds_follow_the_limits() {
+    let mut settings = settings();
+    settings.limits.max_history_points = 500;
+    settings.limits.max_fourier_terms = 50;
+    let s = start(settings).await;
+    let doc: serde_json::Value =
+        s.client.get(s.url("/openapi.json")).send().await.unwrap().json().await.unwrap();
+    s.stop().await.unwrap();
+    let schemas = &doc["components"]["schemas"];
+    assert_eq!(schemas["HistoryInput"]["properties"]["points"]["maximum"], 500);
+    assert_eq!(schemas["ForceDeflectionPhysical"]["properties"]["points"]["maximum"], 500);
+    assert_eq!(schemas["FourierTermsInput"]["oneOf"][0]["maximum"], 50);
+}

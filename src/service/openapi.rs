@@ -2,19 +2,24 @@
 //! The committed `openapi/openapi.json` is this document for the default settings; a test
 //! fails when they drift (regenerate: see README, "Service").
 
-use utoipa::OpenApi;
+use serde_json::json;
+use utoipa::openapi::schema::{AllOfBuilder, Object, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type};
+use utoipa::openapi::{Ref, RefOr};
+use utoipa::{Modify, OpenApi};
 
 use super::config::Settings;
 use super::domain::{
-    Case, FieldError, ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, SimulationResult,
+    Case, FieldError, ForceDeflectionCurve, ForceDeflectionRequest, InvalidCase, Limits, SimulationResult,
 };
 use super::jobs;
 use super::problem::Problem;
 use super::routes;
+use crate::engine::domain;
 use crate::studies;
 
 #[derive(OpenApi)]
 #[openapi(
+    modifiers(&RequestRules),
     info(
         title = "shaftslam",
         description = "Slamming of mine-shaft skips on guides with secondary stiffening: one \
@@ -72,6 +77,7 @@ struct ApiDoc;
 /// `settings`.
 pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
     let mut doc = ApiDoc::openapi();
+    apply_limits(&mut doc, &settings.engine_limits());
     let l = &settings.limits;
     let limits = format!(
         "\n\n## Limits of this server\n\
@@ -120,4 +126,308 @@ pub fn json(settings: &Settings) -> String {
     let mut s = document(settings).to_pretty_json().expect("the OpenAPI document serialises");
     s.push('\n');
     s
+}
+
+/// The rules of the request documents that `#[derive(ToSchema)]` cannot state, applied to the
+/// derived schemas: which of two alternative members must be given, and the members that one
+/// solver method forbids. The derived object schemas stay the single source of every field's
+/// description and range; each rule clones the derived object into the branches of a `oneOf`,
+/// so a generated client gets one type per branch and a validator refuses exactly what the
+/// server refuses (`Case::normalise`, `force_deflection`). The branch components are used
+/// only by these requests; the shared member schemas (`DimensionlessInput`, `PhysicalInput`)
+/// keep no `required` list, since a study base omits members a case needs.
+struct RequestRules;
+
+impl Modify for RequestRules {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        let schemas = &mut doc.components.as_mut().expect("the document has components").schemas;
+        case_rules(schemas);
+        force_deflection_rules(schemas);
+        solver_rules(schemas);
+    }
+}
+
+type Schemas = std::collections::BTreeMap<String, RefOr<Schema>>;
+
+/// The derived object schema `name`.
+fn derived_object(schemas: &Schemas, name: &str) -> Object {
+    match schemas.get(name) {
+        Some(RefOr::T(Schema::Object(object))) => object.clone(),
+        _ => panic!("{name} is a derived object schema"),
+    }
+}
+
+/// `{"type": "null"}`: the member may only be absent or `null` (the server reads `null` as
+/// absent everywhere).
+fn null_only(description: &str) -> RefOr<Schema> {
+    ObjectBuilder::new().schema_type(Type::Null).description(Some(description)).into()
+}
+
+/// A constraint without a type of its own: `members` are present and not `null`
+/// (`{"required": [...], "properties": {m: {"type": ...}}}`), the form a `oneOf` branch or an
+/// `allOf` overlay on a shared schema takes.
+fn present(members: &[(&str, RefOr<Schema>)]) -> Schema {
+    present_in(SchemaType::AnyValue, members)
+}
+
+/// `present`, for a value that must itself be of `ty` (`required` alone holds for a `null`).
+fn present_in(ty: SchemaType, members: &[(&str, RefOr<Schema>)]) -> Schema {
+    let mut object = ObjectBuilder::new().schema_type(ty);
+    for (name, schema) in members {
+        object = object.required(*name).property(*name, schema.clone());
+    }
+    object.build().into()
+}
+
+fn typed(ty: Type) -> RefOr<Schema> {
+    ObjectBuilder::new().schema_type(ty).into()
+}
+
+/// Exactly one of two alternative members, present and not `null` (`Problems::one_of`).
+fn exactly_one(a: (&str, RefOr<Schema>), b: (&str, RefOr<Schema>)) -> Schema {
+    OneOfBuilder::new().item(present(&[a])).item(present(&[b])).into()
+}
+
+/// `shared` (a `$ref`) with `overlays` that must hold too, as one `allOf`.
+fn with_rules(shared: &str, description: &str, overlays: Vec<Schema>) -> RefOr<Schema> {
+    let mut all = AllOfBuilder::new().item(Ref::from_schema_name(shared)).description(Some(description));
+    for overlay in overlays {
+        all = all.item(overlay);
+    }
+    all.into()
+}
+
+/// One branch of "exactly one of `own` or `other`": the derived object with `own` required
+/// (and given the stricter schema `own_schema`) and `other` absent or `null`.
+fn branch(
+    object: &Object,
+    title: &str,
+    description: &str,
+    own: &str,
+    own_schema: RefOr<Schema>,
+    other: &str,
+) -> RefOr<Schema> {
+    let mut branch = object.clone();
+    branch.title = Some(title.to_string());
+    branch.description = Some(description.to_string());
+    branch.example = None;
+    branch.required.push(own.to_string());
+    branch.properties.insert(own.to_string(), own_schema);
+    branch.properties.insert(other.to_string(), null_only(&format!("Absent (or `null`): `{own}` is given.")));
+    RefOr::T(Schema::Object(branch))
+}
+
+/// Replaces `name` by a `oneOf` of references to `branches` (added as components), keeping
+/// the derived description and example.
+#[allow(deprecated)] // `example`, like every derived schema of this document
+fn one_of_components(schemas: &mut Schemas, name: &str, branches: Vec<(&str, RefOr<Schema>)>) {
+    let object = derived_object(schemas, name);
+    let mut one_of =
+        OneOfBuilder::new().description(object.description.clone()).example(object.example.clone());
+    for (branch_name, schema) in branches {
+        one_of = one_of.item(Ref::from_schema_name(branch_name));
+        schemas.insert(branch_name.to_string(), schema);
+    }
+    schemas.insert(name.to_string(), one_of.into());
+}
+
+const NUMBER: Type = Type::Number;
+
+/// The structural members of a physical description that `case::reduce_structure` requires,
+/// and its two alternatives.
+fn structure_rules(required: &mut Vec<(&'static str, RefOr<Schema>)>) -> Vec<Schema> {
+    for name in ["span_m", "youngs_modulus_pa", "area_m2", "bunton_stiffness_n_per_m"] {
+        required.push((name, typed(NUMBER)));
+    }
+    vec![
+        exactly_one(("second_moment_m4", typed(NUMBER)), ("midspan_stiffness_n_per_m", typed(NUMBER))),
+        exactly_one(("axial_load_ratio", typed(NUMBER)), ("axial_force_n", typed(NUMBER))),
+    ]
+}
+
+/// Case: exactly one of `dimensionless` (all of its members but `k_bar` required) or
+/// `physical` (its required members and one of each pair of alternatives), as
+/// `Case::normalise` and `reduce_physical` check them.
+fn case_rules(schemas: &mut Schemas) {
+    let case = derived_object(schemas, "Case");
+    let dimensionless = with_rules(
+        "DimensionlessInput",
+        "The six dimensionless parameters of model.md §3; all but `k_bar` required.",
+        vec![present(&["r", "p", "v_bar", "xi0", "y_dot0"].map(|m| (m, typed(NUMBER))))],
+    );
+    let mut required = Vec::new();
+    let mut rules = structure_rules(&mut required);
+    required.extend(["hoisting_speed_m_s", "impact_velocity_m_s"].map(|m| (m, typed(NUMBER))));
+    // A rigid-body skip needs all three of its members (`reduce_physical`).
+    let skip = present_in(
+        SchemaType::new(Type::Object),
+        &["mass_kg", "inertia_kg_m2", "cg_to_corner_m"].map(|m| (m, typed(NUMBER))),
+    );
+    rules.insert(0, present(&required));
+    rules.push(exactly_one(("effective_mass_kg", typed(NUMBER)), ("skip", RefOr::T(skip))));
+    rules.push(exactly_one(("impact_position", typed(NUMBER)), ("impact_height_m", typed(NUMBER))));
+    let physical = with_rules(
+        "PhysicalInput",
+        "A physical description in SI units: span, E, A, buntons and speeds required; exactly one \
+         of each pair of alternatives (effective mass or skip, second moment or midspan stiffness, \
+         axial load ratio or force, impact position or height).",
+        rules,
+    );
+    one_of_components(
+        schemas,
+        "Case",
+        vec![
+            (
+                "DimensionlessCase",
+                branch(
+                    &case,
+                    "DimensionlessCase",
+                    "A case given by its dimensionless parameters (`physical` absent).",
+                    "dimensionless",
+                    dimensionless,
+                    "physical",
+                ),
+            ),
+            (
+                "PhysicalCase",
+                branch(
+                    &case,
+                    "PhysicalCase",
+                    "A case given by its physical description in SI units (`dimensionless` absent).",
+                    "physical",
+                    physical,
+                    "dimensionless",
+                ),
+            ),
+        ],
+    );
+}
+
+/// Force–deflection request: exactly one of `dimensionless` (`r` and `p` required) or
+/// `physical` (the structural members `reduce_structure` requires).
+fn force_deflection_rules(schemas: &mut Schemas) {
+    let request = derived_object(schemas, "ForceDeflectionRequest");
+    let dimensionless = with_rules(
+        "GuideDimensionless",
+        "The guide, dimensionless; `r` and `p` required.",
+        vec![present(&["r", "p"].map(|m| (m, typed(NUMBER))))],
+    );
+    let mut required = Vec::new();
+    let mut rules = structure_rules(&mut required);
+    rules.insert(0, present(&required));
+    let physical = with_rules(
+        "PhysicalInput",
+        "The guide, physical: span, E, A and buntons required, exactly one of second moment or \
+         midspan stiffness and one of axial load ratio or force; skip, speed and impact members \
+         are not used.",
+        rules,
+    );
+    one_of_components(
+        schemas,
+        "ForceDeflectionRequest",
+        vec![
+            (
+                "ForceDeflectionDimensionless",
+                branch(
+                    &request,
+                    "ForceDeflectionDimensionless",
+                    "Static curves of a guide given dimensionless (`physical` absent).",
+                    "dimensionless",
+                    dimensionless,
+                    "physical",
+                ),
+            ),
+            (
+                "ForceDeflectionPhysical",
+                branch(
+                    &request,
+                    "ForceDeflectionPhysical",
+                    "Static curves of a guide given in SI units (`dimensionless` absent).",
+                    "physical",
+                    physical,
+                    "dimensionless",
+                ),
+            ),
+        ],
+    );
+}
+
+/// Solver settings: `tolerance` belongs to method `adaptive` (the default) and `time_step` to
+/// `newmark`; the server refuses the other method's member (`Case::settings`). Stated as a
+/// `oneOf` on the method rather than only in prose, because it is one member's value deciding
+/// which other member may appear — two small branches, and the generated clients get an
+/// adaptive and a Newmark solver type instead of a bag of fields of which some combinations
+/// fail.
+fn solver_rules(schemas: &mut Schemas) {
+    let solver = derived_object(schemas, "SolverInput");
+    let method = |values: Vec<serde_json::Value>, ty: SchemaType, description: &str| -> RefOr<Schema> {
+        ObjectBuilder::new().schema_type(ty).enum_values(Some(values)).description(Some(description)).into()
+    };
+    let mut adaptive = solver.clone();
+    adaptive.title = Some("AdaptiveSolverInput".into());
+    adaptive.description =
+        Some("Numerical choices with method `adaptive` (the default): `tolerance`, not `time_step`.".into());
+    adaptive.properties.insert(
+        "method".into(),
+        method(
+            vec![json!("adaptive"), serde_json::Value::Null],
+            SchemaType::from_iter([Type::String, Type::Null]),
+            "`adaptive`, or absent (the default).",
+        ),
+    );
+    adaptive.properties.insert(
+        "time_step".into(),
+        null_only("Absent (or `null`): `time_step` applies to method `newmark` only."),
+    );
+    let mut newmark = solver.clone();
+    newmark.title = Some("NewmarkSolverInput".into());
+    newmark.description =
+        Some("Numerical choices with method `newmark`: `time_step`, not `tolerance`.".into());
+    newmark.required.push("method".into());
+    newmark
+        .properties
+        .insert("method".into(), method(vec![json!("newmark")], SchemaType::new(Type::String), "`newmark`."));
+    newmark.properties.insert(
+        "tolerance".into(),
+        null_only("Absent (or `null`): `tolerance` applies to method `adaptive` only."),
+    );
+    one_of_components(
+        schemas,
+        "SolverInput",
+        vec![
+            ("AdaptiveSolverInput", RefOr::T(Schema::Object(adaptive))),
+            ("NewmarkSolverInput", RefOr::T(Schema::Object(newmark))),
+        ],
+    );
+}
+
+/// The bounds of the running server in the schemas themselves, not only in the description:
+/// the largest Fourier term count, history length, span bound and curve length the server
+/// accepts with these `limits` (the same expressions as `Case::settings`,
+/// `Case::history_request` and `force_deflection`), so that a schema-valid request is not
+/// refused for a configured bound.
+fn apply_limits(doc: &mut utoipa::openapi::OpenApi, limits: &Limits) {
+    let schemas = &mut doc.components.as_mut().expect("the document has components").schemas;
+    let terms = limits.max_fourier_terms.min(domain::FOURIER_TERMS_MAX);
+    if let Some(RefOr::T(Schema::OneOf(one_of))) = schemas.get_mut("FourierTermsInput") {
+        if let Some(RefOr::T(Schema::Object(count))) = one_of.items.first_mut() {
+            count.minimum = Some(1.into());
+            count.maximum = Some(terms.into());
+        }
+    }
+    let mut set_maximum = |schema: &str, member: &str, maximum: utoipa::Number| match schemas.get_mut(schema)
+    {
+        Some(RefOr::T(Schema::Object(object))) => match object.properties.get_mut(member) {
+            Some(RefOr::T(Schema::Object(property))) => property.maximum = Some(maximum),
+            _ => panic!("{schema}.{member} is a derived number"),
+        },
+        _ => panic!("{schema} is an object schema"),
+    };
+    set_maximum("HistoryInput", "points", limits.max_history_points.into());
+    let spans = limits.max_spans.min(domain::MAX_SPANS_MAX);
+    set_maximum("AdaptiveSolverInput", "max_spans", spans.into());
+    set_maximum("NewmarkSolverInput", "max_spans", spans.into());
+    let curve_points = limits.max_history_points.clamp(2, 10_000);
+    set_maximum("ForceDeflectionDimensionless", "points", curve_points.into());
+    set_maximum("ForceDeflectionPhysical", "points", curve_points.into());
 }
