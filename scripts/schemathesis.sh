@@ -54,11 +54,15 @@ done
 [ -n "$addr" ] || { cat "$log"; echo "server did not report its address" >&2; exit 1; }
 echo "== schemathesis against http://$addr (openapi/openapi.json, $MAX_EXAMPLES examples per operation, seed $SEED)"
 
+# --max-response-time 30: the service's own bound on one request is server.request_timeout_ms
+# (30 s, then a 503 problem), so an answer inside it is within contract. Every event's work is
+# bounded by its step budget; the slowest seen (an impact velocity of 5e-324 rejecting every step
+# to the budget, 13 s at N = 999) is now refused by the domain instead (1e-100 ≤ y_dot0).
 status=0
 timeout "$HARD_LIMIT_S" "$venv/bin/schemathesis" --no-color run openapi/openapi.json --url "http://$addr" \
     --max-examples "$MAX_EXAMPLES" --seed "$SEED" \
     --checks all --exclude-checks positive_data_acceptance \
-    --workers 1 --request-timeout 60 \
+    --workers 1 --request-timeout 60 --max-response-time 30 \
     --report junit,ndjson --report-dir "$report" \
     --suppress-health-check too_slow --generation-database none "$@" || status=$?
 

@@ -53,6 +53,7 @@ fn domain_edges_give_results_or_clear_errors() {
         Parameters { v_bar: 1e-9, ..base },
         Parameters { v_bar: domain::V_BAR_MAX, ..base },
         Parameters { y_dot0: 1e-9, ..base },
+        Parameters { y_dot0: domain::Y_DOT0_MIN, ..base },
         Parameters { y_dot0: domain::Y_DOT0_MAX, ..base },
         Parameters { xi0: 0.0, ..base },
         Parameters { xi0: 1.0 - f64::EPSILON, ..base },

@@ -40,6 +40,10 @@ fn each_out_of_range_dimensionless_parameter_is_named() {
         ("xi0", json!(1.0)),
         ("xi0", json!(-0.1)),
         ("y_dot0", json!(0.0)),
+        // Subnormal: no digits left for the error control (it rejected every step until the
+        // budget ran out); the domain starts at 1e-100.
+        ("y_dot0", json!(5e-324)),
+        ("y_dot0", json!(1e-101)),
         ("r", json!(1e7)),
     ];
     for (field, value) in bad {

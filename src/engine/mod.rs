@@ -174,7 +174,13 @@ pub mod domain {
     pub const P_MIN: f64 = -100.0;
     /// `V̄s` in `(0, V_BAR_MAX]`.
     pub const V_BAR_MAX: f64 = 100.0;
-    /// `Ẏ0` in `(0, Y_DOT0_MAX]`.
+    /// `Ẏ0` in `[Y_DOT0_MIN, Y_DOT0_MAX]`. Model.md asks only `Ẏ0 > 0`, but an impact so slow
+    /// that the displacement scale `Ẏ0/ω` times the tolerance leaves the normal floating-point
+    /// range (below ~1e-290) has no accurate answer: at `Ẏ0 = 5e-324` the error control
+    /// rejected every step until the step budget ran out (found by schemathesis, 13 s with
+    /// N = 999). 1e-100 leaves 190 decades of margin and is far below any physical impact.
+    pub const Y_DOT0_MIN: f64 = 1e-100;
+    /// Upper end of `Ẏ0`.
     pub const Y_DOT0_MAX: f64 = 1e4;
     /// Fourier terms in `[1, FOURIER_TERMS_MAX]`.
     pub const FOURIER_TERMS_MAX: usize = 1000;
@@ -219,8 +225,8 @@ impl Parameters {
         check(
             "y_dot0",
             self.y_dot0,
-            self.y_dot0 > 0.0 && self.y_dot0 <= domain::Y_DOT0_MAX,
-            "0 < y_dot0 ≤ 1e4",
+            self.y_dot0 >= domain::Y_DOT0_MIN && self.y_dot0 <= domain::Y_DOT0_MAX,
+            "1e-100 ≤ y_dot0 ≤ 1e4",
         );
         found
     }
