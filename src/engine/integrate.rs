@@ -14,7 +14,7 @@
 //! state at each. Work is bounded by `max_steps` (every attempted step counts) and by the
 //! number of spans the skip may travel in contact.
 
-use super::compliance::Station;
+use super::compliance::{GuideSeries, Station};
 use super::force::{ContactState, ForceLaw, TensionPredictor};
 use super::trajectory::{fractional, hermite, Node, Trajectory};
 use super::EventError;
@@ -40,6 +40,22 @@ pub struct Bounds {
     pub max_spans: f64,
     /// Attempted steps before the event is abandoned.
     pub max_steps: usize,
+}
+
+impl Bounds {
+    /// The force-law solves one event may spend: six per allowed step at the thesis' three
+    /// Fourier terms, proportionally fewer for longer sums (the exact guide costs about ten
+    /// terms). `max_steps` alone bounds steps, not work: a degenerate case at N = 999 (a
+    /// vanishing bunton stiffness, so no restoring force, under Newmark's 100 equilibrium
+    /// iterations per step) ran past the server's 30 s limit within it. Legitimate events
+    /// need a few hundred solves at any N, far inside this.
+    pub fn solve_budget(&self, series: GuideSeries) -> usize {
+        let cost = match series {
+            GuideSeries::Fourier(terms) => terms.max(3),
+            GuideSeries::Exact => 10,
+        };
+        self.max_steps.saturating_mul(6 * 3) / cost
+    }
 }
 
 /// The dynamics: the force law along the corner's path.
@@ -185,9 +201,12 @@ pub fn adaptive(
     let mut crossing_tau = (next_crossing - xi0) / v_bar;
     let tau_limit = bounds.max_spans / v_bar;
     let mut previous_rejected = false;
+    let solve_budget = bounds.solve_budget(law.series);
 
     loop {
-        if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps {
+        if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps
+            || dynamics.evaluations >= solve_budget
+        {
             return Err(EventError::StepBudgetExceeded {
                 steps: bounds.max_steps,
                 tau: nodes.last().map_or(0.0, |n| n.tau),
@@ -302,8 +321,9 @@ pub fn newmark(
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
     let dt = time_step;
+    let solve_budget = bounds.solve_budget(law.series);
     loop {
-        if effort.accepted_steps >= bounds.max_steps {
+        if effort.accepted_steps >= bounds.max_steps || dynamics.evaluations >= solve_budget {
             return Err(EventError::StepBudgetExceeded {
                 steps: bounds.max_steps,
                 tau: nodes.last().map_or(0.0, |n| n.tau),
@@ -320,6 +340,9 @@ pub fn newmark(
         let mut y = known + 0.25 * dt * dt * start.acceleration;
         let mut state = dynamics.state(tau, y);
         for _ in 0..100 {
+            if dynamics.evaluations >= solve_budget {
+                break; // the check at the top of the step loop reports it
+            }
             let residual = y - known + 0.25 * dt * dt * state.skip_force;
             let slope = 1.0 + 0.25 * dt * dt * state.stiffness;
             let correction = residual / slope;

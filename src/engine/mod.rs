@@ -142,8 +142,9 @@ impl fmt::Display for EventError {
             ),
             EventError::StepBudgetExceeded { steps, tau } => write!(
                 f,
-                "the event needed more than {steps} time steps (reached τ = {tau:.6}); \
-                 it was abandoned rather than truncated"
+                "the event needed more than {steps} time steps, or more force-law work than that many \
+                 steps at three Fourier terms (reached τ = {tau:.6}); it was abandoned rather than \
+                 truncated"
             ),
         }
     }
