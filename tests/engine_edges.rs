@@ -113,7 +113,7 @@ fn deterministic_across_runs_and_threads() {
 /// A degenerate case schemathesis found: no bunton stiffness to speak of (r = 5e-324, so no
 /// restoring force), no hoisting speed, a 999-term guide, Newmark. Within the step budget alone
 /// it ran for minutes (100 equilibrium iterations of a 999-term sum per step); the force-law
-/// work bound ends it as a clear error. (Without that bound this test does not finish.)
+/// solve bound ends it as a clear error within seconds.
 #[test]
 fn degenerate_long_series_case_ends_on_the_work_bound() {
     let parameters = Parameters { r: 5e-324, k_bar: None, p: 0.0, v_bar: 5e-324, xi0: 0.0, y_dot0: 1e-100 };
@@ -123,7 +123,7 @@ fn degenerate_long_series_case_ends_on_the_work_bound() {
         ..Settings::default()
     };
     let budget = settings.bounds.solve_budget(settings.series);
-    assert_eq!(budget, 200_000 * 18 / 999);
+    assert_eq!(budget, 200_000 * 600 / 999);
     match simulate_event(&parameters, &settings) {
         Err(EventError::StepBudgetExceeded { .. } | EventError::DidNotEnd { .. }) => {}
         other => panic!("expected a bound to end the event, got {other:?}"),

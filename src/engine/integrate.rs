@@ -43,18 +43,20 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    /// The force-law solves one event may spend: six per allowed step at the thesis' three
-    /// Fourier terms, proportionally fewer for longer sums (the exact guide costs about ten
+    /// The force-law solves one event may spend: six per allowed step (a Dormand–Prince step)
+    /// up to 100 Fourier terms, proportionally fewer beyond (the exact guide costs about ten
     /// terms). `max_steps` alone bounds steps, not work: a degenerate case at N = 999 (a
-    /// vanishing bunton stiffness, so no restoring force, under Newmark's 100 equilibrium
-    /// iterations per step) ran past the server's 30 s limit within it. Legitimate events
-    /// need a few hundred solves at any N, far inside this.
+    /// vanishing bunton stiffness, so no restoring force, under Newmark's up to 100 equilibrium
+    /// iterations per step) ran past the server's 30 s limit within it. A legitimate expensive
+    /// event (N = 1000, Newmark at Δτ = 1e-4: ~20 000 steps of two or three solves) stays inside
+    /// the 120 000 solves this allows at N = 1000.
     pub fn solve_budget(&self, series: GuideSeries) -> usize {
         let cost = match series {
-            GuideSeries::Fourier(terms) => terms.max(3),
+            GuideSeries::Fourier(terms) => terms.max(1),
             GuideSeries::Exact => 10,
         };
-        self.max_steps.saturating_mul(6 * 3) / cost
+        let per_step_times_100 = 6 * 100usize;
+        self.max_steps.saturating_mul(per_step_times_100) / cost.max(100)
     }
 }
 
