@@ -49,8 +49,8 @@ pub struct Case {
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"r": 61.663, "k_bar": 4.812, "p": 0.5, "v_bar": 0.3187, "xi0": 0.5, "y_dot0": 3.41}))]
 pub struct DimensionlessInput {
-    /// Bunton to guide stiffness `k_b/k_g`; 0 < r ≤ 1e6.
-    #[schema(example = 61.663, exclusive_minimum = 0.0, maximum = 1e6)]
+    /// Bunton to guide stiffness `k_b/k_g`; 1e-6 ≤ r ≤ 1e6.
+    #[schema(example = 61.663, minimum = 1e-6, maximum = 1e6)]
     pub r: Option<f64>,
     /// Axial stiffness of guide to end springs `EA/(k_a l)`; 0 < k_bar ≤ 1e12. `null` or
     /// absent: no axial springs (no secondary stiffening).
@@ -646,6 +646,19 @@ pub(crate) fn reduce_structure(
     // scales) while p (against the real Euler load), k̄ and sqrt(I/A) keep their meaning.
     let midspan_stiffness = factor * base_stiffness;
     let euler_load = PI * PI * youngs * second_moment / (span * span);
+    // Each size may be valid alone and their combination still leave floating point (a span of
+    // 1e-200 m: span² underflows, the Euler load is infinite and every ratio NaN). Say so once,
+    // at the guide, rather than report a NaN range against the axial load.
+    if ![euler_load, midspan_stiffness].iter().all(|v| v.is_finite() && *v > 0.0) {
+        problems.push(
+            base,
+            json!({ "span_m": span, "youngs_modulus_pa": youngs, "second_moment_m4": second_moment }),
+            "sizes whose Euler load π²EI/l² and stiffness 48EI/l³ are finite and positive",
+            "the guide's Euler load π²EI/l² or midspan stiffness 48EI/l³ is zero, infinite or undefined \
+             for these sizes: their combination is outside floating-point range",
+        );
+        return None;
+    }
     let (p, p_pointer) = match load {
         Either::First(ratio) => (ratio, at("axial_load_ratio")),
         Either::Second(force) => {
@@ -783,7 +796,7 @@ fn dimensionless(input: &DimensionlessInput, problems: &mut Problems) -> Option<
     // present field (missing ones replaced by harmless values) so that all problems are
     // reported together.
     let any = |_: f64| true;
-    let r = problems.number(&at("r"), input.r, any, "0 < r ≤ 1e6");
+    let r = problems.number(&at("r"), input.r, any, "1e-6 ≤ r ≤ 1e6");
     let k_bar = problems.optional(&at("k_bar"), input.k_bar, any, "0 < k_bar ≤ 1e12, or null");
     let p = problems.number(&at("p"), input.p, any, "-100 ≤ p < 1");
     let v_bar = problems.number(&at("v_bar"), input.v_bar, any, "0 < v_bar ≤ 100");

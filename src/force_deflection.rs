@@ -19,8 +19,8 @@ use crate::engine::{self, domain, force, ForceLaw, GuideSeries};
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GuideDimensionless {
-    /// Bunton to guide stiffness `k_b/k_g`; 0 < r ≤ 1e6.
-    #[schema(example = 61.663, exclusive_minimum = 0.0, maximum = 1e6)]
+    /// Bunton to guide stiffness `k_b/k_g`; 1e-6 ≤ r ≤ 1e6.
+    #[schema(example = 61.663, minimum = 1e-6, maximum = 1e6)]
     pub r: Option<f64>,
     /// `EA/(k_a l)`; 0 < k_bar ≤ 1e12; `null` or absent: no axial springs.
     #[schema(example = 4.812, exclusive_minimum = 0.0, maximum = 1e12)]
@@ -109,7 +109,7 @@ pub fn force_deflection(
     let structure = match (&request.dimensionless, &request.physical) {
         (Some(d), None) => {
             let any = |_: f64| true;
-            let r = problems.number("/dimensionless/r", d.r, any, "0 < r ≤ 1e6");
+            let r = problems.number("/dimensionless/r", d.r, any, "1e-6 ≤ r ≤ 1e6");
             let k_bar = problems.optional("/dimensionless/k_bar", d.k_bar, any, "0 < k_bar ≤ 1e12, or null");
             let p = problems.number("/dimensionless/p", d.p, any, "-100 ≤ p < 1");
             match (r, k_bar, p) {

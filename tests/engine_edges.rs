@@ -110,22 +110,25 @@ fn deterministic_across_runs_and_threads() {
     assert_eq!(key(&simulate_event(&datum(), &Settings::default()).unwrap()), expected);
 }
 
-/// A degenerate case schemathesis found: no bunton stiffness to speak of (r = 5e-324, so no
-/// restoring force), no hoisting speed, a 999-term guide, Newmark. Within the step budget alone
-/// it ran for minutes (100 equilibrium iterations of a 999-term sum per step); the force-law
-/// solve bound ends it as a clear error within seconds.
+/// Degenerate cases schemathesis found. First `r = V̄s = 5e-324`: an infinite bunton compliance
+/// (no restoring force at all) — now outside the domain, which starts at `r = 1e-6`. At that
+/// floor the contact period is ~6 000 τ, and with `V̄s = 5e-324` from `ξ0 = 0` the load point
+/// sits at a subnormal ξ (taken as on the bunton, so the sums stay in normal numbers); under
+/// Newmark at N = 999 the event cannot end within the bounds, and the force-law budget ends it
+/// as a clear error (in under a second; it ran past the server's 30 s limit before).
 #[test]
 fn degenerate_long_series_case_ends_on_the_work_bound() {
-    let parameters = Parameters { r: 5e-324, k_bar: None, p: 0.0, v_bar: 5e-324, xi0: 0.0, y_dot0: 1e-100 };
+    let parameters =
+        Parameters { r: domain::R_MIN, k_bar: None, p: 0.0, v_bar: 5e-324, xi0: 0.0, y_dot0: 1e-100 };
     let settings = Settings {
         series: GuideSeries::Fourier(999),
         method: Method::Newmark { time_step: 0.01 },
         ..Settings::default()
     };
-    let budget = settings.bounds.solve_budget(settings.series);
-    assert_eq!(budget, 200_000 * 600 / 999);
     match simulate_event(&parameters, &settings) {
         Err(EventError::StepBudgetExceeded { .. } | EventError::DidNotEnd { .. }) => {}
         other => panic!("expected a bound to end the event, got {other:?}"),
     }
+    let below = Parameters { r: 5e-324, ..parameters };
+    assert!(matches!(simulate_event(&below, &settings), Err(EventError::OutOfDomain { .. })));
 }

@@ -45,6 +45,9 @@ fn each_out_of_range_dimensionless_parameter_is_named() {
         ("y_dot0", json!(5e-324)),
         ("y_dot0", json!(1e-101)),
         ("r", json!(1e7)),
+        // An infinite (5e-324) or absurdly soft bunton: the domain starts at r = 1e-6.
+        ("r", json!(5e-324)),
+        ("r", json!(9e-7)),
     ];
     for (field, value) in bad {
         let mut d = valid_dimensionless();
@@ -205,4 +208,23 @@ fn ids_are_stable_and_distinguish_cases() {
     assert_eq!(history.tau.len(), 200);
     assert!(history.columns().iter().all(|(_, c)| c.len() == 200));
     assert_eq!(result.history_si.unwrap().time_s.len(), 200);
+}
+
+/// Sizes each valid alone whose combination leaves floating point (schemathesis sent 5e-324
+/// for all of them): one problem at the guide, naming the derived quantities, not a NaN range.
+#[test]
+fn guide_sizes_outside_floating_point_range_are_named_at_the_guide() {
+    let mut tiny = datum_physical();
+    for field in ["span_m", "youngs_modulus_pa", "area_m2"] {
+        tiny[field] = json!(5e-324);
+    }
+    tiny["midspan_stiffness_n_per_m"] = json!(5e-324);
+    tiny["axial_force_n"] = json!(1.0);
+    tiny.as_object_mut().unwrap().remove("axial_load_ratio");
+    let invalid = case(json!({ "physical": tiny })).normalise(&Limits::default()).unwrap_err();
+    let guide = invalid.errors.iter().find(|e| e.pointer == "/physical").expect("a problem at the guide");
+    assert!(guide.message.contains("Euler load"), "{guide:?}");
+    for e in &invalid.errors {
+        assert!(!e.allowed.contains("NaN") && !e.message.contains("NaN"), "{e:?}");
+    }
 }

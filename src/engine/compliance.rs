@@ -48,6 +48,9 @@ pub struct Compliance {
     pub dh_dxi: f64,
 }
 
+/// Positions closer than this to the bunton are taken as on it (see [`Station::new`]).
+pub const XI_ON_BUNTON: f64 = 1e-100;
+
 /// The load position, with everything about it that does not depend on the tension.
 ///
 /// Built once per position and reused by every Newton iteration of the tension solve.
@@ -63,8 +66,15 @@ pub struct Station {
 
 impl Station {
     /// A station at fractional position `xi` (clamped into `[0, 1]`).
+    ///
+    /// A position within `XI_ON_BUNTON` of the bunton is the bunton itself: there the guide's
+    /// share of the compliance is `g ~ ξ² < 1e-190·c_b`, far below the last digit, while the
+    /// sines `sin(nπξ)` and their squares would fall into subnormal numbers, whose arithmetic
+    /// is about a hundred times slower. (A case hoisted at `V̄s = 5e-324` from `ξ0 = 0` sat at
+    /// subnormal ξ for its whole contact and spent ~275 µs per solve of a 999-term sum.)
     pub fn new(xi: f64) -> Self {
         let xi = xi.clamp(0.0, 1.0);
+        let xi = if xi < XI_ON_BUNTON { 0.0 } else { xi };
         let (sin1, cos1) = sin_cos_pi(xi);
         Station { xi, sin1, cos1 }
     }
@@ -410,6 +420,24 @@ fn exact_tension(xi: f64, theta: f64) -> (f64, f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Near the bunton the sums stay in normal numbers (or exact zeros): a load point within
+    /// 1e-100 of it is the bunton. Without that, at ξ ~ 1e-160 the squared sines are subnormal
+    /// and every operation on them ~100× slower.
+    #[test]
+    fn sums_near_the_bunton_stay_in_normal_numbers() {
+        for xi in [5e-324, 1e-310, 1e-200, 1e-160, 1e-155, 1e-101] {
+            let station = Station::new(xi);
+            for series in [GuideSeries::Fourier(3), GuideSeries::Fourier(999), GuideSeries::Exact] {
+                let c = series.compliance(&station, 0.5, 0.1);
+                for value in [c.g, c.h, c.dh_dq] {
+                    assert!(value == 0.0 || value.is_normal(), "ξ = {xi:e}, {series:?}: {c:?}");
+                }
+            }
+        }
+        let near = GuideSeries::Fourier(3).compliance(&Station::new(1e-99), 0.5, 0.1);
+        assert!(near.g > 0.0 && near.g.is_normal());
+    }
 
     fn relative(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs().max(1e-300)

@@ -135,6 +135,8 @@ struct Tension {
     compliance: Compliance,
     inv_total: f64,
     inv_slope: f64,
+    /// Compliance evaluations the solve took (work accounting).
+    evaluations: usize,
 }
 
 /// The largest number of tension iterations. From a predicted start one or two suffice;
@@ -162,13 +164,20 @@ impl ForceLaw {
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
+        self.solve_counted(station, y, tension_hint).0
+    }
+
+    /// [`ForceLaw::solve`], with the number of compliance evaluations it took (each one a sum
+    /// over the guide's terms): what the integrators count against their work budget.
+    #[inline]
+    pub fn solve_counted(&self, station: &Station, y: f64, tension_hint: &mut f64) -> (ContactState, usize) {
         let magnitude = y.abs();
         let c_b = bunton_compliance(station.xi, self.r);
         if self.beta == 0.0 || magnitude == 0.0 {
             let c = self.series.compliance(station, self.p, 0.0);
             let stiffness = 1.0 / (c_b + c.g);
             let force = y * stiffness;
-            return ContactState {
+            let state = ContactState {
                 skip_force: force,
                 tension: 0.0,
                 guide_displacement: force * c.g,
@@ -177,8 +186,9 @@ impl ForceLaw {
                 tension_slope: 0.0,
                 tension_xi_slope: 0.0,
             };
+            return (state, 1);
         }
-        let Tension { q, compliance: c, inv_total, inv_slope } =
+        let Tension { q, compliance: c, inv_total, inv_slope, evaluations } =
             self.solve_tension(station, c_b, magnitude, *tension_hint);
         *tension_hint = q;
         let force_magnitude = magnitude * inv_total;
@@ -193,7 +203,7 @@ impl ForceLaw {
         let dphi_dxi_scaled = c.dh_dxi - 2.0 * c.h * (dc_b_dxi + c.dg_dxi) * inv_total;
         let dq_dxi = beta_y_inv2 * magnitude * dphi_dxi_scaled * inv_slope;
         let force = force_magnitude.copysign(y);
-        ContactState {
+        let state = ContactState {
             skip_force: force,
             tension: q,
             guide_displacement: force * c.g,
@@ -201,7 +211,8 @@ impl ForceLaw {
             stiffness,
             tension_slope: dq_dy,
             tension_xi_slope: if dq_dxi.is_finite() { dq_dxi } else { 0.0 },
-        }
+        };
+        (state, evaluations)
     }
 
     /// Root of `F(q)` for displacement magnitude `y > 0`.
@@ -240,10 +251,11 @@ impl ForceLaw {
         let mut hi = f64::INFINITY;
         let mut q = if hint.is_finite() && hint > 0.0 { hint } else { 0.0 };
         let mut last = evaluate(q);
+        let mut evaluations = 1;
         for _ in 0..MAX_TENSION_ITERATIONS {
             let Evaluation { residual, slope, curvature, compliance: c, inv_total, fixed_point } = last;
             if residual == 0.0 {
-                return Tension { q, compliance: c, inv_total, inv_slope: 1.0 / slope };
+                return Tension { q, compliance: c, inv_total, inv_slope: 1.0 / slope, evaluations };
             }
             if residual < 0.0 {
                 lo = lo.max(q);
@@ -299,16 +311,18 @@ impl ForceLaw {
                     compliance: corrected,
                     inv_total: inv_total * (1.0 - relative_change + relative_change * relative_change),
                     inv_slope: inv_slope * (1.0 - slope_change * inv_slope),
+                    evaluations,
                 };
             }
             last = evaluate(q);
+            evaluations += 1;
             if hi.is_finite() && hi - lo <= 4.0 * f64::EPSILON * hi {
                 let Evaluation { compliance, inv_total, slope, .. } = last;
-                return Tension { q, compliance, inv_total, inv_slope: 1.0 / slope };
+                return Tension { q, compliance, inv_total, inv_slope: 1.0 / slope, evaluations };
             }
         }
         let Evaluation { compliance, inv_total, slope, .. } = last;
-        Tension { q, compliance, inv_total, inv_slope: 1.0 / slope }
+        Tension { q, compliance, inv_total, inv_slope: 1.0 / slope, evaluations }
     }
 
     /// Bending moment at the load point, model.md §7:

@@ -43,20 +43,30 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    /// The force-law solves one event may spend: six per allowed step (a Dormand–Prince step)
-    /// up to 100 Fourier terms, proportionally fewer beyond (the exact guide costs about ten
-    /// terms). `max_steps` alone bounds steps, not work: a degenerate case at N = 999 (a
-    /// vanishing bunton stiffness, so no restoring force, under Newmark's up to 100 equilibrium
-    /// iterations per step) ran past the server's 30 s limit within it. A legitimate expensive
-    /// event (N = 1000, Newmark at Δτ = 1e-4: ~20 000 steps of two or three solves) stays inside
-    /// the 120 000 solves this allows at N = 1000.
-    pub fn solve_budget(&self, series: GuideSeries) -> usize {
-        let cost = match series {
-            GuideSeries::Fourier(terms) => terms.max(1),
-            GuideSeries::Exact => 10,
-        };
-        let per_step_times_100 = 6 * 100usize;
-        self.max_steps.saturating_mul(per_step_times_100) / cost.max(100)
+    /// Guide-sum work one event may spend, in Fourier terms evaluated: 600 per allowed step
+    /// (six solves of a 100-term sum). `max_steps` alone bounds steps, not work: a step costs
+    /// a few compliance evaluations of N terms each, and a hard tension solve (bisection near
+    /// a pole at p → 1) or Newmark's equilibrium iterations multiply that. Schemathesis found
+    /// cases at N = 999 that ran past the server's 30 s limit inside the step budget; under this
+    /// budget an event's guide sums cost at most ~1.2e8 terms (well under a second at a couple
+    /// of ns per term). Legitimate events are far inside it: the datum event at N = 3 spends
+    /// ~4 000 terms, and a deliberately expensive one (N = 1000, Newmark at Δτ = 1e-4: 19 666
+    /// steps, 59 000 solves) between 4.8e7 and 6e7.
+    pub fn work_budget(&self) -> u64 {
+        (self.max_steps as u64).saturating_mul(WORK_PER_STEP)
+    }
+}
+
+/// See [`Bounds::work_budget`].
+const WORK_PER_STEP: u64 = 600;
+
+/// What one compliance evaluation counts against [`Bounds::work_budget`]: its number of terms,
+/// with a floor for the fixed cost of a solve (short sums are dominated by it), and the exact
+/// guide's closed form counted as a sixteen-term sum (it costs about that).
+pub fn evaluation_cost(series: GuideSeries) -> u64 {
+    match series {
+        GuideSeries::Fourier(terms) => (terms as u64).max(8),
+        GuideSeries::Exact => 16,
     }
 }
 
@@ -68,11 +78,23 @@ struct Dynamics<'a> {
     /// The last solve, for the next one's warm start (stages of a step are close together).
     predictor: TensionPredictor,
     evaluations: usize,
+    /// Guide-sum terms evaluated so far (see [`Bounds::work_budget`]).
+    work: u64,
+    /// What one compliance evaluation adds to `work`.
+    evaluation_cost: u64,
 }
 
 impl<'a> Dynamics<'a> {
     fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64) -> Self {
-        Dynamics { law, xi0, v_bar, predictor: TensionPredictor::default(), evaluations: 0 }
+        Dynamics {
+            law,
+            xi0,
+            v_bar,
+            predictor: TensionPredictor::default(),
+            evaluations: 0,
+            work: 0,
+            evaluation_cost: evaluation_cost(law.series),
+        }
     }
 
     #[inline]
@@ -81,7 +103,8 @@ impl<'a> Dynamics<'a> {
         let xi = self.xi0 + self.v_bar * tau;
         let station = Station::new(fractional(xi));
         let mut hint = self.predictor.predict(displacement, xi);
-        let state = self.law.solve(&station, displacement, &mut hint);
+        let (state, compliance_evaluations) = self.law.solve_counted(&station, displacement, &mut hint);
+        self.work += compliance_evaluations as u64 * self.evaluation_cost;
         self.predictor = TensionPredictor::new(displacement, xi, &state);
         state
     }
@@ -203,12 +226,10 @@ pub fn adaptive(
     let mut crossing_tau = (next_crossing - xi0) / v_bar;
     let tau_limit = bounds.max_spans / v_bar;
     let mut previous_rejected = false;
-    let solve_budget = bounds.solve_budget(law.series);
+    let work_budget = bounds.work_budget();
 
     loop {
-        if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps
-            || dynamics.evaluations >= solve_budget
-        {
+        if effort.accepted_steps + effort.rejected_steps >= bounds.max_steps || dynamics.work >= work_budget {
             return Err(EventError::StepBudgetExceeded {
                 steps: bounds.max_steps,
                 tau: nodes.last().map_or(0.0, |n| n.tau),
@@ -323,9 +344,9 @@ pub fn newmark(
     let mut nodes = vec![impact_node(law, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
     let dt = time_step;
-    let solve_budget = bounds.solve_budget(law.series);
+    let work_budget = bounds.work_budget();
     loop {
-        if effort.accepted_steps >= bounds.max_steps || dynamics.evaluations >= solve_budget {
+        if effort.accepted_steps >= bounds.max_steps || dynamics.work >= work_budget {
             return Err(EventError::StepBudgetExceeded {
                 steps: bounds.max_steps,
                 tau: nodes.last().map_or(0.0, |n| n.tau),
@@ -342,7 +363,7 @@ pub fn newmark(
         let mut y = known + 0.25 * dt * dt * start.acceleration;
         let mut state = dynamics.state(tau, y);
         for _ in 0..100 {
-            if dynamics.evaluations >= solve_budget {
+            if dynamics.work >= work_budget {
                 break; // the check at the top of the step loop reports it
             }
             let residual = y - known + 0.25 * dt * dt * state.skip_force;

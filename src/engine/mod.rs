@@ -131,7 +131,7 @@ impl fmt::Display for EventError {
             EventError::OutOfDomain { violations } => {
                 write!(f, "parameters outside the model's domain:")?;
                 for v in violations {
-                    write!(f, " {} = {} (allowed {});", v.field, v.value, v.allowed)?;
+                    write!(f, " {} = {} (allowed {});", v.field, Readable(v.value), v.allowed)?;
                 }
                 Ok(())
             }
@@ -142,15 +142,30 @@ impl fmt::Display for EventError {
             ),
             EventError::StepBudgetExceeded { steps, tau } => write!(
                 f,
-                "the event needed more than {steps} time steps, or more force-law work than that many \
-                 steps at three Fourier terms (reached τ = {tau:.6}); it was abandoned rather than \
-                 truncated"
+                "the event needed more than {steps} time steps, or more guide-sum work than its \
+                 budget (600 Fourier terms per allowed step; reached τ = {tau:.6}); it was \
+                 abandoned rather than truncated"
             ),
         }
     }
 }
 
 impl std::error::Error for EventError {}
+
+/// A number as a person reads it: plain for everyday magnitudes, in exponent form otherwise
+/// (`{}` of f64 spells 5e-324 with 323 zeros).
+struct Readable(f64);
+
+impl fmt::Display for Readable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let magnitude = self.0.abs();
+        if magnitude != 0.0 && magnitude.is_finite() && !(1e-4..1e7).contains(&magnitude) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
 
 /// One parameter outside the domain of model.md §11.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -167,7 +182,13 @@ pub struct DomainViolation {
 /// every event's work bounded and its arithmetic far from overflow, and lie well outside any
 /// real shaft (the datum shaft has r ≈ 62, k̄ ≈ 4.8, V̄s ≈ 0.32, Ẏ0 ≈ 3.4).
 pub mod domain {
-    /// `r` in `(0, R_MAX]`.
+    /// `r` in `[R_MIN, R_MAX]`. Model.md asks only `r > 0`, but the bunton compliance is
+    /// `c_b = (ξ² + (1−ξ)²)/r`: at `r = 5e-324` it is infinite and every force vanishes (found
+    /// by schemathesis), and well before that the contact period `~2π·sqrt(c_b)` is thousands
+    /// of τ, no event ends and the arithmetic runs in subnormal numbers. 1e-6 — a bunton a
+    /// million times softer than the guide — is far below any shaft and keeps `c_b ≤ 1e6`.
+    pub const R_MIN: f64 = 1e-6;
+    /// Upper end of `r`.
     pub const R_MAX: f64 = 1e6;
     /// `k̄` in `(0, K_BAR_MAX]`.
     pub const K_BAR_MAX: f64 = 1e12;
@@ -206,7 +227,7 @@ impl Parameters {
                 found.push(DomainViolation { field, value, allowed });
             }
         };
-        check("r", self.r, self.r > 0.0 && self.r <= domain::R_MAX, "0 < r ≤ 1e6");
+        check("r", self.r, self.r >= domain::R_MIN && self.r <= domain::R_MAX, "1e-6 ≤ r ≤ 1e6");
         if let Some(k) = self.k_bar {
             check(
                 "k_bar",
