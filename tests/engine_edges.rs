@@ -46,7 +46,7 @@ fn domain_edges_give_results_or_clear_errors() {
         Parameters { p: 1.0 - 1e-12, ..base },
         Parameters { p: 1.0 - f64::EPSILON, ..base },
         Parameters { p: domain::P_MIN, ..base },
-        Parameters { r: 1e-6, ..base },
+        Parameters { r: domain::R_MIN, ..base },
         Parameters { r: domain::R_MAX, ..base },
         Parameters { k_bar: Some(1e-9), ..base },
         Parameters { k_bar: Some(domain::K_BAR_MAX), ..base },
