@@ -49,8 +49,8 @@ pub struct Case {
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"r": 61.663, "k_bar": 4.812, "p": 0.5, "v_bar": 0.3187, "xi0": 0.5, "y_dot0": 3.41}))]
 pub struct DimensionlessInput {
-    /// Bunton to guide stiffness `k_b/k_g`; 0 < r ≤ 1e6.
-    #[schema(example = 61.663, exclusive_minimum = 0.0, maximum = 1e6)]
+    /// Bunton to guide stiffness `k_b/k_g`; 1e-6 ≤ r ≤ 1e6.
+    #[schema(example = 61.663, minimum = 1e-6, maximum = 1e6)]
     pub r: Option<f64>,
     /// Axial stiffness of guide to end springs `EA/(k_a l)`; 0 < k_bar ≤ 1e12. `null` or
     /// absent: no axial springs (no secondary stiffening).
@@ -65,8 +65,9 @@ pub struct DimensionlessInput {
     /// Impact position in spans above the bunton below; 0 ≤ xi0 < 1.
     #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub xi0: Option<f64>,
-    /// Impact velocity `(u0/ω)·sqrt(A/I)`; 0 < y_dot0 ≤ 1e4.
-    #[schema(example = 3.41, exclusive_minimum = 0.0, maximum = 1e4)]
+    /// Impact velocity `(u0/ω)·sqrt(A/I)`; 1e-100 ≤ y_dot0 ≤ 1e4 (model.md asks only > 0; below
+    /// ~1e-290 the floating-point scale of the displacement has no digits left).
+    #[schema(example = 3.41, minimum = 1e-100, maximum = 1e4)]
     pub y_dot0: Option<f64>,
 }
 
@@ -134,8 +135,10 @@ pub struct PhysicalInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub impact_position: Option<f64>,
-    /// Impact height above the bunton below, m, instead of `impact_position` (in [0, span)).
+    /// Impact height above the bunton below, m, instead of `impact_position` (in [0, span);
+    /// the upper bound is the span, which a schema cannot compare with).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0)]
     pub impact_height_m: Option<f64>,
 }
 
@@ -144,10 +147,13 @@ pub struct PhysicalInput {
 #[serde(deny_unknown_fields)]
 pub struct SkipInput {
     /// Skip mass `m`, kg (> 0).
+    #[schema(exclusive_minimum = 0.0)]
     pub mass_kg: Option<f64>,
     /// Mass moment of inertia about the centre of gravity `I_G`, kg·m² (> 0).
+    #[schema(exclusive_minimum = 0.0)]
     pub inertia_kg_m2: Option<f64>,
     /// Distance of the centre of gravity below the impacting corner `l_1`, m (≥ 0).
+    #[schema(minimum = 0.0)]
     pub cg_to_corner_m: Option<f64>,
 }
 
@@ -173,7 +179,8 @@ pub enum ExactKeyword {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum FourierTermsInput {
-    /// Truncated Fourier sine series with this many terms.
+    /// Truncated Fourier sine series with this many terms (1 ≤ N ≤ 1000; the server's
+    /// `limits.max_fourier_terms` may be lower).
     Count(u64),
     /// The exact guide.
     Exact(ExactKeyword),
@@ -230,7 +237,8 @@ pub enum SamplingInput {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HistoryInput {
-    /// Number of points (default 200; 0: summary only). Bounded by the service's limit.
+    /// Number of points (default 200; 0: summary only). At most the service's
+    /// `limits.max_history_points` (stated in the served document).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 200, minimum = 0)]
     pub points: Option<u64>,
@@ -638,6 +646,19 @@ pub(crate) fn reduce_structure(
     // scales) while p (against the real Euler load), k̄ and sqrt(I/A) keep their meaning.
     let midspan_stiffness = factor * base_stiffness;
     let euler_load = PI * PI * youngs * second_moment / (span * span);
+    // Each size may be valid alone and their combination still leave floating point (a span of
+    // 1e-200 m: span² underflows, the Euler load is infinite and every ratio NaN). Say so once,
+    // at the guide, rather than report a NaN range against the axial load.
+    if ![euler_load, midspan_stiffness].iter().all(|v| v.is_finite() && *v > 0.0) {
+        problems.push(
+            base,
+            json!({ "span_m": span, "youngs_modulus_pa": youngs, "second_moment_m4": second_moment }),
+            "sizes whose Euler load π²EI/l² and stiffness 48EI/l³ are finite and positive",
+            "the guide's Euler load π²EI/l² or midspan stiffness 48EI/l³ is zero, infinite or undefined \
+             for these sizes: their combination is outside floating-point range",
+        );
+        return None;
+    }
     let (p, p_pointer) = match load {
         Either::First(ratio) => (ratio, at("axial_load_ratio")),
         Either::Second(force) => {
@@ -775,12 +796,12 @@ fn dimensionless(input: &DimensionlessInput, problems: &mut Problems) -> Option<
     // present field (missing ones replaced by harmless values) so that all problems are
     // reported together.
     let any = |_: f64| true;
-    let r = problems.number(&at("r"), input.r, any, "0 < r ≤ 1e6");
+    let r = problems.number(&at("r"), input.r, any, "1e-6 ≤ r ≤ 1e6");
     let k_bar = problems.optional(&at("k_bar"), input.k_bar, any, "0 < k_bar ≤ 1e12, or null");
     let p = problems.number(&at("p"), input.p, any, "-100 ≤ p < 1");
     let v_bar = problems.number(&at("v_bar"), input.v_bar, any, "0 < v_bar ≤ 100");
     let xi0 = problems.number(&at("xi0"), input.xi0, any, "0 ≤ xi0 < 1");
-    let y_dot0 = problems.number(&at("y_dot0"), input.y_dot0, any, "0 < y_dot0 ≤ 1e4");
+    let y_dot0 = problems.number(&at("y_dot0"), input.y_dot0, any, "1e-100 ≤ y_dot0 ≤ 1e4");
     let probe = DimensionlessParameters {
         r: r.unwrap_or(1.0),
         k_bar: k_bar.flatten(),

@@ -46,13 +46,14 @@ fn domain_edges_give_results_or_clear_errors() {
         Parameters { p: 1.0 - 1e-12, ..base },
         Parameters { p: 1.0 - f64::EPSILON, ..base },
         Parameters { p: domain::P_MIN, ..base },
-        Parameters { r: 1e-6, ..base },
+        Parameters { r: domain::R_MIN, ..base },
         Parameters { r: domain::R_MAX, ..base },
         Parameters { k_bar: Some(1e-9), ..base },
         Parameters { k_bar: Some(domain::K_BAR_MAX), ..base },
         Parameters { v_bar: 1e-9, ..base },
         Parameters { v_bar: domain::V_BAR_MAX, ..base },
         Parameters { y_dot0: 1e-9, ..base },
+        Parameters { y_dot0: domain::Y_DOT0_MIN, ..base },
         Parameters { y_dot0: domain::Y_DOT0_MAX, ..base },
         Parameters { xi0: 0.0, ..base },
         Parameters { xi0: 1.0 - f64::EPSILON, ..base },
@@ -107,4 +108,27 @@ fn deterministic_across_runs_and_threads() {
         assert_eq!(key(&handle.join().unwrap()), expected);
     }
     assert_eq!(key(&simulate_event(&datum(), &Settings::default()).unwrap()), expected);
+}
+
+/// Degenerate cases schemathesis found. First `r = V̄s = 5e-324`: an infinite bunton compliance
+/// (no restoring force at all) — now outside the domain, which starts at `r = 1e-6`. At that
+/// floor the contact period is ~6 000 τ, and with `V̄s = 5e-324` from `ξ0 = 0` the load point
+/// sits at a subnormal ξ (taken as on the bunton, so the sums stay in normal numbers); under
+/// Newmark at N = 999 the event cannot end within the bounds, and the force-law budget ends it
+/// as a clear error (in under a second; it ran past the server's 30 s limit before).
+#[test]
+fn degenerate_long_series_case_ends_on_the_work_bound() {
+    let parameters =
+        Parameters { r: domain::R_MIN, k_bar: None, p: 0.0, v_bar: 5e-324, xi0: 0.0, y_dot0: 1e-100 };
+    let settings = Settings {
+        series: GuideSeries::Fourier(999),
+        method: Method::Newmark { time_step: 0.01 },
+        ..Settings::default()
+    };
+    match simulate_event(&parameters, &settings) {
+        Err(EventError::StepBudgetExceeded { .. } | EventError::DidNotEnd { .. }) => {}
+        other => panic!("expected a bound to end the event, got {other:?}"),
+    }
+    let below = Parameters { r: 5e-324, ..parameters };
+    assert!(matches!(simulate_event(&below, &settings), Err(EventError::OutOfDomain { .. })));
 }
