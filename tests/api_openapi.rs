@@ -84,6 +84,62 @@ fn case_schema_is_one_of_dimensionless_or_physical() {
     }
 }
 
+/// A study base is a case without what the study sets: exactly one of its two members, and
+/// the impact position (`xi0`, `impact_position`, `impact_height_m`) only absent or null.
+#[test]
+fn study_base_schema_leaves_the_impact_position_to_the_study() {
+    let doc = committed();
+    let schemas = &doc["components"]["schemas"];
+    assert_eq!(
+        refs(&schemas["StudyBase"]["oneOf"]),
+        ["#/components/schemas/DimensionlessStudyBase", "#/components/schemas/PhysicalStudyBase"]
+    );
+    assert_branch(schemas, "DimensionlessStudyBase", "dimensionless", "physical");
+    assert_branch(schemas, "PhysicalStudyBase", "physical", "dimensionless");
+    let null_in_overlays = |branch: &str, own: &str, member: &str| {
+        schemas[branch]["properties"][own]["allOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|overlay| overlay["properties"][member]["type"] == "null")
+    };
+    assert!(null_in_overlays("DimensionlessStudyBase", "dimensionless", "xi0"));
+    for member in ["impact_position", "impact_height_m"] {
+        assert!(null_in_overlays("PhysicalStudyBase", "physical", member), "{member}");
+    }
+    // The axial load stays optional (a study may give `p_values`): no overlay requires it.
+    let requires = |branch: &str, own: &str, member: &str| {
+        schemas[branch]["properties"][own]["allOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|overlay| overlay["required"].as_array().is_some_and(|r| r.iter().any(|m| m == member)))
+    };
+    assert!(!requires("DimensionlessStudyBase", "dimensionless", "p"));
+    assert!(requires("DimensionlessStudyBase", "dimensionless", "r"));
+    assert!(requires("PhysicalStudyBase", "physical", "span_m"));
+    // The arrays as the server checks them: 1…32 p values in [−100, 1), 1…5 distinct targets.
+    for request in ["ImpactSweepRequest", "WorstCaseRequest", "ParametricRequest"] {
+        let p_values = &schemas[request]["properties"]["p_values"];
+        assert_eq!((p_values["minItems"].as_u64(), p_values["maxItems"].as_u64()), (Some(1), Some(32)));
+        assert_eq!(
+            (p_values["items"]["minimum"].as_f64(), p_values["items"]["exclusiveMaximum"].as_f64()),
+            (Some(-100.0), Some(1.0))
+        );
+    }
+    for request in ["WorstCaseRequest", "ParametricRequest"] {
+        let targets = &schemas[request]["properties"]["targets"];
+        assert_eq!(
+            (targets["minItems"].as_u64(), targets["uniqueItems"].as_bool()),
+            (Some(1), Some(true)),
+            "{request}"
+        );
+    }
+    let example = &schemas["StudyBase"]["example"];
+    assert!(example["physical"].is_object() && example.get("dimensionless").is_none());
+    assert!(example["physical"].get("impact_position").is_none());
+}
+
 #[test]
 fn solver_and_force_deflection_schemas_state_the_servers_rules() {
     let doc = committed();

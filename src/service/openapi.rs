@@ -3,7 +3,9 @@
 //! fails when they drift (regenerate: see README, "Service").
 
 use serde_json::json;
-use utoipa::openapi::schema::{AllOfBuilder, Object, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type};
+use utoipa::openapi::schema::{
+    AllOfBuilder, AnyOfBuilder, Object, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type,
+};
 use utoipa::openapi::{Ref, RefOr};
 use utoipa::{Modify, OpenApi};
 
@@ -75,6 +77,7 @@ struct ApiDoc;
 pub fn document(settings: &Settings) -> utoipa::openapi::OpenApi {
     let mut doc = ApiDoc::openapi();
     apply_limits(&mut doc, &settings.engine_limits());
+    apply_study_limits(&mut doc, settings.studies.max_p_values, settings.studies.max_scan_points);
     let l = &settings.limits;
     let limits = format!(
         "\n\n## Limits of this server\n\
@@ -146,6 +149,7 @@ impl Modify for RequestRules {
     fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
         let schemas = &mut doc.components.as_mut().expect("the document has components").schemas;
         case_rules(schemas);
+        study_base_rules(schemas);
         force_deflection_rules(schemas);
         solver_rules(schemas);
     }
@@ -249,6 +253,19 @@ fn structure_rules(required: &mut Vec<(&'static str, RefOr<Schema>)>) -> Vec<Sch
     ]
 }
 
+/// What a physical case and a physical study base both need beyond the structure: the two
+/// speeds, and exactly one of effective mass or rigid-body skip (all three of its members,
+/// `reduce_physical`). The members required so far become the first rule.
+fn skip_and_speed_rules(required: &mut Vec<(&'static str, RefOr<Schema>)>, rules: &mut Vec<Schema>) {
+    required.extend(["hoisting_speed_m_s", "impact_velocity_m_s"].map(|m| (m, typed(NUMBER))));
+    let skip = present_in(
+        SchemaType::new(Type::Object),
+        &["mass_kg", "inertia_kg_m2", "cg_to_corner_m"].map(|m| (m, typed(NUMBER))),
+    );
+    rules.insert(0, present(required));
+    rules.push(exactly_one(("effective_mass_kg", typed(NUMBER)), ("skip", RefOr::T(skip))));
+}
+
 /// Case: exactly one of `dimensionless` (all of its members but `k_bar` required) or
 /// `physical` (its required members and one of each pair of alternatives), as
 /// `Case::normalise` and `reduce_physical` check them.
@@ -261,14 +278,7 @@ fn case_rules(schemas: &mut Schemas) {
     );
     let mut required = Vec::new();
     let mut rules = structure_rules(&mut required);
-    required.extend(["hoisting_speed_m_s", "impact_velocity_m_s"].map(|m| (m, typed(NUMBER))));
-    // A rigid-body skip needs all three of its members (`reduce_physical`).
-    let skip = present_in(
-        SchemaType::new(Type::Object),
-        &["mass_kg", "inertia_kg_m2", "cg_to_corner_m"].map(|m| (m, typed(NUMBER))),
-    );
-    rules.insert(0, present(&required));
-    rules.push(exactly_one(("effective_mass_kg", typed(NUMBER)), ("skip", RefOr::T(skip))));
+    skip_and_speed_rules(&mut required, &mut rules);
     rules.push(exactly_one(("impact_position", typed(NUMBER)), ("impact_height_m", typed(NUMBER))));
     let physical = with_rules(
         "PhysicalInput",
@@ -298,6 +308,84 @@ fn case_rules(schemas: &mut Schemas) {
                     &case,
                     "PhysicalCase",
                     "A case given by its physical description in SI units (`dimensionless` absent).",
+                    "physical",
+                    physical,
+                    "dimensionless",
+                ),
+            ),
+        ],
+    );
+}
+
+/// `members` may only be absent or `null` (an overlay, like [`present`]).
+fn absent(members: &[(&str, &str)]) -> Schema {
+    let mut object = ObjectBuilder::new().schema_type(SchemaType::AnyValue);
+    for (name, description) in members {
+        object = object.property(*name, null_only(description));
+    }
+    object.build().into()
+}
+
+/// Study base: a case without the members the study sets itself (`StudyBase::normalise_into`
+/// refuses them): exactly one of `dimensionless` (`r`, `v_bar`, `y_dot0` required, `xi0`
+/// absent) or `physical` (as a case's, without impact position or height, and at most one of
+/// the axial load members — none when the study gives `p_values`, which the schema of the
+/// base alone cannot state, so `p` and the axial load stay optional here).
+fn study_base_rules(schemas: &mut Schemas) {
+    let base = derived_object(schemas, "StudyBase");
+    let set_by_study = "Absent (or `null`): the study sets the impact position.";
+    let dimensionless = with_rules(
+        "DimensionlessInput",
+        "The dimensionless parameters without `xi0`; `r`, `v_bar` and `y_dot0` required, `p` only \
+         when the study has no `p_values`.",
+        vec![
+            present(&["r", "v_bar", "y_dot0"].map(|m| (m, typed(NUMBER)))),
+            absent(&[("xi0", set_by_study)]),
+        ],
+    );
+    let mut required = Vec::new();
+    let mut rules = structure_rules(&mut required);
+    // The axial load is optional in a base: of its pair keep only "not both".
+    rules.pop();
+    rules.push(
+        AnyOfBuilder::new()
+            .item(absent(&[("axial_load_ratio", "Absent or `null` when `axial_force_n` is given.")]))
+            .item(absent(&[("axial_force_n", "Absent or `null` when `axial_load_ratio` is given.")]))
+            .build()
+            .into(),
+    );
+    skip_and_speed_rules(&mut required, &mut rules);
+    rules.push(absent(&[("impact_position", set_by_study), ("impact_height_m", set_by_study)]));
+    let physical = with_rules(
+        "PhysicalInput",
+        "A physical description as in a case, without impact position or height: span, E, A, \
+         buntons and speeds required; exactly one of effective mass or skip and of second moment \
+         or midspan stiffness; at most one of axial load ratio or force (none when the study has \
+         `p_values`).",
+        rules,
+    );
+    one_of_components(
+        schemas,
+        "StudyBase",
+        vec![
+            (
+                "DimensionlessStudyBase",
+                branch(
+                    &base,
+                    "DimensionlessStudyBase",
+                    "A study base given by its dimensionless parameters (`physical` absent).",
+                    "dimensionless",
+                    dimensionless,
+                    "physical",
+                ),
+            ),
+            (
+                "PhysicalStudyBase",
+                branch(
+                    &base,
+                    "PhysicalStudyBase",
+                    "A study base given by its physical description in SI units (`dimensionless` \
+                     absent).",
                     "physical",
                     physical,
                     "dimensionless",
@@ -403,6 +491,47 @@ fn solver_rules(schemas: &mut Schemas) {
             ("NewmarkSolverInput", RefOr::T(Schema::Object(newmark))),
         ],
     );
+}
+
+/// The study requests' arrays as the server checks them (`resolve_p_values`,
+/// `resolve_targets`, `SearchInput::resolve`): at most `max_p_values` axial load ratios and
+/// `max_scan_points` scan points (settings), and targets without repeats (utoipa's derive has
+/// no attribute for `uniqueItems`).
+fn apply_study_limits(doc: &mut utoipa::openapi::OpenApi, max_p_values: usize, max_scan_points: usize) {
+    fn array<'a>(
+        schemas: &'a mut Schemas,
+        schema: &str,
+        member: &str,
+    ) -> &'a mut utoipa::openapi::schema::Array {
+        match schemas.get_mut(schema) {
+            Some(RefOr::T(Schema::Object(object))) => match object.properties.get_mut(member) {
+                Some(RefOr::T(Schema::Array(array))) => array,
+                _ => panic!("{schema}.{member} is a derived array"),
+            },
+            _ => panic!("{schema} is an object schema"),
+        }
+    }
+    let schemas = &mut doc.components.as_mut().expect("the document has components").schemas;
+    for request in ["ImpactSweepRequest", "WorstCaseRequest", "ParametricRequest"] {
+        let p_values = array(schemas, request, "p_values");
+        p_values.max_items = Some(max_p_values);
+        if let utoipa::openapi::schema::ArrayItems::RefOrSchema(item) = &mut p_values.items {
+            if let RefOr::T(Schema::Object(ratio)) = item.as_mut() {
+                ratio.minimum = Some(domain::P_MIN.into());
+                ratio.exclusive_maximum = Some(1.0.into());
+            }
+        }
+    }
+    for request in ["WorstCaseRequest", "ParametricRequest"] {
+        array(schemas, request, "targets").unique_items = true;
+    }
+    match schemas.get_mut("SearchInput") {
+        Some(RefOr::T(Schema::Object(search))) => match search.properties.get_mut("scan_points") {
+            Some(RefOr::T(Schema::Object(points))) => points.maximum = Some(max_scan_points.into()),
+            _ => panic!("SearchInput.scan_points is a derived integer"),
+        },
+        _ => panic!("SearchInput is an object schema"),
+    }
 }
 
 /// The bounds of the running server in the schemas themselves, not only in the description:

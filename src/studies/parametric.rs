@@ -151,10 +151,12 @@ pub struct ParametricRequest {
     /// Axial load ratios (each −100 ≤ p < 1). Absent: the base's own axial load if it gives
     /// one, else 0, 0.3, 0.6, 0.9.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1)]
     pub p_values: Option<Vec<f64>>,
     /// Results to maximise over the impact position (default bunton force and rebound
     /// velocity).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 5)]
     pub targets: Option<Vec<Target>>,
     /// How to search (defaults: 40 scan points, 3 refinements, tolerance 1e-4).
     #[serde(default, skip_serializing_if = "Option::is_none")]

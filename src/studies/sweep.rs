@@ -47,6 +47,7 @@ pub struct ImpactSweepRequest {
     /// Axial load ratios `P/P_cr` (each −100 ≤ p < 1). Absent: the base's own axial load if
     /// it gives one, else 0, 0.3, 0.6, 0.9.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1)]
     pub p_values: Option<Vec<f64>>,
     /// The impact positions (default 0 to 0.95 by 0.05).
     #[serde(default, skip_serializing_if = "Option::is_none")]

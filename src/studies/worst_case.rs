@@ -50,16 +50,16 @@ pub struct SearchInput {
     /// Evenly spaced impact positions of the coarse scan over [0, 1) (default 40;
     /// 4 ≤ scan_points ≤ the service's limit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 40)]
+    #[schema(example = 40, minimum = 4)]
     pub scan_points: Option<u64>,
     /// Best local maxima of the scan refined per target (default 3; 1 ≤ refine ≤ 10).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 3)]
+    #[schema(example = 3, minimum = 1, maximum = 10)]
     pub refine: Option<u64>,
     /// Tolerance on the maximising impact position, in spans (default 1e-4;
     /// 1e-9 ≤ tolerance ≤ 0.01).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1e-4)]
+    #[schema(example = 1e-4, minimum = 1e-9, maximum = 0.01)]
     pub tolerance: Option<f64>,
 }
 
@@ -335,10 +335,12 @@ pub struct WorstCaseRequest {
     /// Axial load ratios (each −100 ≤ p < 1). Absent: the base's own axial load if it gives
     /// one, else 0, 0.3, 0.6, 0.9.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1)]
     pub p_values: Option<Vec<f64>>,
     /// Results to maximise, each searched separately (default bunton force and rebound
     /// velocity, the two the thesis searches).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_items = 1, max_items = 5)]
     pub targets: Option<Vec<Target>>,
     /// How to search (defaults: 40 scan points, 3 refinements, tolerance 1e-4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
