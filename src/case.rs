@@ -183,7 +183,7 @@ pub enum FourierTermsInput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum MethodInput {
-    /// Dormand–Prince 5(4) with error control, converged summary values (default).
+    /// Runge–Kutta–Nyström 6(4) with error control, converged summary values (default).
     Adaptive,
     /// The thesis' Newmark average-acceleration method at a fixed step (reproduces UCTSTIFF).
     Newmark,
@@ -204,9 +204,9 @@ pub struct SolverInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.01, minimum = 1e-5, maximum = 0.5)]
     pub time_step: Option<f64>,
-    /// Adaptive local relative tolerance (default 3e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
+    /// Adaptive local relative tolerance (default 6e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 3e-8, minimum = 1e-13, maximum = 1e-3)]
+    #[schema(example = 6e-8, minimum = 1e-13, maximum = 1e-3)]
     pub tolerance: Option<f64>,
     /// Spans the corner may travel in contact before the event is reported as not ended
     /// (default 10).
@@ -435,7 +435,7 @@ pub enum GuideShape {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case", tag = "method")]
 pub enum Integrator {
-    /// Adaptive Dormand–Prince 5(4).
+    /// Adaptive Runge–Kutta–Nyström 6(4).
     Adaptive {
         /// Local relative tolerance.
         tolerance: f64,

@@ -2,7 +2,8 @@
 //!
 //! Two methods (model.md §6):
 //!
-//! * [`adaptive`] — Dormand–Prince 5(4) with step-size control on the local error, steps
+//! * [`adaptive`] — the Runge–Kutta–Nyström pair RKN6(4)6FM on the second-order equation
+//!   itself (five force solves per step), with step-size control on the local error, steps
 //!   landing exactly on every span crossing (ξ through an integer, where the force law has a
 //!   kink), and the separation `Y = 0` located between steps on the interpolant and then hit
 //!   by a final step of exactly the right length. The default: converged answers.
@@ -69,57 +70,92 @@ impl<'a> Dynamics<'a> {
     }
 }
 
-/// Dormand–Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Nørsett & Wanner, table 5.2).
-const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
-const A: [[f64; 6]; 7] = [
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
-];
-/// Fifth-order weights minus the embedded fourth-order ones: the local error estimate.
-const E: [f64; 7] =
-    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+/// The Runge–Kutta–Nyström pair RKN6(4)6FM of Dormand, El-Mikkawy & Prince for
+/// `Y'' = f(τ, Y)`: six stages, a sixth-order solution (displacement and velocity) and an
+/// embedded fourth-order one for the error estimate. J. R. Dormand, M. E. A. El-Mikkawy and
+/// P. J. Prince, "Families of Runge–Kutta–Nyström formulae", IMA J. Numer. Anal. 7 (1987)
+/// 235–250; the rational coefficients as tabulated for `DPRKN6FM` in OrdinaryDiffEq.jl
+/// (`lib/OrdinaryDiffEqRKN/src/rkn_tableaus.jl`). Verified here by the local-error orders of
+/// solution and estimate (tests below) and offline in 60-digit arithmetic (row sums
+/// `Σ a_ij = c_i²/2`, orders 6 and 4 on a nonlinear, time-dependent test equation).
+///
+/// A stage at `τ + c_i h` is evaluated at `Y + c_i h Y' + h² Σ a_ij k_j`; the new node is
+/// `Y + hY' + h² Σ b_j k_j`, `Y' + h Σ b'_j k_j`. The last stage has `c = 1` and the position
+/// weights as its row, so it is evaluated at the new node itself and its force is the node's
+/// acceleration (first same as last): five force solves per step, against Dormand–Prince
+/// 5(4)'s six on the first-order system.
+mod rkn6 {
+    /// Stage abscissae.
+    pub const C: [f64; 6] = [0.0, 1.0 / 10.0, 3.0 / 10.0, 7.0 / 10.0, 17.0 / 25.0, 1.0];
+    /// Stage matrix; its last row is the position weights `b`.
+    pub const A: [[f64; 5]; 6] = [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0 / 200.0, 0.0, 0.0, 0.0, 0.0],
+        [-1.0 / 2200.0, 1.0 / 22.0, 0.0, 0.0, 0.0],
+        [637.0 / 6600.0, -7.0 / 110.0, 7.0 / 33.0, 0.0, 0.0],
+        [225437.0 / 1968750.0, -30073.0 / 281250.0, 65569.0 / 281250.0, -9367.0 / 984375.0, 0.0],
+        [151.0 / 2142.0, 5.0 / 116.0, 385.0 / 1368.0, 55.0 / 168.0, -6250.0 / 28101.0],
+    ];
+    /// Velocity weights `b'`.
+    pub const BP: [f64; 6] =
+        [151.0 / 2142.0, 25.0 / 522.0, 275.0 / 684.0, 275.0 / 252.0, -78125.0 / 112404.0, 1.0 / 12.0];
+    /// Sixth-order minus embedded fourth-order position weights (times h²): the error estimate.
+    pub const E: [f64; 6] = [
+        151.0 / 2142.0 - 1349.0 / 157500.0,
+        5.0 / 116.0 - 7873.0 / 50000.0,
+        385.0 / 1368.0 - 192199.0 / 900000.0,
+        55.0 / 168.0 - 521683.0 / 2100000.0,
+        -6250.0 / 28101.0 + 16.0 / 125.0,
+        0.0,
+    ];
+    /// The same for the velocity weights (times h).
+    pub const EP: [f64; 6] = [
+        151.0 / 2142.0 - 1349.0 / 157500.0,
+        25.0 / 522.0 - 7873.0 / 45000.0,
+        275.0 / 684.0 - 27457.0 / 90000.0,
+        275.0 / 252.0 - 521683.0 / 630000.0,
+        -78125.0 / 112404.0 + 2.0 / 5.0,
+        0.0,
+    ];
+}
 
-/// Safety factor of the step-size controller `h ← h·0.85·err^(−1/5)`. As the skip rides
-/// towards a bunton the admissible step shrinks steadily, and with Hairer's 0.9 (and his PI
-/// exponents 0.17/0.04) one step in six was rejected; 0.85 with the elementary controller
-/// rejects one in twenty. Over the 48 design-space cases of the accuracy tests this and a
-/// default tolerance of 3e-8 took 11 % fewer force evaluations than 0.9/PI at 2e-8, with a
-/// smaller worst error (3.2e-7 against 3.9e-7, both against tolerance 1e-12).
+/// Safety factor of the step-size controller `h ← h·0.85·err^(−1/5)` (the embedded solution
+/// is of fourth order, so the estimate scales like h⁵). As the skip rides towards a bunton
+/// the admissible step shrinks steadily; with Hairer's 0.9 (and his PI exponents 0.17/0.04)
+/// one step in six was rejected, 0.85 with the elementary controller rejects far fewer.
 const STEP_SAFETY: f64 = 0.85;
 
-/// One Dormand–Prince step from `start` of length `h`: the new node and the error estimate
-/// of displacement and velocity. The last stage is the new node's acceleration (FSAL).
-fn dormand_prince_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f64) {
-    let mut kv = [0.0; 7];
-    let mut ka = [0.0; 7];
-    kv[0] = start.velocity;
-    ka[0] = start.acceleration;
+/// One Runge–Kutta–Nyström step from `start` of length `h`: the new node and the error
+/// estimate of displacement and velocity. The last stage is the new node's acceleration.
+fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f64) {
+    use rkn6::{A, BP, C, E, EP};
+    let mut k = [0.0; 6];
+    k[0] = start.acceleration;
     let mut state = start.state;
-    let (mut y, mut v) = (start.displacement, start.velocity);
-    for stage in 1..7 {
-        let (mut dy, mut dv) = (0.0, 0.0);
+    let mut y = start.displacement;
+    for stage in 1..6 {
+        let mut sum = 0.0;
         for j in 0..stage {
-            dy += A[stage][j] * kv[j];
-            dv += A[stage][j] * ka[j];
+            sum += A[stage][j] * k[j];
         }
-        y = start.displacement + h * dy;
-        v = start.velocity + h * dv;
+        y = start.displacement + h * (C[stage] * start.velocity + h * sum);
         state = dynamics.state(start.tau + C[stage] * h, y);
-        kv[stage] = v;
-        ka[stage] = -state.skip_force;
+        k[stage] = -state.skip_force;
     }
-    let (mut ey, mut ev) = (0.0, 0.0);
-    for j in 0..7 {
-        ey += E[j] * kv[j];
-        ev += E[j] * ka[j];
+    let (mut dv, mut ey, mut ev) = (0.0, 0.0, 0.0);
+    for j in 0..6 {
+        dv += BP[j] * k[j];
+        ey += E[j] * k[j];
+        ev += EP[j] * k[j];
     }
-    let node = Node { tau: start.tau + h, displacement: y, velocity: v, acceleration: ka[6], state };
-    (node, h * ey, h * ev)
+    let node = Node {
+        tau: start.tau + h,
+        displacement: y,
+        velocity: start.velocity + h * dv,
+        acceleration: k[5],
+        state,
+    };
+    (node, h * h * ey, h * ev)
 }
 
 /// The impact node: no displacement, the impact velocity, no force.
@@ -199,7 +235,7 @@ pub fn adaptive(
         }
         let landing = start.tau + h >= crossing_tau;
         let step = if landing { crossing_tau - start.tau } else { h };
-        let (mut end, error_y, error_v) = dormand_prince_step(&mut dynamics, &start, step);
+        let (mut end, error_y, error_v) = nystrom_step(&mut dynamics, &start, step);
         // The larger of the two scaled components (an RMS norm, as in Hairer's DOPRI5, lets
         // the p → 1 corner of the design space exceed 1e-6 at the default tolerance).
         let error = (error_y.abs() / (tolerance * displacement_scale))
@@ -256,7 +292,7 @@ pub fn adaptive(
 /// off the solution) is the step repeated, with the length corrected by Newton's method.
 fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacement_scale: f64) -> Node {
     let mut length = separation_on_interpolant(start, overshoot) - start.tau;
-    let mut node = dormand_prince_step(dynamics, start, length).0;
+    let mut node = nystrom_step(dynamics, start, length).0;
     let mut velocity = node.velocity;
     for _ in 0..4 {
         if node.displacement.abs() <= 1e-15 * displacement_scale || node.velocity >= 0.0 {
@@ -278,7 +314,7 @@ fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacemen
             break;
         }
         length = candidate;
-        node = dormand_prince_step(dynamics, start, length).0;
+        node = nystrom_step(dynamics, start, length).0;
         velocity = node.velocity;
     }
     // At the separation the corner is at the guide surface and the force is zero.
@@ -359,29 +395,58 @@ pub fn newmark(
 mod tests {
     use super::*;
 
-    /// On the linear oscillator (a linear force law with ξ frozen) one Dormand–Prince step has
-    /// local error O(h⁶): halving h divides it by ≈ 2⁶ = 64. (The velocity is compared: for
-    /// this particular ODE the h⁶ error term of the displacement happens to vanish.)
-    #[test]
-    fn dormand_prince_step_has_fifth_order_accuracy() {
+    /// A step from a loaded state of a nonlinear, moving load (β > 0, ξ advancing) against
+    /// the same step taken as 256 substeps, at step lengths `h` and `h/2`.
+    fn local_errors(h: f64) -> [f64; 4] {
         use crate::engine::compliance::GuideSeries;
-        // ξ is frozen (v_bar = 0) and the law is linear: T̄ = K·Y with K = 1/(c_b + g).
-        let law = ForceLaw { r: 30.0, p: 0.2, beta: 0.0, series: GuideSeries::Fourier(3) };
-        let k = law.linear_stiffness(&Station::new(0.4));
-        let omega = k.sqrt();
-        let local_error = |h: f64| {
-            let mut dynamics = Dynamics::new(&law, 0.4, 0.0);
-            let start = Node {
-                tau: 0.0,
-                displacement: 0.0,
-                velocity: 1.0,
-                acceleration: 0.0,
-                state: dynamics.state(0.0, 0.0),
-            };
-            let (end, _, _) = dormand_prince_step(&mut dynamics, &start, h);
-            (end.velocity - (omega * h).cos()).abs()
-        };
-        let ratio = local_error(0.2) / local_error(0.1);
-        assert!(ratio > 55.0 && ratio < 75.0, "ratio {ratio}");
+        let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3);
+        let state = dynamics.state(0.0, 1.2);
+        let start =
+            Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
+        let (end, error_y, error_v) = nystrom_step(&mut dynamics, &start, h);
+        let mut fine = start;
+        for _ in 0..256 {
+            fine = nystrom_step(&mut dynamics, &fine, h / 256.0).0;
+        }
+        [
+            (end.displacement - fine.displacement).abs(),
+            (end.velocity - fine.velocity).abs(),
+            error_y.abs(),
+            error_v.abs(),
+        ]
+    }
+
+    /// The step is of sixth order (local error O(h⁷): halving h divides it by ≈ 2⁷ = 128) in
+    /// displacement and velocity, and the embedded estimate is that of a fourth-order
+    /// solution (O(h⁵): ≈ 32). These are the order conditions of the tableau, checked on the
+    /// engine's own equation.
+    #[test]
+    fn nystrom_step_is_sixth_order_with_a_fourth_order_estimate() {
+        // Observed 111, 104, 30.6, 28.6. (At h = 0.2 the step is not yet asymptotic; at
+        // h = 0.05 the velocity error of the halved step is at round-off.)
+        let (coarse, fine) = (local_errors(0.1), local_errors(0.05));
+        let ratios: Vec<f64> = coarse.iter().zip(&fine).map(|(c, f)| c / f).collect();
+        assert!(ratios[0] > 100.0 && ratios[0] < 160.0, "displacement: {ratios:?}");
+        assert!(ratios[1] > 100.0 && ratios[1] < 160.0, "velocity: {ratios:?}");
+        assert!(ratios[2] > 25.0 && ratios[2] < 40.0, "estimate of Y: {ratios:?}");
+        assert!(ratios[3] > 25.0 && ratios[3] < 40.0, "estimate of Y': {ratios:?}");
+    }
+
+    /// The last stage is evaluated at the new node: its force is the node's acceleration.
+    #[test]
+    fn last_stage_is_the_new_node() {
+        use crate::engine::compliance::GuideSeries;
+        let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3);
+        let state = dynamics.state(0.0, 1.2);
+        let start =
+            Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
+        let h = 0.1;
+        let (end, _, _) = nystrom_step(&mut dynamics, &start, h);
+        let mut hint = 0.0;
+        let at_node = law.solve(&Station::new(0.3 + 0.3 * h), end.displacement, &mut hint);
+        assert!((end.acceleration + at_node.skip_force).abs() <= 1e-13 * at_node.skip_force.abs());
+        assert_eq!(rkn6::C[5], 1.0);
     }
 }

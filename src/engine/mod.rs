@@ -55,7 +55,7 @@ pub enum GuideModel {
 /// The time integrator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
-    /// Dormand–Prince 5(4) with error control to this local relative tolerance (default).
+    /// Runge–Kutta–Nyström 6(4) with error control to this local relative tolerance (default).
     Adaptive {
         /// Local error per step relative to the solution's scale.
         tolerance: f64,
@@ -69,7 +69,7 @@ pub enum Method {
 
 /// The default local tolerance of the adaptive method. With it every summary value of the
 /// verification cases of model.md §9 is within 1e-6 relative of the reference (tested).
-pub const DEFAULT_TOLERANCE: f64 = 3e-8;
+pub const DEFAULT_TOLERANCE: f64 = 6e-8;
 /// The thesis' time step.
 pub const DEFAULT_NEWMARK_STEP: f64 = 0.01;
 /// The thesis' number of Fourier terms.
