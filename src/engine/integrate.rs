@@ -167,7 +167,9 @@ fn impact_node(law: &ForceLaw, y_dot0: f64) -> Node {
 }
 
 /// The separation instant within the step `[left, right]` where `Y` goes from positive to
-/// non-positive, on the interpolant: the last sign change on a fine scan, then bisection.
+/// non-positive, on the interpolant: the last sign change on a fine scan, then Newton's method
+/// on the interpolant (whose derivative is the interpolated velocity) inside that bracket,
+/// bisecting whenever a Newton step would leave it.
 fn separation_on_interpolant(left: &Node, right: &Node) -> f64 {
     const SCAN: usize = 16;
     let h = right.tau - left.tau;
@@ -183,18 +185,22 @@ fn separation_on_interpolant(left: &Node, right: &Node) -> f64 {
             break;
         }
     }
+    let mut tau = 0.5 * (lo + hi);
     for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if hermite(left, right, mid).0 > 0.0 {
-            lo = mid;
+        let (y, v) = hermite(left, right, tau);
+        if y > 0.0 {
+            lo = tau;
         } else {
-            hi = mid;
+            hi = tau;
         }
+        let newton = tau - y / v;
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if next == tau || next <= lo || next >= hi || (next - tau).abs() <= 2.0 * f64::EPSILON * tau.abs() {
+            return next.clamp(lo, hi);
+        }
+        tau = next;
     }
-    0.5 * (lo + hi)
+    tau
 }
 
 /// The adaptive method. `tolerance` is the local relative error per step.
