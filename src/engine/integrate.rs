@@ -122,7 +122,8 @@ mod rkn6 {
 /// Safety factor of the step-size controller `h ← h·0.85·err^(−1/5)` (the embedded solution
 /// is of fourth order, so the estimate scales like h⁵). As the skip rides towards a bunton
 /// the admissible step shrinks steadily; with Hairer's 0.9 (and his PI exponents 0.17/0.04)
-/// one step in six was rejected, 0.85 with the elementary controller rejects far fewer.
+/// Dormand–Prince 5(4) had one step in six rejected, 0.85 one in twenty. For this pair 0.85
+/// is again the best of 0.8, 0.85 and 0.9 over the design-space cases (BENCHMARKS.md).
 const STEP_SAFETY: f64 = 0.85;
 
 /// One Runge–Kutta–Nyström step from `start` of length `h`: the new node and the error
