@@ -132,26 +132,29 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
     let res = s.client.get(format!("{first}/result")).send().await.unwrap();
     assert_eq!(res.status(), 409);
 
-    // Cancel the queued one: at once.
+    // Delete the queued one: cancelled and forgotten at once.
     let res = s.client.delete(&second).send().await.unwrap();
     assert_eq!(res.status(), 200);
     assert_eq!(res.json::<Value>().await.unwrap()["state"], "cancelled");
-    // Cancel the running one: it stops before its next event.
-    let res = s.client.delete(&first).send().await.unwrap();
-    assert!(res.status() == 202 || res.status() == 200);
-    let cancelled = wait_for(&s.client, &first, "cancellation", state_is("cancelled")).await;
-    let done = cancelled["progress"]["events_done"].as_u64().unwrap();
-    assert!(done < 40_000, "{cancelled}");
-    assert!(cancelled["result_url"].is_null());
-    // Cancelling again leaves it as it is.
+    // Delete the running one: its last status says cancelled; the study stops before its
+    // next event, in the background.
     let res = s.client.delete(&first).send().await.unwrap();
     assert_eq!(res.status(), 200);
+    let last: Value = res.json().await.unwrap();
+    assert_eq!(last["state"], "cancelled", "{last}");
+    assert!(last["result_url"].is_null());
+    // Deleted means gone: every route of both ids answers 410, a second DELETE too.
+    for url in [first.clone(), format!("{first}/result"), second.clone()] {
+        assert_eq!(s.client.get(&url).send().await.unwrap().status(), 410, "GET {url}");
+    }
+    assert_eq!(s.client.delete(&first).send().await.unwrap().status(), 410);
     assert_eq!(s.metric("shaftslam_job_queue_depth").await, 0.0);
     assert_eq!(s.metric("shaftslam_jobs{state=\"running\"}").await, 0.0);
-    assert_eq!(s.metric("shaftslam_jobs{state=\"cancelled\"}").await, 2.0);
-    // Only the running one ran: counted once, with the events it did.
-    assert_eq!(s.metric("shaftslam_studies_total{kind=\"impact-sweep\",outcome=\"cancelled\"}").await, 1.0);
-    assert_eq!(s.metric("shaftslam_study_events_total{source=\"computed\"}").await, done as f64);
+    assert_eq!(s.metric("shaftslam_jobs{state=\"cancelled\"}").await, 0.0);
+    // Only the running one ran, and it stopped short: counted once as cancelled.
+    eventually_metric(&s, "shaftslam_studies_total{kind=\"impact-sweep\",outcome=\"cancelled\"}", 1.0).await;
+    let done = s.metric("shaftslam_study_events_total{source=\"computed\"}").await;
+    assert!(done > 0.0 && done < 40_000.0, "{done}");
     s.stop().await.unwrap();
 }
 
@@ -219,12 +222,23 @@ async fn jobs_are_bounded_in_number_and_size() {
     let p: Value = res.json().await.unwrap();
     assert_eq!(p["errors"][0]["pointer"], "", "{p}");
     assert_eq!(p["errors"][0]["value"], 40_000, "{p}");
-    // Once the first is finished (here: cancelled), another is accepted.
-    s.client.delete(&first).send().await.unwrap();
-    wait_for(&s.client, &first, "cancellation", state_is("cancelled")).await;
+    // Once the first is gone (here: deleted), another is accepted.
+    assert_eq!(s.client.delete(&first).send().await.unwrap().status(), 200);
     let res = s.post_json("/v1/studies/impact-sweep", &big_sweep(1)).send().await.unwrap();
     assert_eq!(res.status(), 202);
     s.stop().await.unwrap();
+}
+
+/// Waits (bounded) until metric `name` reads `value`: a deleted running study is counted
+/// when it actually stops, just after the DELETE is answered.
+async fn eventually_metric(s: &TestServer, name: &str, value: f64) {
+    for _ in 0..200 {
+        if s.metric(name).await == value {
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+    }
+    panic!("{name} never reached {value}: {}", s.metric(name).await);
 }
 
 /// The real `shaftslam serve` process on a free loopback port with data directory `dir`.

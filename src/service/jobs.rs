@@ -430,29 +430,35 @@ impl Jobs {
         Some((record.kind, record.state, json))
     }
 
-    /// Asks job `id` to stop. A queued job is cancelled at once, a running one before its
-    /// next event. Returns its state after the request, `None` when unknown.
-    pub async fn cancel(&self, id: &str) -> Option<JobState> {
+    /// Deletes job `id`: a queued or running one is cancelled first (a running study stops
+    /// before its next event, in the background), then the job is forgotten, in memory and in
+    /// the store, so that its id answers 410 Gone from now on — DELETE removes the resource,
+    /// as clients (and schemathesis' use-after-free check) expect. Returns the job's last
+    /// status (state `cancelled` if it had not finished).
+    pub async fn delete(&self, id: &str) -> Option<JobStatus> {
         let job = self.get(id)?;
-        let (state, written) = {
+        {
             let mut record = job.record.lock().expect("job lock");
-            let written = match record.state {
-                JobState::Queued => {
-                    job.progress.cancel();
-                    record.state = JobState::Cancelled;
-                    record.finished_unix_s = Some(now_unix_s());
-                    self.persist(&record)
-                }
-                JobState::Running => {
-                    job.progress.cancel();
-                    Written::none()
-                }
-                _ => Written::none(),
-            };
-            (record.state, written)
+            if !record.state.is_final() {
+                job.progress.cancel();
+                record.events_done = job.progress.events_done();
+                record.state = JobState::Cancelled;
+                record.finished_unix_s = Some(now_unix_s());
+            }
+        }
+        let status = self.status(id)?;
+        // Removed under the job's lock: `run` checks the state under it before storing a
+        // result, so no write of this job can follow its removal in the store's queue.
+        let written = {
+            let _record = job.record.lock().expect("job lock");
+            self.jobs.lock().expect("jobs lock").remove(id);
+            match &self.store {
+                Some(store) => store.remove(vec![id.to_string()]),
+                None => Written::none(),
+            }
         };
         written.committed().await;
-        Some(state)
+        Some(status)
     }
 
     /// Marks every queued or running job as interrupted and stops it (graceful shutdown: the
@@ -549,16 +555,18 @@ async fn run(state: AppState, job: Arc<Job>, plan: Plan) {
     let elapsed = job.started.lock().expect("job lock").map_or(0.0, |s| s.elapsed().as_secs_f64());
     let mut result_written = Written::none();
     if let Ok(json) = &out {
-        *job.result.lock().expect("job lock") = Some(json.clone());
-        if let Some(store) = &jobs.store {
-            result_written = store.put_result(&job.record.lock().expect("job lock").id, json.clone());
-        }
         state.cache.insert(study_id, json.clone()).await;
     }
     let written = {
         let mut record = job.record.lock().expect("job lock");
         if record.state != JobState::Running {
-            return; // interrupted by shutdown meanwhile
+            return; // deleted, or interrupted by shutdown, meanwhile: nothing more to write
+        }
+        if let Ok(json) = &out {
+            *job.result.lock().expect("job lock") = Some(json.clone());
+            if let Some(store) = &jobs.store {
+                result_written = store.put_result(&record.id, json.clone());
+            }
         }
         record.events_done = job.progress.events_done();
         record.elapsed_s = elapsed;

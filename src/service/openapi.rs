@@ -36,7 +36,7 @@ use crate::studies;
         routes::studies::worst_case,
         routes::studies::parametric,
         routes::jobs::get,
-        routes::jobs::cancel,
+        routes::jobs::delete,
         routes::jobs::result,
         routes::force_deflection::create,
         routes::health::healthz,

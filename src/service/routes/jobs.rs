@@ -4,7 +4,7 @@ use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
 
-use crate::service::jobs::{is_job_id, JobState, JobStatus};
+use crate::service::jobs::{is_job_id, JobStatus};
 use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
@@ -21,9 +21,9 @@ fn unknown(state: &AppState, id: &str) -> ApiError {
             "job-gone",
             "Job no longer held",
             format!(
-                "job {id} is no longer held: finished jobs are kept at most {} s after they finish, \
-                 {} at most (jobs.keep_finished_s, jobs.keep_finished), and a server without a \
-                 data directory forgets its jobs when it restarts. POST the study again (a \
+                "job {id} is no longer held: it was deleted, or finished jobs are kept at most {} s \
+                 after they finish, {} at most (jobs.keep_finished_s, jobs.keep_finished), and a \
+                 server without a data directory forgets its jobs when it restarts. POST the study again (a \
                  study still in the cache is answered at once).",
                 j.keep_finished_s, j.keep_finished
             ),
@@ -71,32 +71,30 @@ pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Resul
     Ok(status_response(&status, StatusCode::OK))
 }
 
-/// Cancel a job.
+/// Delete a job.
 ///
-/// A queued job is cancelled at once; a running one stops before its next event (events
-/// already running finish), so its state may still read `running` for a moment. A finished
-/// job is left as it is. Answers the status after the request.
+/// A queued job is cancelled; a running one is cancelled and stops before its next event
+/// (events already running finish in the background). Then the job is forgotten: its id
+/// answers 410 Gone from now on, its result is no longer served (the study itself stays in
+/// the result cache). Answers the job's last status.
 #[utoipa::path(
     delete,
     path = "/v1/jobs/{id}",
     tag = "studies",
-    operation_id = "cancelJob",
+    operation_id = "deleteJob",
     params(("id" = String, Path, description = "The job id.")),
     responses(
-        (status = 202, description = "Cancellation requested (the job was running; it stops before its next event).", body = JobStatus),
-        (status = 200, description = "The job is cancelled, or had already finished (its status says how).", body = JobStatus),
+        (status = 200, description = "The job is deleted; its last status (`cancelled` if it had not finished).", body = JobStatus),
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
-        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: it was deleted, or finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn cancel(
+pub async fn delete(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response<Body>, ApiError> {
-    let after = state.jobs.cancel(&id).await.ok_or_else(|| unknown(&state, &id))?;
-    let status = state.jobs.status(&id).ok_or_else(|| unknown(&state, &id))?;
-    let code = if after == JobState::Running { StatusCode::ACCEPTED } else { StatusCode::OK };
-    Ok(status_response(&status, code))
+    let last = state.jobs.delete(&id).await.ok_or_else(|| unknown(&state, &id))?;
+    Ok(status_response(&last, StatusCode::OK))
 }
 
 /// The schema of a job's result: one of the three study results (the job's `kind` says
