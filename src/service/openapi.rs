@@ -3,9 +3,7 @@
 //! fails when they drift (regenerate: see README, "Service").
 
 use serde_json::json;
-use utoipa::openapi::schema::{
-    AllOfBuilder, AnyOfBuilder, Object, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type,
-};
+use utoipa::openapi::schema::{AllOfBuilder, Object, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type};
 use utoipa::openapi::{Ref, RefOr};
 use utoipa::{Modify, OpenApi};
 
@@ -171,38 +169,50 @@ fn null_only(description: &str) -> RefOr<Schema> {
     ObjectBuilder::new().schema_type(Type::Null).description(Some(description)).into()
 }
 
-/// A constraint without a type of its own: `members` are present and not `null`
-/// (`{"required": [...], "properties": {m: {"type": ...}}}`), the form a `oneOf` branch or an
-/// `allOf` overlay on a shared schema takes.
-fn present(members: &[(&str, RefOr<Schema>)]) -> Schema {
-    present_in(SchemaType::AnyValue, members)
-}
-
-/// `present`, for a value that must itself be of `ty` (`required` alone holds for a `null`).
-fn present_in(ty: SchemaType, members: &[(&str, RefOr<Schema>)]) -> Schema {
-    let mut object = ObjectBuilder::new().schema_type(ty);
-    for (name, schema) in members {
-        object = object.required(*name).property(*name, schema.clone());
+/// A constraint without a type of its own: `members` are present (`{"required": [...]}`), the
+/// form a `oneOf` branch or an `allOf` overlay on a shared schema takes.
+///
+/// Only `required`, deliberately no property schemas: client generators merge the members of
+/// an `allOf`, and a property restated as `number` over the shared schema's `number | null`
+/// is a conflict they refuse (openapi-python-client dropped every case schema over it). So a
+/// required member may still be sent as `null` by the letter of the schema; the server reads
+/// `null` as absent and answers 422 naming it.
+fn present(members: &[&str]) -> Schema {
+    let mut object = ObjectBuilder::new().schema_type(SchemaType::AnyValue);
+    for name in members {
+        object = object.required(*name);
     }
     object.build().into()
 }
 
-fn typed(ty: Type) -> RefOr<Schema> {
-    ObjectBuilder::new().schema_type(ty).into()
-}
-
-/// Exactly one of two alternative members, present and not `null` (`Problems::one_of`).
-fn exactly_one(a: (&str, RefOr<Schema>), b: (&str, RefOr<Schema>)) -> Schema {
+/// Exactly one of two alternative members present (`Problems::one_of`).
+fn exactly_one(a: &str, b: &str) -> Schema {
     OneOfBuilder::new().item(present(&[a])).item(present(&[b])).into()
 }
 
 /// `shared` (a `$ref`) with `overlays` that must hold too, as one `allOf`.
 fn with_rules(shared: &str, description: &str, overlays: Vec<Schema>) -> RefOr<Schema> {
-    let mut all = AllOfBuilder::new().item(Ref::from_schema_name(shared)).description(Some(description));
+    all_of(Ref::from_schema_name(shared).into(), description, overlays)
+}
+
+/// `base` with `overlays` that must hold too, as one `allOf`.
+fn all_of(base: RefOr<Schema>, description: &str, overlays: Vec<Schema>) -> RefOr<Schema> {
+    let mut all = AllOfBuilder::new().item(base).description(Some(description));
     for overlay in overlays {
         all = all.item(overlay);
     }
     all.into()
+}
+
+/// The derived object `shared` with `members` only absent or `null`, inline: the form a
+/// generator can merge (a `null`-only overlay over `number | null` is a conflict to it).
+fn without(schemas: &Schemas, shared: &str, members: &[&str], description: &str) -> RefOr<Schema> {
+    let mut object = derived_object(schemas, shared);
+    object.example = None;
+    for member in members {
+        object.properties.insert(member.to_string(), null_only(description));
+    }
+    RefOr::T(Schema::Object(object))
 }
 
 /// One branch of "exactly one of `own` or `other`": the derived object with `own` required
@@ -239,31 +249,23 @@ fn one_of_components(schemas: &mut Schemas, name: &str, branches: Vec<(&str, Ref
     schemas.insert(name.to_string(), one_of.into());
 }
 
-const NUMBER: Type = Type::Number;
-
 /// The structural members of a physical description that `case::reduce_structure` requires,
 /// and its two alternatives.
-fn structure_rules(required: &mut Vec<(&'static str, RefOr<Schema>)>) -> Vec<Schema> {
-    for name in ["span_m", "youngs_modulus_pa", "area_m2", "bunton_stiffness_n_per_m"] {
-        required.push((name, typed(NUMBER)));
-    }
+fn structure_rules(required: &mut Vec<&'static str>) -> Vec<Schema> {
+    required.extend(["span_m", "youngs_modulus_pa", "area_m2", "bunton_stiffness_n_per_m"]);
     vec![
-        exactly_one(("second_moment_m4", typed(NUMBER)), ("midspan_stiffness_n_per_m", typed(NUMBER))),
-        exactly_one(("axial_load_ratio", typed(NUMBER)), ("axial_force_n", typed(NUMBER))),
+        exactly_one("second_moment_m4", "midspan_stiffness_n_per_m"),
+        exactly_one("axial_load_ratio", "axial_force_n"),
     ]
 }
 
 /// What a physical case and a physical study base both need beyond the structure: the two
-/// speeds, and exactly one of effective mass or rigid-body skip (all three of its members,
-/// `reduce_physical`). The members required so far become the first rule.
-fn skip_and_speed_rules(required: &mut Vec<(&'static str, RefOr<Schema>)>, rules: &mut Vec<Schema>) {
-    required.extend(["hoisting_speed_m_s", "impact_velocity_m_s"].map(|m| (m, typed(NUMBER))));
-    let skip = present_in(
-        SchemaType::new(Type::Object),
-        &["mass_kg", "inertia_kg_m2", "cg_to_corner_m"].map(|m| (m, typed(NUMBER))),
-    );
+/// speeds, and exactly one of effective mass or rigid-body skip. The members required so far
+/// become the first rule.
+fn skip_and_speed_rules(required: &mut Vec<&'static str>, rules: &mut Vec<Schema>) {
+    required.extend(["hoisting_speed_m_s", "impact_velocity_m_s"]);
     rules.insert(0, present(required));
-    rules.push(exactly_one(("effective_mass_kg", typed(NUMBER)), ("skip", RefOr::T(skip))));
+    rules.push(exactly_one("effective_mass_kg", "skip"));
 }
 
 /// Case: exactly one of `dimensionless` (all of its members but `k_bar` required) or
@@ -274,12 +276,12 @@ fn case_rules(schemas: &mut Schemas) {
     let dimensionless = with_rules(
         "DimensionlessInput",
         "The six dimensionless parameters of model.md §3; all but `k_bar` required.",
-        vec![present(&["r", "p", "v_bar", "xi0", "y_dot0"].map(|m| (m, typed(NUMBER))))],
+        vec![present(&["r", "p", "v_bar", "xi0", "y_dot0"])],
     );
     let mut required = Vec::new();
     let mut rules = structure_rules(&mut required);
     skip_and_speed_rules(&mut required, &mut rules);
-    rules.push(exactly_one(("impact_position", typed(NUMBER)), ("impact_height_m", typed(NUMBER))));
+    rules.push(exactly_one("impact_position", "impact_height_m"));
     let physical = with_rules(
         "PhysicalInput",
         "A physical description in SI units: span, E, A, buntons and speeds required; exactly one \
@@ -317,15 +319,6 @@ fn case_rules(schemas: &mut Schemas) {
     );
 }
 
-/// `members` may only be absent or `null` (an overlay, like [`present`]).
-fn absent(members: &[(&str, &str)]) -> Schema {
-    let mut object = ObjectBuilder::new().schema_type(SchemaType::AnyValue);
-    for (name, description) in members {
-        object = object.property(*name, null_only(description));
-    }
-    object.build().into()
-}
-
 /// Study base: a case without the members the study sets itself (`StudyBase::normalise_into`
 /// refuses them): exactly one of `dimensionless` (`r`, `v_bar`, `y_dot0` required, `xi0`
 /// absent) or `physical` (as a case's, without impact position or height, and at most one of
@@ -334,30 +327,20 @@ fn absent(members: &[(&str, &str)]) -> Schema {
 fn study_base_rules(schemas: &mut Schemas) {
     let base = derived_object(schemas, "StudyBase");
     let set_by_study = "Absent (or `null`): the study sets the impact position.";
-    let dimensionless = with_rules(
-        "DimensionlessInput",
+    let dimensionless = all_of(
+        without(schemas, "DimensionlessInput", &["xi0"], set_by_study),
         "The dimensionless parameters without `xi0`; `r`, `v_bar` and `y_dot0` required, `p` only \
          when the study has no `p_values`.",
-        vec![
-            present(&["r", "v_bar", "y_dot0"].map(|m| (m, typed(NUMBER)))),
-            absent(&[("xi0", set_by_study)]),
-        ],
+        vec![present(&["r", "v_bar", "y_dot0"])],
     );
     let mut required = Vec::new();
     let mut rules = structure_rules(&mut required);
-    // The axial load is optional in a base: of its pair keep only "not both".
+    // The axial load is optional in a base ("not both" is left to the server: a null-only
+    // overlay is what generators cannot merge).
     rules.pop();
-    rules.push(
-        AnyOfBuilder::new()
-            .item(absent(&[("axial_load_ratio", "Absent or `null` when `axial_force_n` is given.")]))
-            .item(absent(&[("axial_force_n", "Absent or `null` when `axial_load_ratio` is given.")]))
-            .build()
-            .into(),
-    );
     skip_and_speed_rules(&mut required, &mut rules);
-    rules.push(absent(&[("impact_position", set_by_study), ("impact_height_m", set_by_study)]));
-    let physical = with_rules(
-        "PhysicalInput",
+    let physical = all_of(
+        without(schemas, "PhysicalInput", &["impact_position", "impact_height_m"], set_by_study),
         "A physical description as in a case, without impact position or height: span, E, A, \
          buntons and speeds required; exactly one of effective mass or skip and of second moment \
          or midspan stiffness; at most one of axial load ratio or force (none when the study has \
@@ -402,7 +385,7 @@ fn force_deflection_rules(schemas: &mut Schemas) {
     let dimensionless = with_rules(
         "GuideDimensionless",
         "The guide, dimensionless; `r` and `p` required.",
-        vec![present(&["r", "p"].map(|m| (m, typed(NUMBER))))],
+        vec![present(&["r", "p"])],
     );
     let mut required = Vec::new();
     let mut rules = structure_rules(&mut required);
