@@ -447,15 +447,15 @@ impl Jobs {
             }
         }
         let status = self.status(id)?;
-        // Removed under the job's lock: `run` checks the state under it before storing a
-        // result, so no write of this job can follow its removal in the store's queue.
-        let written = {
-            let _record = job.record.lock().expect("job lock");
-            self.jobs.lock().expect("jobs lock").remove(id);
-            match &self.store {
-                Some(store) => store.remove(vec![id.to_string()]),
-                None => Written::none(),
-            }
+        // No lock is held here (the map is locked before a job's record elsewhere, so holding
+        // the record while taking the map could deadlock against `expire`). The order of the
+        // store's queue is still right: `run` checks the state under the record's lock before
+        // it stores a result, so either it stored it before the critical section above (and
+        // the state we saw was final) or it sees `cancelled` and writes nothing.
+        self.jobs.lock().expect("jobs lock").remove(id);
+        let written = match &self.store {
+            Some(store) => store.remove(vec![id.to_string()]),
+            None => Written::none(),
         };
         written.committed().await;
         Some(status)
