@@ -46,6 +46,9 @@ pub struct Compliance {
     pub dg_dxi: f64,
     /// `∂h/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide), for the same purpose.
     pub dh_dxi: f64,
+    /// `∂²h/∂ξ∂q` (Fourier sums; NaN for the exact guide): lets the tension solve carry
+    /// `∂h/∂ξ` through its last step to the root, as it carries `g` and `h`.
+    pub dh_dxi_dq: f64,
 }
 
 /// Positions closer than this to the bunton are taken as on it (see [`Station::new`]).
@@ -184,11 +187,12 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
 
 /// The sums of the Fourier compliance, assembled: with `w_n = s_n²/n²`, `c_n = π⁴n²/96` and
 /// `k = 96/π⁴`, `g = kΣw/λ`, `h = k²Σw/λ²`, `h' = −2k²Σw/λ³`, `h'' = 6k²Σw/λ⁴`, and with
-/// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`.
+/// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`,
+/// `∂²h/∂ξ∂q = −2k²Σw'/λ³`.
 #[derive(Default)]
 struct FourierSums {
     by_power: [f64; 4],
-    xi_by_power: [f64; 2],
+    xi_by_power: [f64; 3],
 }
 
 impl FourierSums {
@@ -203,8 +207,10 @@ impl FourierSums {
         self.by_power[2] += t3;
         self.by_power[3] += t3 * inv_lambda;
         let x1 = weight_xi * inv_lambda;
+        let x2 = x1 * inv_lambda;
         self.xi_by_power[0] += x1;
-        self.xi_by_power[1] += x1 * inv_lambda;
+        self.xi_by_power[1] += x2;
+        self.xi_by_power[2] += x2 * inv_lambda;
     }
 
     #[inline(always)]
@@ -219,6 +225,7 @@ impl FourierSums {
             d2h_dq2: 6.0 * k2 * s4,
             dg_dxi: k * self.xi_by_power[0],
             dh_dxi: k2 * self.xi_by_power[1],
+            dh_dxi_dq: -2.0 * k2 * self.xi_by_power[2],
         }
     }
 }
@@ -303,6 +310,7 @@ pub(crate) fn exact_compliance(xi: f64, net: f64) -> Compliance {
         d2h_dq2: f64::NAN,
         dg_dxi: f64::NAN,
         dh_dxi: f64::NAN,
+        dh_dxi_dq: f64::NAN,
     }
 }
 
@@ -516,18 +524,31 @@ mod tests {
         assert!(relative(c.g, asymptote) < 1e-3);
     }
 
-    /// The reduced-range sine and cosine agree with the library's to 4e-16 absolute over a
-    /// dense grid of [0, 1] including the reduction boundaries (a few ulp of values ≤ 1).
+    /// `(sin πx, cos πx)` to ~1e-17: `πx` as a double-double (`π = PI + PI_LO`, the product's
+    /// rounding error recovered exactly by a fused multiply-add), then the library's sine and
+    /// cosine of the leading part, corrected to first order by the trailing part. (The plain
+    /// `(PI * x).sin_cos()` carries the rounding of `PI * x`, up to ~3.5e-16 near x = 1.)
+    fn accurate_sin_cos_pi(x: f64) -> (f64, f64) {
+        const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
+        let hi = PI * x;
+        let lo = PI.mul_add(x, -hi) + PI_LO * x;
+        let (s, c) = hi.sin_cos();
+        (s + c * lo, c - s * lo)
+    }
+
+    /// The reduced-range sine and cosine are within 2.5e-16 absolute (about two ulp of values
+    /// ≤ 1; observed 2.2e-16) of an accurate reference over a dense grid of [0, 1] including
+    /// the reduction boundaries.
     #[test]
-    fn sin_cos_pi_matches_the_library() {
+    fn sin_cos_pi_matches_an_accurate_reference() {
         let mut points: Vec<f64> = (0..=100_000).map(|i| i as f64 / 100_000.0).collect();
-        for edge in [0.25f64, 0.5, 0.75] {
+        for edge in [1.0 / 32.0, 3.0 / 32.0, 0.25f64, 0.5, 0.75, 29.0 / 32.0] {
             points.extend([edge.next_down(), edge, edge.next_up()]);
         }
         for x in points {
             let (s, c) = sin_cos_pi(x);
-            let (rs, rc) = (PI * x).sin_cos();
-            assert!((s - rs).abs() <= 4e-16 && (c - rc).abs() <= 4e-16, "x = {x}: {s} {c} vs {rs} {rc}");
+            let (rs, rc) = accurate_sin_cos_pi(x);
+            assert!((s - rs).abs() <= 2.5e-16 && (c - rc).abs() <= 2.5e-16, "x = {x}: {s} {c} vs {rs} {rc}");
         }
     }
 

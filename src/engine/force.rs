@@ -50,9 +50,16 @@ pub struct ContactState {
     pub tension_slope: f64,
     /// `dq/dξ` at fixed `Y` (0 where not computed: the exact guide, no tension): with
     /// `tension_slope`, the tangent plane of `q(|Y|, ξ)` a [`TensionPredictor`] extrapolates.
-    /// Good to ~1e-5 relative (it is taken one Halley step before the root): a warm start,
-    /// not a result.
+    /// Good to ~1e-7 relative: `∂g/∂ξ` and `∂h/∂ξ` come from the last evaluation, one
+    /// Halley step `δ` before the root, carried to it to first order (error ~δ²).
     pub tension_xi_slope: f64,
+    /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed. With
+    /// `stiffness` it gives the rate `dT̄/dτ` along a trajectory, which the peak search
+    /// follows to the maxima. Good to ~1e-8 relative, like `tension_xi_slope`.
+    pub force_xi_slope: f64,
+    /// `∂ȳ_g/∂Y` and `∂ȳ_g/∂ξ` of the guide displacement (NaN for the exact guide), for the
+    /// rate of the bending moment.
+    pub guide_displacement_slopes: [f64; 2],
 }
 
 /// A solved state remembered for predicting the tension of the next solve nearby.
@@ -65,6 +72,9 @@ pub struct ContactState {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TensionPredictor {
     displacement: f64,
+    /// `1/displacement` (0 when it is 0), so that a prediction multiplies: the division then
+    /// happens after a solve, off the chain of dependent operations the next solve waits on.
+    inverse_displacement: f64,
     xi: f64,
     tension: f64,
     slope_displacement: f64,
@@ -76,8 +86,10 @@ impl TensionPredictor {
     /// spans included, so that a step across a bunton does not look like a jump of −1).
     #[inline]
     pub fn new(y: f64, xi: f64, state: &ContactState) -> Self {
+        let displacement = y.abs();
         TensionPredictor {
-            displacement: y.abs(),
+            displacement,
+            inverse_displacement: if displacement > 0.0 { 1.0 / displacement } else { 0.0 },
             xi,
             tension: state.tension,
             slope_displacement: state.tension_slope,
@@ -91,7 +103,7 @@ impl TensionPredictor {
         if !(self.displacement > 0.0 && self.tension > 0.0) {
             return self.tension.max(0.0);
         }
-        let ratio = y.abs() / self.displacement;
+        let ratio = y.abs() * self.inverse_displacement;
         let along_y = (self.slope_displacement * self.displacement - 2.0 * self.tension) * (ratio - 1.0);
         let along_xi = self.slope_xi * (xi - self.xi);
         let guess = ratio * ratio * (self.tension + along_y + along_xi);
@@ -158,6 +170,12 @@ impl ForceLaw {
         1.0 / (c_b + c.g)
     }
 
+    /// `dc_b/dξ = (4ξ − 2)/r`.
+    #[inline]
+    fn bunton_compliance_slope(&self, xi: f64) -> f64 {
+        (4.0 * xi - 2.0) / self.r
+    }
+
     /// Equilibrium at displacement `y` (any sign) at `station`.
     ///
     /// `tension_hint` is a warm start for `q` (a [`TensionPredictor`]'s is ideal); it is
@@ -177,6 +195,8 @@ impl ForceLaw {
             let c = self.series.compliance(station, self.p, 0.0);
             let stiffness = 1.0 / (c_b + c.g);
             let force = y * stiffness;
+            // T = Y/(c_b + g): ∂T/∂ξ = −T·(c_b' + g_ξ)/(c_b + g).
+            let force_xi_slope = -force * stiffness * (self.bunton_compliance_slope(station.xi) + c.dg_dxi);
             let state = ContactState {
                 skip_force: force,
                 tension: 0.0,
@@ -185,6 +205,8 @@ impl ForceLaw {
                 stiffness,
                 tension_slope: 0.0,
                 tension_xi_slope: 0.0,
+                force_xi_slope,
+                guide_displacement_slopes: [stiffness * c.g, force_xi_slope * c.g + force * c.dg_dxi],
             };
             return (state, 1);
         }
@@ -199,10 +221,15 @@ impl ForceLaw {
         let dg_dq = -c.h * PI4_OVER_NINETY_SIX;
         let stiffness = (1.0 - force_magnitude * dg_dq * dq_dy) * inv_total;
         // q'(ξ) = −F_ξ/F' with F_ξ = −βY²·∂φ/∂ξ, ∂φ/∂ξ = [h_ξ − 2h·(c_b' + g_ξ)/(c_b+g)]/(c_b+g)².
-        let dc_b_dxi = (4.0 * station.xi - 2.0) / self.r;
+        let dc_b_dxi = self.bunton_compliance_slope(station.xi);
         let dphi_dxi_scaled = c.dh_dxi - 2.0 * c.h * (dc_b_dxi + c.dg_dxi) * inv_total;
         let dq_dxi = beta_y_inv2 * magnitude * dphi_dxi_scaled * inv_slope;
         let force = force_magnitude.copysign(y);
+        // The total ξ-derivative of g at fixed Y (through q as well), and with it
+        // ∂T/∂ξ = −T·(c_b' + dg/dξ)/(c_b + g); ȳ_g = T·g.
+        let dg_dxi_total = c.dg_dxi + dg_dq * dq_dxi;
+        let force_xi_slope = -force * inv_total * (dc_b_dxi + dg_dxi_total);
+        let dg_dy = dg_dq * dq_dy * y.signum();
         let state = ContactState {
             skip_force: force,
             tension: q,
@@ -211,6 +238,11 @@ impl ForceLaw {
             stiffness,
             tension_slope: dq_dy,
             tension_xi_slope: if dq_dxi.is_finite() { dq_dxi } else { 0.0 },
+            force_xi_slope,
+            guide_displacement_slopes: [
+                stiffness * c.g + force * dg_dy,
+                force_xi_slope * c.g + force * dg_dxi_total,
+            ],
         };
         (state, evaluations)
     }
@@ -264,18 +296,21 @@ impl ForceLaw {
             }
             let inv_slope = 1.0 / slope;
             let newton_step = -residual * inv_slope;
-            let (candidate, error_bound) = if curvature.is_finite() {
+            let (candidate, error_bound_times_gap2, gap2) = if curvature.is_finite() {
                 // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'); near the root |x| ≪ 1 and the
                 // series 1 − x + x² replaces the division (its error x³·δ_N is of the next
                 // order).
                 let x = 0.5 * newton_step * curvature * inv_slope;
                 let step =
                     if x.abs() < 1e-2 { newton_step * (1.0 - x + x * x) } else { newton_step / (1.0 + x) };
-                let relative_to_gap = newton_step / (q + singularity_gap);
-                (q + step, (x * x + relative_to_gap * relative_to_gap) * newton_step.abs())
+                // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
+                let gap = q + singularity_gap;
+                let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
+                (q + step, bound_times_gap2, gap * gap)
             } else {
-                // Newton: the step leaves an error of about |δ|²/d.
-                (q + newton_step, newton_step * newton_step / (q + singularity_gap))
+                // Newton: the step leaves an error of about |δ|²/d (times d²: |δ|²·d).
+                let gap = q + singularity_gap;
+                (q + newton_step, newton_step * newton_step * gap, gap * gap)
             };
             // The fixed-point value β·Y²·φ(q) = q − F(q) is never negative: when the step
             // leaves the bracket from a hint far above a tiny root (a nearly unloaded guide),
@@ -297,13 +332,17 @@ impl ForceLaw {
             // 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the
             // order of the step's own error. (1/F' is first-order only: it feeds derivatives,
             // the tangent stiffness and the predictor's slopes, never the force.)
-            if inside && error_bound <= TENSION_TOLERANCE * q && q > 0.0 {
+            if inside && error_bound_times_gap2 <= TENSION_TOLERANCE * q * gap2 && q > 0.0 {
                 let half_step2 = 0.5 * step * step;
                 let dg = -PI4_OVER_NINETY_SIX * (c.h * step + c.dh_dq * half_step2);
                 // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
                 let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
                 let dh = c.dh_dq * step + curvature_term;
-                let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
+                // The ξ-slopes move with the step too (first order is enough: they feed only
+                // slopes): ∂(∂g/∂ξ)/∂q = −(π⁴/96)·∂h/∂ξ, and ∂(∂h/∂ξ)/∂q is summed.
+                let dg_dxi = c.dg_dxi - PI4_OVER_NINETY_SIX * c.dh_dxi * step;
+                let dh_dxi = c.dh_dxi + c.dh_dxi_dq * step;
+                let corrected = Compliance { g: c.g + dg, h: c.h + dh, dg_dxi, dh_dxi, ..c };
                 let relative_change = dg * inv_total;
                 let slope_change = if curvature.is_finite() { curvature * step } else { 0.0 };
                 return Tension {
@@ -409,8 +448,8 @@ mod tests {
         // dq/d|Y| and dq/dξ of the solved state against central differences of the solve.
         // d = 1e-4: truncation ~q'''·d²/6 ~ 1e-9 relative, and the solve's own 1e-13 leaves
         // ~1e-9 of noise. dq/dξ uses ∂g/∂ξ, ∂h/∂ξ of the last evaluation, one Halley step
-        // δ before the root (relative error ~δ/d, observed 2e-6): it only seeds warm starts,
-        // and is documented as good to ~1e-5.
+        // δ before the root, carried to it to first order (observed 7e-8; before the carry
+        // it erred by ~δ/d, 2e-6).
         let law = law(0.05, GuideSeries::Fourier(3));
         let (xi, y, d) = (0.4, 2.0, 1e-4);
         let solve = |xi: f64, y: f64| {
@@ -421,7 +460,42 @@ mod tests {
         let along_y = (solve(xi, y + d).tension - solve(xi, y - d).tension) / (2.0 * d);
         let along_xi = (solve(xi + d, y).tension - solve(xi - d, y).tension) / (2.0 * d);
         assert!((mid.tension_slope - along_y).abs() <= 1e-7 * along_y.abs());
-        assert!((mid.tension_xi_slope - along_xi).abs() <= 1e-5 * along_xi.abs());
+        assert!((mid.tension_xi_slope - along_xi).abs() <= 1e-6 * along_xi.abs());
+    }
+
+    #[test]
+    fn position_slopes_match_finite_differences() {
+        // ∂T̄/∂ξ and ∂ȳ_g/∂Y, ∂ȳ_g/∂ξ against central differences (d = 1e-5: truncation and
+        // round-off ~1e-9 relative), with and without stretching: observed 2.2e-9 for the
+        // ξ-slopes, 1.6e-11 for the Y-slope, against 1e-7. (A peak search needs far less: an
+        // error ε in a rate moves the located maximum by ~ε of the time scale, its value by
+        // ~ε². Without carrying ∂g/∂ξ and ∂h/∂ξ through the solve's last step they erred by
+        // 1e-5.)
+        for beta in [0.05, 0.0] {
+            let law = law(beta, GuideSeries::Fourier(3));
+            let (xi, y, d) = (0.37, 2.0, 1e-5);
+            let solve = |xi: f64, y: f64| {
+                let mut hint = 0.0;
+                law.solve(&Station::new(xi), y, &mut hint)
+            };
+            let mid = solve(xi, y);
+            let force_xi = (solve(xi + d, y).skip_force - solve(xi - d, y).skip_force) / (2.0 * d);
+            let guide_y =
+                (solve(xi, y + d).guide_displacement - solve(xi, y - d).guide_displacement) / (2.0 * d);
+            let guide_xi =
+                (solve(xi + d, y).guide_displacement - solve(xi - d, y).guide_displacement) / (2.0 * d);
+            assert!(
+                (mid.force_xi_slope - force_xi).abs() <= 1e-7 * force_xi.abs(),
+                "β={beta}: {} vs {force_xi}",
+                mid.force_xi_slope
+            );
+            let [slope_y, slope_xi] = mid.guide_displacement_slopes;
+            assert!((slope_y - guide_y).abs() <= 1e-7 * guide_y.abs(), "β={beta}: {slope_y} vs {guide_y}");
+            assert!(
+                (slope_xi - guide_xi).abs() <= 1e-7 * guide_xi.abs(),
+                "β={beta}: {slope_xi} vs {guide_xi}"
+            );
+        }
     }
 
     #[test]

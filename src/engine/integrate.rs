@@ -83,6 +83,150 @@ struct Dynamics<'a> {
     work: u64,
     /// What one compliance evaluation adds to `work`.
     evaluation_cost: u64,
+    /// The tension along the last accepted step, extrapolated for the stages of the next.
+    trend: Option<TensionTrend>,
+}
+
+/// The tension along the solution, extrapolated from the last accepted step: the warm start
+/// of every stage of the next one.
+///
+/// The tangent-plane [`TensionPredictor`] of the previous solve errs by the second-order
+/// terms of `q(|Y|, ξ)`, which over the 0.1–0.4 of a step between the stages of a
+/// Runge–Kutta–Nyström step are 1e-4 to 3e-3 of `q` on the datum event: too far for the
+/// tension solve to converge in its first evaluation (it needs ~1e-5). Along the solution
+/// itself `q(τ)` is smooth, and the last step gives it at both ends with its rate
+/// `dq/dτ = ∂q/∂|Y|·|Y|' + ∂q/∂ξ·V̄s`: a cubic Hermite through them extrapolates it. A stage
+/// sits off the solution by its own truncation error; that offset is corrected to first order
+/// with `∂q/∂|Y|`, the displacement of the solution itself being the step's quintic Hermite,
+/// extrapolated the same way.
+///
+/// Extrapolating a whole step ahead, the cubic errs by up to ~1e-3 of `q`. That error is
+/// `q⁗·h⁴/24 · s²(s−1)²` with `s` the fraction of the last step, and `q⁗` barely changes
+/// over the few stages that use one trend: so the error coefficient is measured at each solve
+/// and the kernel `s²(s−1)²` carries it to the next, which leaves ~1e-5 to 1e-7 of `q` on the
+/// datum event (the first evaluation then converges; 317 compliance evaluations per event
+/// became 244).
+///
+/// Only valid within one span: across a span crossing `q(τ)` has a kink, so the step that
+/// lands on a crossing leaves no trend and the next stages use the tangent plane.
+#[derive(Debug, Clone, Copy)]
+struct TensionTrend {
+    /// Left end and `1/h` of the step the polynomials span (`s = (τ − τ_l)/h`).
+    tau: f64,
+    inv_h: f64,
+    /// `q(s)`: the cubic Hermite's coefficients of `1, s, s², s³`.
+    tension: [f64; 4],
+    /// `Y(s)`: the step's quintic Hermite, coefficients of `1, s, …, s⁵`.
+    displacement: [f64; 6],
+    /// `∂q/∂|Y|` at the left node and its change over the step (linear in `s`).
+    slope: f64,
+    slope_change: f64,
+    /// The extrapolation's error coefficient, measured at the last solve (see `predict`).
+    error_coefficient: f64,
+}
+
+/// Below this weight of the extrapolation's error kernel a solve says too little about the
+/// error coefficient to measure it (its residual is the tension solve's own round-off).
+const KERNEL_WEIGHT_MIN: f64 = 0.1;
+
+impl TensionTrend {
+    /// The trend of the accepted step `[left, right]`, if it has a length.
+    fn new(left: &Node, right: &Node, v_bar: f64) -> Option<Self> {
+        let h = right.tau - left.tau;
+        if h.is_nan() || h <= 0.0 {
+            return None;
+        }
+        let rate = |node: &Node| {
+            node.state.tension_slope * node.velocity * node.displacement.signum()
+                + node.state.tension_xi_slope * v_bar
+        };
+        // Cubic Hermite: q0 + h·q0'·s + (3D − E)·s² + (E − 2D)·s³ with D = q1 − q0 − h·q0',
+        // E = h·(q1' − q0').
+        let (q0, q1) = (left.state.tension, right.state.tension);
+        let (r0, r1) = (h * rate(left), h * rate(right));
+        let (d, e) = (q1 - q0 - r0, r1 - r0);
+        let tension = [q0, r0, 3.0 * d - e, e - 2.0 * d];
+        // Quintic Hermite: Y0 + h·V0·s + ½h²A0·s² + c3·s³ + c4·s⁴ + c5·s⁵ with
+        // D = Y1 − Y0 − hV0 − ½h²A0, E = h(V1 − V0) − h²A0, F = h²(A1 − A0).
+        let (y0, v0, a0) = (left.displacement, h * left.velocity, h * h * left.acceleration);
+        let (y1, v1, a1) = (right.displacement, h * right.velocity, h * h * right.acceleration);
+        let (d, e, f) = (y1 - y0 - v0 - 0.5 * a0, v1 - v0 - a0, a1 - a0);
+        let displacement = [
+            y0,
+            v0,
+            0.5 * a0,
+            10.0 * d - 4.0 * e + 0.5 * f,
+            -15.0 * d + 7.0 * e - f,
+            6.0 * d - 3.0 * e + 0.5 * f,
+        ];
+        Some(TensionTrend {
+            tau: left.tau,
+            inv_h: 1.0 / h,
+            tension,
+            displacement,
+            slope: left.state.tension_slope,
+            slope_change: right.state.tension_slope - left.state.tension_slope,
+            error_coefficient: 0.0,
+        })
+    }
+
+    /// What the trend says about the instant `tau`, before the stage's displacement is
+    /// known (see [`Instant`]).
+    #[inline]
+    fn at(&self, tau: f64) -> TrendAt {
+        let s = (tau - self.tau) * self.inv_h;
+        // The cubic Hermite's error kernel s²(s−1)².
+        let weight = s * s * (s - 1.0) * (s - 1.0);
+        TrendAt {
+            along: polynomial(&self.tension, s),
+            solution: polynomial(&self.displacement, s).abs(),
+            slope: self.slope + s * self.slope_change,
+            weight,
+            inverse_weight: if weight >= KERNEL_WEIGHT_MIN { 1.0 / weight } else { 0.0 },
+        }
+    }
+}
+
+/// A [`TensionTrend`] evaluated at one instant: the tension and displacement of the solution
+/// there, `∂q/∂|Y|`, and the error kernel's weight.
+#[derive(Debug, Clone, Copy)]
+struct TrendAt {
+    along: f64,
+    solution: f64,
+    slope: f64,
+    weight: f64,
+    /// `1/weight`, or 0 where the weight is too small to learn from.
+    inverse_weight: f64,
+}
+
+impl TrendAt {
+    /// The prediction for displacement `y` before the error correction.
+    #[inline]
+    fn raw(&self, y: f64) -> f64 {
+        self.along + self.slope * (y.abs() - self.solution)
+    }
+}
+
+/// Everything about a force solve at one instant that does not depend on the displacement:
+/// the load position and what the tension trend predicts there.
+///
+/// The stages of a step are solved one after another, each waiting on the force of the one
+/// before. Their instants are known when the step starts, so the five sines and cosines of
+/// the load positions and the trend's polynomials are computed together first: independent
+/// of each other, they overlap in the processor, where computed inside each solve they sat on
+/// the chain of dependent operations (the sine and cosine alone were ~7 % of an event).
+#[derive(Debug, Clone, Copy)]
+struct Instant {
+    /// Unwrapped position (whole spans included).
+    xi: f64,
+    station: Station,
+    trend: Option<TrendAt>,
+}
+
+/// `Σ c_k s^k` by Horner's rule.
+#[inline(always)]
+fn polynomial(coefficients: &[f64], s: f64) -> f64 {
+    coefficients.iter().rev().fold(0.0, |acc, &c| acc * s + c)
 }
 
 impl<'a> Dynamics<'a> {
@@ -95,18 +239,49 @@ impl<'a> Dynamics<'a> {
             evaluations: 0,
             work: 0,
             evaluation_cost: evaluation_cost(law.series),
+            trend: None,
         }
     }
 
-    #[inline]
-    fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
-        self.evaluations += 1;
+    /// The instant `tau`, prepared for a solve.
+    #[inline(always)]
+    fn instant(&self, tau: f64) -> Instant {
         let xi = self.xi0 + self.v_bar * tau;
-        let station = Station::new(fractional(xi));
-        let mut hint = self.predictor.predict(displacement, xi);
-        let (state, compliance_evaluations) = self.law.solve_counted(&station, displacement, &mut hint);
+        Instant { xi, station: Station::new(fractional(xi)), trend: self.trend.as_ref().map(|t| t.at(tau)) }
+    }
+
+    /// The equilibrium at `tau` with displacement `displacement` (the tests' entry point).
+    #[cfg(test)]
+    fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
+        let instant = self.instant(tau);
+        self.state_at(&instant, displacement)
+    }
+
+    /// The equilibrium at a prepared instant with displacement `displacement`.
+    #[inline]
+    fn state_at(&mut self, instant: &Instant, displacement: f64) -> ContactState {
+        self.evaluations += 1;
+        let raw = instant.trend.map(|trend| trend.raw(displacement));
+        let mut hint = match (raw, &self.trend, &instant.trend) {
+            (Some(raw), Some(trend), Some(at)) => {
+                let guess = raw + trend.error_coefficient * at.weight;
+                if guess > 0.0 && guess.is_finite() {
+                    guess
+                } else {
+                    self.predictor.predict(displacement, instant.xi)
+                }
+            }
+            _ => self.predictor.predict(displacement, instant.xi),
+        };
+        let (state, compliance_evaluations) =
+            self.law.solve_counted(&instant.station, displacement, &mut hint);
+        if let (Some(raw), Some(trend), Some(at)) = (raw, self.trend.as_mut(), &instant.trend) {
+            if at.inverse_weight > 0.0 {
+                trend.error_coefficient = (state.tension - raw) * at.inverse_weight;
+            }
+        }
         self.work += compliance_evaluations as u64 * self.evaluation_cost;
-        self.predictor = TensionPredictor::new(displacement, xi, &state);
+        self.predictor = TensionPredictor::new(displacement, instant.xi, &state);
         state
     }
 }
@@ -167,10 +342,29 @@ mod rkn6 {
 /// is again the best of 0.8, 0.85 and 0.9 over the design-space cases (BENCHMARKS.md).
 const STEP_SAFETY: f64 = 0.85;
 
+/// `x^(−1/5)` for the step-size controller, `x` clamped into `[1e-10, 1e10]` (the factor is
+/// clamped far inside that range anyway). `powf` is a general library call that cost ~3 % of
+/// an event; the controller needs a few digits, deterministically: an exponent-halving bit
+/// estimate (within ~12 %) and four Newton steps `y ← y·(6 − x·y⁵)/5`, which need no division
+/// and square the relative error each time (×3): 12 % → 4e-2 → 6e-3 → 1e-4 → 3e-8.
+#[inline]
+fn inverse_fifth_root(x: f64) -> f64 {
+    let x = x.clamp(1e-10, 1e10);
+    // log2(y) = −log2(x)/5 on the biased-exponent bit pattern: bits(y) ≈ 6/5·bits(1) − bits(x)/5.
+    const ONE: u64 = 0x3FF0_0000_0000_0000;
+    let mut y = f64::from_bits(ONE / 5 * 6 - x.to_bits() / 5);
+    for _ in 0..4 {
+        let y2 = y * y;
+        y *= (6.0 - x * y2 * y2 * y) * 0.2;
+    }
+    y
+}
+
 /// One Runge–Kutta–Nyström step from `start` of length `h`: the new node and the error
 /// estimate of displacement and velocity. The last stage is the new node's acceleration.
 fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f64) {
     use rkn6::{A, BP, C, E, EP};
+    let instants: [Instant; 5] = std::array::from_fn(|i| dynamics.instant(start.tau + C[i + 1] * h));
     let mut k = [0.0; 6];
     k[0] = start.acceleration;
     let mut state = start.state;
@@ -181,7 +375,7 @@ fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f6
             sum += A[stage][j] * k[j];
         }
         y = start.displacement + h * (C[stage] * start.velocity + h * sum);
-        state = dynamics.state(start.tau + C[stage] * h, y);
+        state = dynamics.state_at(&instants[stage - 1], y);
         k[stage] = -state.skip_force;
     }
     let (mut dv, mut ey, mut ev) = (0.0, 0.0, 0.0);
@@ -291,7 +485,7 @@ pub fn adaptive(
             .max(error_v.abs() / (tolerance * velocity_scale));
         // The step-size factor of the elementary controller, for a rejected step and an
         // accepted one alike (see STEP_SAFETY).
-        let proposal = if error.is_finite() { STEP_SAFETY * error.max(1e-10).powf(-0.2) } else { 0.2 };
+        let proposal = if error.is_finite() { STEP_SAFETY * inverse_fifth_root(error) } else { 0.2 };
         if !error.is_finite() || error > 1.0 {
             effort.rejected_steps += 1;
             h = step * proposal.clamp(0.2, 1.0);
@@ -313,6 +507,7 @@ pub fn adaptive(
         }
         displacement_scale = displacement_scale.max(end.displacement.abs());
         velocity_scale = velocity_scale.max(end.velocity.abs());
+        dynamics.trend = if landing { None } else { TensionTrend::new(&start, &end, v_bar) };
         nodes.push(end);
         let mut factor = proposal.clamp(0.2, 5.0);
         if previous_rejected {
@@ -404,7 +599,8 @@ pub fn newmark(
         // predictor and iterate to equilibrium.
         let known = start.displacement + dt * start.velocity + 0.25 * dt * dt * start.acceleration;
         let mut y = known + 0.25 * dt * dt * start.acceleration;
-        let mut state = dynamics.state(tau, y);
+        let instant = dynamics.instant(tau);
+        let mut state = dynamics.state_at(&instant, y);
         for _ in 0..100 {
             if dynamics.work >= work_budget {
                 break; // the check at the top of the step loop reports it
@@ -413,7 +609,7 @@ pub fn newmark(
             let slope = 1.0 + 0.25 * dt * dt * state.stiffness;
             let correction = residual / slope;
             y -= correction;
-            state = dynamics.state(tau, y);
+            state = dynamics.state_at(&instant, y);
             if correction.abs() <= 1e-14 * y.abs().max(start.displacement.abs()).max(f64::MIN_POSITIVE) {
                 break;
             }
@@ -501,5 +697,16 @@ mod tests {
         let at_node = law.solve(&Station::new(0.3 + 0.3 * h), end.displacement, &mut hint);
         assert!((end.acceleration + at_node.skip_force).abs() <= 1e-13 * at_node.skip_force.abs());
         assert_eq!(rkn6::C[5], 1.0);
+    }
+
+    /// The controller's `x^(−1/5)` to 1e-7 over its whole range (exactly at powers of 32).
+    #[test]
+    fn inverse_fifth_root_matches_powf() {
+        for k in -100..=100 {
+            let x = 10f64.powf(k as f64 / 10.0) * 1.2345;
+            let expected = x.clamp(1e-10, 1e10).powf(-0.2);
+            assert!((inverse_fifth_root(x) - expected).abs() <= 1e-7 * expected, "x = {x:e}");
+        }
+        assert!((inverse_fifth_root(32.0) - 0.5).abs() <= 1e-12);
     }
 }

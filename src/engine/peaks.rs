@@ -4,7 +4,8 @@
 //! local maximum among the nodes is refined by Brent's method on the interpolated trajectory
 //! over the two steps around it, so the peak is as accurate as the trajectory itself.
 
-use super::trajectory::{Sample, Trajectory};
+use super::compliance::GuideSeries;
+use super::trajectory::{Rates, Sample, Trajectory};
 
 /// A maximum and where it occurs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +42,21 @@ impl Quantity {
             Quantity::BuntonForce => sample.bunton_force(),
             Quantity::BendingMoment => sample.bending_moment,
             Quantity::Tension => sample.tension,
+        }
+    }
+
+    /// The rate `d/dτ` of this quantity at a sample (for the bunton force, of the larger of
+    /// the two buntons' there).
+    pub fn rate(self, sample: &Sample, rates: &Rates) -> f64 {
+        match self {
+            Quantity::Displacement => rates.displacement,
+            Quantity::SkipForce => rates.skip_force,
+            Quantity::BuntonForce if sample.bunton_force_below >= sample.bunton_force_above => {
+                rates.bunton_force_below
+            }
+            Quantity::BuntonForce => rates.bunton_force_above,
+            Quantity::BendingMoment => rates.bending_moment,
+            Quantity::Tension => rates.tension,
         }
     }
 }
@@ -80,12 +96,23 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
     candidates.retain(|&i| values[i] >= top - 0.02 * top.abs());
     let mut best = sampled_peak(samples, quantity);
     let nodes = trajectory.nodes();
-    let evaluate = |tau: f64| {
+    // Successive points of a search are close together: each solve starts from the last.
+    let mut warm = None;
+    let mut evaluate = |tau: f64| {
         if quantity == Quantity::Displacement {
-            trajectory.displacement_at(tau)
+            trajectory.displacement_and_velocity_at(tau)
         } else {
-            quantity.of(&trajectory.state_at(tau))
+            let (sample, rates) = trajectory.state_and_rates_near(tau, &mut warm);
+            (quantity.of(&sample), quantity.rate(&sample, &rates))
         }
+    };
+    // The exact guide's force law has no ξ-slopes, so no rates: Brent's search alone.
+    let rates_known = quantity == Quantity::Displacement || trajectory.law.series != GuideSeries::Exact;
+    // The bunton force is the larger of two smooth functions, which swap at midspan.
+    let straddles_midspan = |lo: f64, hi: f64| {
+        let (xi_lo, xi_hi) = (trajectory.xi0 + trajectory.v_bar * lo, trajectory.xi0 + trajectory.v_bar * hi);
+        let midspan = xi_lo.floor() + 0.5;
+        xi_lo < midspan && midspan < xi_hi
     };
     let mut consider = |(tau, value): (f64, f64)| {
         if value > best.value {
@@ -114,7 +141,17 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
         }
         let (lo, mid, hi) = (nodes[index - 1].tau, nodes[index].tau, nodes[index + 1].tau);
         let seed = [(lo, values[index - 1]), (mid, values[index]), (hi, values[index + 1])];
-        consider(brent_maximum_seeded(lo, hi, tolerance * 0.5 * (hi - lo), seed, evaluate));
+        let window_tolerance = tolerance * 0.5 * (hi - lo);
+        let by_rate = if rates_known && !(quantity == Quantity::BuntonForce && straddles_midspan(lo, hi)) {
+            rate_maximum(lo, hi, window_tolerance, seed, &mut evaluate)
+        } else {
+            None
+        };
+        consider(
+            by_rate.unwrap_or_else(|| {
+                brent_maximum_seeded(lo, hi, window_tolerance, seed, |tau| evaluate(tau).0)
+            }),
+        );
         if on_crossing(index - 1) && index >= 2 {
             single_steps.push(index - 2);
         }
@@ -129,10 +166,68 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
     for step in single_steps {
         let (lo, hi) = (nodes[step].tau, nodes[step + 1].tau);
         if hi > lo {
-            consider(brent_maximum(lo, hi, tolerance * (hi - lo), evaluate));
+            consider(brent_maximum(lo, hi, tolerance * (hi - lo), |tau| evaluate(tau).0));
         }
     }
     best
+}
+
+/// The most iterations [`rate_maximum`] takes before leaving the search to Brent's method
+/// (from the parabola's vertex it converges in two or three).
+const RATE_ITERATIONS: usize = 8;
+
+/// The maximum of a smooth `f` on `[a, b]` from its value and rate, `f(τ) = (Q, dQ/dτ)`:
+/// Newton's method on the rate, with the rate's own derivative taken from the parabola
+/// through the three `seed` points (the ends `a`, `b` and the interior node, which holds the
+/// largest value) for the first step and from the last two rates (a secant) after. It starts
+/// at the parabola's vertex and stops once the next step `δ` would be below `tol`, returning
+/// the quadratic model's maximum `Q + ½·Q'·δ` at `τ + δ`: third-order in `δ`, so the value
+/// is exact far below the integration error while the abscissa is only good to `tol`.
+///
+/// Every peak of the summary but the displacement's costs one force solve per evaluation;
+/// this search needs two or three where Brent's, which sees only values, needs about six.
+/// `None` — the caller then runs Brent's search — when a rate is not finite, the quantity is
+/// not concave, an iterate leaves the window, or the iteration does not settle.
+pub fn rate_maximum(
+    a: f64,
+    b: f64,
+    tol: f64,
+    seed: [(f64, f64); 3],
+    mut f: impl FnMut(f64) -> (f64, f64),
+) -> Option<(f64, f64)> {
+    let [(x0, f0), (x1, f1), (x2, f2)] = seed;
+    // The parabola through the seeds: p'(x) = s1 + κ·(x − x1).
+    let d01 = (f1 - f0) / (x1 - x0);
+    let d12 = (f2 - f1) / (x2 - x1);
+    let mut curvature = 2.0 * (d12 - d01) / (x2 - x0);
+    // A maximum needs a concave quantity (NaN included in the refusal).
+    if curvature.is_nan() || curvature >= 0.0 {
+        return None;
+    }
+    let s1 = d01 + 0.5 * curvature * (x1 - x0);
+    let mut tau = (x1 - s1 / curvature).clamp(a, b);
+    let (mut value, mut rate) = f(tau);
+    for _ in 0..RATE_ITERATIONS {
+        if !(rate.is_finite() && value.is_finite()) {
+            return None;
+        }
+        let step = -rate / curvature;
+        if step.abs() <= tol {
+            let at = tau + step;
+            return (at >= a && at <= b).then_some((at, value + 0.5 * rate * step));
+        }
+        let next = tau + step;
+        if !(next >= a && next <= b) {
+            return None;
+        }
+        let (next_value, next_rate) = f(next);
+        curvature = (next_rate - rate) / (next - tau);
+        if curvature.is_nan() || curvature >= 0.0 {
+            return None;
+        }
+        (tau, value, rate) = (next, next_value, next_rate);
+    }
+    None
 }
 
 /// `(3 − √5)/2`: the golden-section fraction.
@@ -280,6 +375,28 @@ mod tests {
         });
         assert!((x - 0.43).abs() < 1e-7 && (fx - 1.0).abs() < 1e-13, "x={x}");
         assert!(evaluations <= 15, "{evaluations} evaluations");
+    }
+
+    #[test]
+    fn rate_search_finds_the_maximum_and_its_value_in_few_evaluations() {
+        // The function of the seeded Brent test, with its rate: from the three samples the
+        // search settles in a few evaluations, and the quadratic model's value is exact to
+        // round-off though the abscissa tolerance is 1e-6.
+        let f = |x: f64| (x - 0.43).cos() + 0.1 * (x - 0.43).powi(3);
+        let rate = |x: f64| -(x - 0.43).sin() + 0.3 * (x - 0.43).powi(2);
+        let seed = [(0.0, f(0.0)), (0.5, f(0.5)), (1.0, f(1.0))];
+        let mut evaluations = 0;
+        let (x, fx) = rate_maximum(0.0, 1.0, 1e-6, seed, |x| {
+            evaluations += 1;
+            (f(x), rate(x))
+        })
+        .expect("a smooth concave maximum");
+        assert!((x - 0.43).abs() < 1e-6 && (fx - 1.0).abs() < 1e-14, "x={x} f={fx}");
+        assert!(evaluations <= 5, "{evaluations} evaluations");
+        // Convex, or without rates: left to Brent.
+        let convex = [(0.0, 1.0), (0.5, 0.9), (1.0, 1.0)];
+        assert!(rate_maximum(0.0, 1.0, 1e-6, convex, |x| (x, 1.0)).is_none());
+        assert!(rate_maximum(0.0, 1.0, 1e-6, seed, |x| (f(x), f64::NAN)).is_none());
     }
 
     #[test]

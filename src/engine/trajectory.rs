@@ -61,6 +61,24 @@ impl Sample {
     }
 }
 
+/// The rates `d/dτ` of a [`Sample`]'s quantities (NaN where the force law gives no
+/// ξ-slopes: the exact guide).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// `dY/dτ`.
+    pub displacement: f64,
+    /// `dT̄/dτ`.
+    pub skip_force: f64,
+    /// Of the force on the bunton below.
+    pub bunton_force_below: f64,
+    /// Of the force on the bunton above.
+    pub bunton_force_above: f64,
+    /// `dM̄/dτ`.
+    pub bending_moment: f64,
+    /// `dq/dτ`.
+    pub tension: f64,
+}
+
 /// The nodes of one event and what is needed to evaluate anything between them.
 #[derive(Debug, Clone)]
 pub struct Trajectory {
@@ -73,7 +91,13 @@ pub struct Trajectory {
 /// Fractional part of a position, `ξ − ⌊ξ⌋`: the guide and bunton relations repeat every span.
 #[inline]
 pub(crate) fn fractional(xi: f64) -> f64 {
-    xi - xi.floor()
+    // Positions are never negative and below ~1e4 spans: truncation is the floor there, and
+    // a conversion instead of a library call (`floor` is one on baseline x86-64).
+    if (0.0..4.0e15).contains(&xi) {
+        xi - (xi as i64) as f64
+    } else {
+        xi - xi.floor()
+    }
 }
 
 /// Quintic Hermite interpolation of displacement and velocity on one step.
@@ -130,6 +154,31 @@ impl Trajectory {
 
     /// The complete state at `tau`, read from step `segment` (the one holding `tau`).
     pub(crate) fn sample_in(&self, segment: usize, tau: f64) -> Sample {
+        self.sample_warm(segment, tau, &mut None)
+    }
+
+    /// [`Trajectory::sample_in`], with the tension solve warm-started from `warm` — the
+    /// tangent plane of a nearby earlier sample, as a peak search or a resampling leaves
+    /// them — or, without one, from the step's left node; `warm` is left holding this sample's.
+    /// (A search's successive points are far closer to each other than to a node: from the
+    /// node the guess errs by ~1e-4 and the solve needs a second evaluation.)
+    pub(crate) fn sample_warm(
+        &self,
+        segment: usize,
+        tau: f64,
+        warm: &mut Option<TensionPredictor>,
+    ) -> Sample {
+        let (sample, _) = self.solve_warm(segment, tau, warm);
+        sample
+    }
+
+    /// [`Trajectory::sample_warm`], with the equilibrium state the sample was built from.
+    fn solve_warm(
+        &self,
+        segment: usize,
+        tau: f64,
+        warm: &mut Option<TensionPredictor>,
+    ) -> (Sample, ContactState) {
         let left = &self.nodes[segment];
         let right = &self.nodes[(segment + 1).min(self.nodes.len() - 1)];
         let (displacement, velocity) = if tau <= left.tau {
@@ -145,11 +194,57 @@ impl Trajectory {
         let displacement = displacement.max(0.0);
         let xi = self.xi0 + self.v_bar * tau;
         let station = Station::new(fractional(xi));
-        let left_xi = self.xi0 + self.v_bar * left.tau;
-        let mut hint =
-            TensionPredictor::new(left.displacement, left_xi, &left.state).predict(displacement, xi);
+        let predictor = warm.unwrap_or_else(|| {
+            let left_xi = self.xi0 + self.v_bar * left.tau;
+            TensionPredictor::new(left.displacement, left_xi, &left.state)
+        });
+        let mut hint = predictor.predict(displacement, xi);
         let state = self.law.solve(&station, displacement, &mut hint);
-        self.sample_from(tau, xi, displacement, velocity, &state)
+        *warm = Some(TensionPredictor::new(displacement, xi, &state));
+        (self.sample_from(tau, xi, displacement, velocity, &state), state)
+    }
+
+    /// The state at `tau` warm-started like [`Trajectory::sample_warm`], with the rates
+    /// `d/dτ` of the summary's quantities there.
+    pub(crate) fn state_and_rates_near(
+        &self,
+        tau: f64,
+        warm: &mut Option<TensionPredictor>,
+    ) -> (Sample, Rates) {
+        let (sample, state) = self.solve_warm(self.segment_of(tau), tau, warm);
+        (sample, self.rates(&sample, &state))
+    }
+
+    /// The rates of a sample's quantities from its state's slopes, along `Y(τ)` and
+    /// `ξ = ξ0 + V̄s·τ`: `dQ/dτ = ∂Q/∂Y·Y' + ∂Q/∂ξ·V̄s`.
+    fn rates(&self, sample: &Sample, state: &ContactState) -> Rates {
+        let v_bar = self.v_bar;
+        let fraction = fractional(sample.xi);
+        let force = state.skip_force;
+        let force_rate = state.stiffness * sample.velocity + state.force_xi_slope * v_bar;
+        // q is even in Y; the ξ-slope of q is 0 where it is not computed, so the force's
+        // ξ-slope (NaN there: the exact guide) decides whether the rates are known.
+        let tension_rate = if state.force_xi_slope.is_finite() {
+            state.tension_slope * sample.velocity * sample.displacement.signum()
+                + state.tension_xi_slope * v_bar
+        } else {
+            f64::NAN
+        };
+        let [guide_y, guide_xi] = state.guide_displacement_slopes;
+        let guide_rate = guide_y * sample.velocity + guide_xi * v_bar;
+        // M̄ = ξ(1−ξ)·T̄ + (π²/48)·(p − q)·ȳ_g.
+        let moment_rate = (1.0 - 2.0 * fraction) * v_bar * force
+            + fraction * (1.0 - fraction) * force_rate
+            + std::f64::consts::PI * std::f64::consts::PI / 48.0
+                * ((self.law.p - state.tension) * guide_rate - tension_rate * state.guide_displacement);
+        Rates {
+            displacement: sample.velocity,
+            skip_force: force_rate,
+            bunton_force_below: -v_bar * force + (1.0 - fraction) * force_rate,
+            bunton_force_above: v_bar * force + fraction * force_rate,
+            bending_moment: moment_rate,
+            tension: tension_rate,
+        }
     }
 
     /// Assembles a sample from a solved state.
@@ -186,6 +281,14 @@ impl Trajectory {
         hermite(left, right, tau).0
     }
 
+    /// The interpolated displacement and velocity at `tau` (no force solve).
+    pub(crate) fn displacement_and_velocity_at(&self, tau: f64) -> (f64, f64) {
+        let segment = self.segment_of(tau);
+        let left = &self.nodes[segment];
+        let right = &self.nodes[(segment + 1).min(self.nodes.len() - 1)];
+        hermite(left, right, tau)
+    }
+
     /// The state at any `tau` of the contact.
     pub fn state_at(&self, tau: f64) -> Sample {
         self.sample_in(self.segment_of(tau), tau)
@@ -202,13 +305,15 @@ impl Trajectory {
     pub fn resample(&self, points: usize) -> Vec<Sample> {
         let end = self.contact_time();
         let mut segment = 0;
+        let mut warm = None;
         (0..points)
             .map(|j| {
                 let tau = if points == 1 { 0.0 } else { end * j as f64 / (points - 1) as f64 };
                 while segment + 2 < self.nodes.len() && self.nodes[segment + 1].tau < tau {
                     segment += 1;
+                    warm = None; // the node just passed is nearer than the last sample
                 }
-                self.sample_in(segment, tau)
+                self.sample_warm(segment, tau, &mut warm)
             })
             .collect()
     }
@@ -240,6 +345,8 @@ mod tests {
                 stiffness: 1.0,
                 tension_slope: 0.0,
                 tension_xi_slope: 0.0,
+                force_xi_slope: 0.0,
+                guide_displacement_slopes: [0.0, 0.0],
             },
         }
     }
