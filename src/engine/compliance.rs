@@ -46,9 +46,6 @@ pub struct Compliance {
     pub dg_dxi: f64,
     /// `∂h/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide), for the same purpose.
     pub dh_dxi: f64,
-    /// `∂²h/∂ξ∂q` (Fourier sums; NaN for the exact guide): lets the tension solve carry
-    /// `∂h/∂ξ` through its last step to the root, as it carries `g` and `h`.
-    pub dh_dxi_dq: f64,
 }
 
 /// Positions closer than this to the bunton are taken as on it (see [`Station::new`]).
@@ -187,12 +184,11 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
 
 /// The sums of the Fourier compliance, assembled: with `w_n = s_n²/n²`, `c_n = π⁴n²/96` and
 /// `k = 96/π⁴`, `g = kΣw/λ`, `h = k²Σw/λ²`, `h' = −2k²Σw/λ³`, `h'' = 6k²Σw/λ⁴`, and with
-/// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`,
-/// `∂²h/∂ξ∂q = −2k²Σw'/λ³`.
+/// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`.
 #[derive(Default)]
 struct FourierSums {
     by_power: [f64; 4],
-    xi_by_power: [f64; 3],
+    xi_by_power: [f64; 2],
 }
 
 impl FourierSums {
@@ -207,10 +203,8 @@ impl FourierSums {
         self.by_power[2] += t3;
         self.by_power[3] += t3 * inv_lambda;
         let x1 = weight_xi * inv_lambda;
-        let x2 = x1 * inv_lambda;
         self.xi_by_power[0] += x1;
-        self.xi_by_power[1] += x2;
-        self.xi_by_power[2] += x2 * inv_lambda;
+        self.xi_by_power[1] += x1 * inv_lambda;
     }
 
     #[inline(always)]
@@ -225,7 +219,6 @@ impl FourierSums {
             d2h_dq2: 6.0 * k2 * s4,
             dg_dxi: k * self.xi_by_power[0],
             dh_dxi: k2 * self.xi_by_power[1],
-            dh_dxi_dq: -2.0 * k2 * self.xi_by_power[2],
         }
     }
 }
@@ -310,7 +303,6 @@ pub(crate) fn exact_compliance(xi: f64, net: f64) -> Compliance {
         d2h_dq2: f64::NAN,
         dg_dxi: f64::NAN,
         dh_dxi: f64::NAN,
-        dh_dxi_dq: f64::NAN,
     }
 }
 

@@ -50,12 +50,13 @@ pub struct ContactState {
     pub tension_slope: f64,
     /// `dq/dξ` at fixed `Y` (0 where not computed: the exact guide, no tension): with
     /// `tension_slope`, the tangent plane of `q(|Y|, ξ)` a [`TensionPredictor`] extrapolates.
-    /// Good to ~1e-7 relative: `∂g/∂ξ` and `∂h/∂ξ` come from the last evaluation, one
-    /// Halley step `δ` before the root, carried to it to first order (error ~δ²).
+    /// Good to ~1e-5 relative (it is taken one Halley step before the root): a warm start,
+    /// not a result.
     pub tension_xi_slope: f64,
     /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed. With
     /// `stiffness` it gives the rate `dT̄/dτ` along a trajectory, which the peak search
-    /// follows to the maxima. Good to ~1e-8 relative, like `tension_xi_slope`.
+    /// follows to the maxima. Like `tension_xi_slope` good to ~1e-5 relative, which is far
+    /// more than a peak search needs (see the test `position_slopes_match_finite_differences`).
     pub force_xi_slope: f64,
     /// `∂ȳ_g/∂Y` and `∂ȳ_g/∂ξ` of the guide displacement (NaN for the exact guide), for the
     /// rate of the bending moment.
@@ -338,11 +339,7 @@ impl ForceLaw {
                 // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
                 let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
                 let dh = c.dh_dq * step + curvature_term;
-                // The ξ-slopes move with the step too (first order is enough: they feed only
-                // slopes): ∂(∂g/∂ξ)/∂q = −(π⁴/96)·∂h/∂ξ, and ∂(∂h/∂ξ)/∂q is summed.
-                let dg_dxi = c.dg_dxi - PI4_OVER_NINETY_SIX * c.dh_dxi * step;
-                let dh_dxi = c.dh_dxi + c.dh_dxi_dq * step;
-                let corrected = Compliance { g: c.g + dg, h: c.h + dh, dg_dxi, dh_dxi, ..c };
+                let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
                 let relative_change = dg * inv_total;
                 let slope_change = if curvature.is_finite() { curvature * step } else { 0.0 };
                 return Tension {
@@ -448,8 +445,8 @@ mod tests {
         // dq/d|Y| and dq/dξ of the solved state against central differences of the solve.
         // d = 1e-4: truncation ~q'''·d²/6 ~ 1e-9 relative, and the solve's own 1e-13 leaves
         // ~1e-9 of noise. dq/dξ uses ∂g/∂ξ, ∂h/∂ξ of the last evaluation, one Halley step
-        // δ before the root, carried to it to first order (observed 7e-8; before the carry
-        // it erred by ~δ/d, 2e-6).
+        // δ before the root (relative error ~δ/d, observed 2e-6): it only seeds warm starts
+        // and peak searches, and is documented as good to ~1e-5.
         let law = law(0.05, GuideSeries::Fourier(3));
         let (xi, y, d) = (0.4, 2.0, 1e-4);
         let solve = |xi: f64, y: f64| {
@@ -460,17 +457,18 @@ mod tests {
         let along_y = (solve(xi, y + d).tension - solve(xi, y - d).tension) / (2.0 * d);
         let along_xi = (solve(xi + d, y).tension - solve(xi - d, y).tension) / (2.0 * d);
         assert!((mid.tension_slope - along_y).abs() <= 1e-7 * along_y.abs());
-        assert!((mid.tension_xi_slope - along_xi).abs() <= 1e-6 * along_xi.abs());
+        assert!((mid.tension_xi_slope - along_xi).abs() <= 1e-5 * along_xi.abs());
     }
 
     #[test]
     fn position_slopes_match_finite_differences() {
         // ∂T̄/∂ξ and ∂ȳ_g/∂Y, ∂ȳ_g/∂ξ against central differences (d = 1e-5: truncation and
-        // round-off ~1e-9 relative), with and without stretching: observed 2.2e-9 for the
-        // ξ-slopes, 1.6e-11 for the Y-slope, against 1e-7. (A peak search needs far less: an
-        // error ε in a rate moves the located maximum by ~ε of the time scale, its value by
-        // ~ε². Without carrying ∂g/∂ξ and ∂h/∂ξ through the solve's last step they erred by
-        // 1e-5.)
+        // round-off ~1e-9 relative), with and without stretching. The ξ-slopes carry the
+        // one-Halley-step lag of ∂g/∂ξ, ∂h/∂ξ (error ~δ/d, observed 2.2e-5 here, bound 1e-4);
+        // the Y-slope is exact (1.6e-11, bound 1e-7). A peak search needs far less: an error ε
+        // in a rate moves the located maximum by ~ε of the time scale, its value by ~ε². (Carrying
+        // both slopes through the last step brought them to ~2e-9, but the extra sum it needs
+        // cost 4 % of an event.)
         for beta in [0.05, 0.0] {
             let law = law(beta, GuideSeries::Fourier(3));
             let (xi, y, d) = (0.37, 2.0, 1e-5);
@@ -485,14 +483,14 @@ mod tests {
             let guide_xi =
                 (solve(xi + d, y).guide_displacement - solve(xi - d, y).guide_displacement) / (2.0 * d);
             assert!(
-                (mid.force_xi_slope - force_xi).abs() <= 1e-7 * force_xi.abs(),
+                (mid.force_xi_slope - force_xi).abs() <= 1e-4 * force_xi.abs(),
                 "β={beta}: {} vs {force_xi}",
                 mid.force_xi_slope
             );
             let [slope_y, slope_xi] = mid.guide_displacement_slopes;
             assert!((slope_y - guide_y).abs() <= 1e-7 * guide_y.abs(), "β={beta}: {slope_y} vs {guide_y}");
             assert!(
-                (slope_xi - guide_xi).abs() <= 1e-7 * guide_xi.abs(),
+                (slope_xi - guide_xi).abs() <= 1e-4 * guide_xi.abs(),
                 "β={beta}: {slope_xi} vs {guide_xi}"
             );
         }
