@@ -53,12 +53,13 @@ pub struct ContactState {
     /// Good to ~1e-5 relative (it is taken one Halley step before the root): a warm start,
     /// not a result.
     pub tension_xi_slope: f64,
-    /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed. With
+    /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed, and in
+    /// the integrators' states ([`ForceLaw::solve_counted`] leaves it out). With
     /// `stiffness` it gives the rate `dT̄/dτ` along a trajectory, which the peak search
     /// follows to the maxima. Like `tension_xi_slope` good to ~1e-5 relative, which is far
     /// more than a peak search needs (see the test `position_slopes_match_finite_differences`).
     pub force_xi_slope: f64,
-    /// `∂ȳ_g/∂Y` and `∂ȳ_g/∂ξ` of the guide displacement (NaN for the exact guide), for the
+    /// `∂ȳ_g/∂Y` and `∂ȳ_g/∂ξ` of the guide displacement (NaN where `force_xi_slope` is), for the
     /// rate of the bending moment.
     pub guide_displacement_slopes: [f64; 2],
 }
@@ -183,13 +184,27 @@ impl ForceLaw {
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
-        self.solve_counted(station, y, tension_hint).0
+        self.solve_with::<true>(station, y, tension_hint).0
     }
 
-    /// [`ForceLaw::solve`], with the number of compliance evaluations it took (each one a sum
-    /// over the guide's terms): what the integrators count against their work budget.
-    #[inline]
+    /// [`ForceLaw::solve`] for the integrators: with the number of compliance evaluations it
+    /// took (each one a sum over the guide's terms), which they count against their work
+    /// budget, and without `force_xi_slope` and `guide_displacement_slopes` (left NaN): only
+    /// the peak search needs those, and computing them in every stage cost ~6 % of a Newmark
+    /// event.
+    #[inline(always)]
     pub fn solve_counted(&self, station: &Station, y: f64, tension_hint: &mut f64) -> (ContactState, usize) {
+        self.solve_with::<false>(station, y, tension_hint)
+    }
+
+    /// The solve, with or without the ξ-slopes of the force and the guide displacement.
+    #[inline(always)]
+    fn solve_with<const POSITION_SLOPES: bool>(
+        &self,
+        station: &Station,
+        y: f64,
+        tension_hint: &mut f64,
+    ) -> (ContactState, usize) {
         let magnitude = y.abs();
         let c_b = bunton_compliance(station.xi, self.r);
         if self.beta == 0.0 || magnitude == 0.0 {
@@ -197,7 +212,11 @@ impl ForceLaw {
             let stiffness = 1.0 / (c_b + c.g);
             let force = y * stiffness;
             // T = Y/(c_b + g): ∂T/∂ξ = −T·(c_b' + g_ξ)/(c_b + g).
-            let force_xi_slope = -force * stiffness * (self.bunton_compliance_slope(station.xi) + c.dg_dxi);
+            let force_xi_slope = if POSITION_SLOPES {
+                -force * stiffness * (self.bunton_compliance_slope(station.xi) + c.dg_dxi)
+            } else {
+                f64::NAN
+            };
             let state = ContactState {
                 skip_force: force,
                 tension: 0.0,
@@ -207,7 +226,11 @@ impl ForceLaw {
                 tension_slope: 0.0,
                 tension_xi_slope: 0.0,
                 force_xi_slope,
-                guide_displacement_slopes: [stiffness * c.g, force_xi_slope * c.g + force * c.dg_dxi],
+                guide_displacement_slopes: if POSITION_SLOPES {
+                    [stiffness * c.g, force_xi_slope * c.g + force * c.dg_dxi]
+                } else {
+                    [f64::NAN; 2]
+                },
             };
             return (state, 1);
         }
@@ -229,7 +252,8 @@ impl ForceLaw {
         // The total ξ-derivative of g at fixed Y (through q as well), and with it
         // ∂T/∂ξ = −T·(c_b' + dg/dξ)/(c_b + g); ȳ_g = T·g.
         let dg_dxi_total = c.dg_dxi + dg_dq * dq_dxi;
-        let force_xi_slope = -force * inv_total * (dc_b_dxi + dg_dxi_total);
+        let force_xi_slope =
+            if POSITION_SLOPES { -force * inv_total * (dc_b_dxi + dg_dxi_total) } else { f64::NAN };
         let dg_dy = dg_dq * dq_dy * y.signum();
         let state = ContactState {
             skip_force: force,
@@ -240,10 +264,11 @@ impl ForceLaw {
             tension_slope: dq_dy,
             tension_xi_slope: if dq_dxi.is_finite() { dq_dxi } else { 0.0 },
             force_xi_slope,
-            guide_displacement_slopes: [
-                stiffness * c.g + force * dg_dy,
-                force_xi_slope * c.g + force * dg_dxi_total,
-            ],
+            guide_displacement_slopes: if POSITION_SLOPES {
+                [stiffness * c.g + force * dg_dy, force_xi_slope * c.g + force * dg_dxi_total]
+            } else {
+                [f64::NAN; 2]
+            },
         };
         (state, evaluations)
     }
