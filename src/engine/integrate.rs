@@ -104,8 +104,8 @@ struct Dynamics<'a> {
 /// `q⁗·h⁴/24 · s²(s−1)²` with `s` the fraction of the last step, and `q⁗` barely changes
 /// over the few stages that use one trend: so the error coefficient is measured at each solve
 /// and the kernel `s²(s−1)²` carries it to the next, which leaves ~1e-5 to 1e-7 of `q` on the
-/// datum event (the first evaluation then converges; 317 compliance evaluations per event
-/// became 244).
+/// datum event (the first evaluation then converges: 317 compliance evaluations per event
+/// became 244, and 216 with the peak search's own warm starts).
 ///
 /// Only valid within one span: across a span crossing `q(τ)` has a kink, so the step that
 /// lands on a crossing leaves no trend and the next stages use the tangent plane.
@@ -121,7 +121,8 @@ struct TensionTrend {
     /// `∂q/∂|Y|` at the left node and its change over the step (linear in `s`).
     slope: f64,
     slope_change: f64,
-    /// The extrapolation's error coefficient, measured at the last solve (see `predict`).
+    /// The extrapolation's error coefficient, measured at the last solve (see
+    /// [`Dynamics::state_at`]).
     error_coefficient: f64,
 }
 
@@ -344,9 +345,10 @@ const STEP_SAFETY: f64 = 0.85;
 
 /// `x^(−1/5)` for the step-size controller, `x` clamped into `[1e-10, 1e10]` (the factor is
 /// clamped far inside that range anyway). `powf` is a general library call that cost ~3 % of
-/// an event; the controller needs a few digits, deterministically: an exponent-halving bit
-/// estimate (within ~12 %) and four Newton steps `y ← y·(6 − x·y⁵)/5`, which need no division
-/// and square the relative error each time (×3): 12 % → 4e-2 → 6e-3 → 1e-4 → 3e-8.
+/// an event; the controller needs a few digits, deterministically: an estimate from the bit
+/// pattern (its exponent divided by −5; within ~12 %) and four Newton steps
+/// `y ← y·(6 − x·y⁵)/5`, which need no division and square the relative error each time (×3):
+/// 12 % → 4e-2 → 6e-3 → 1e-4 → 3e-8.
 #[inline]
 fn inverse_fifth_root(x: f64) -> f64 {
     let x = x.clamp(1e-10, 1e10);
@@ -697,6 +699,36 @@ mod tests {
         let at_node = law.solve(&Station::new(0.3 + 0.3 * h), end.displacement, &mut hint);
         assert!((end.acceleration + at_node.skip_force).abs() <= 1e-13 * at_node.skip_force.abs());
         assert_eq!(rkn6::C[5], 1.0);
+    }
+
+    /// The tension trend of an accepted step predicts the tension a step ahead: raw within
+    /// 3e-3 (the cubic's extrapolation error, observed 9.7e-4), and within 1e-4 once
+    /// its error coefficient is learnt from a solve inside the new step (observed
+    /// 1.4e-5) — what lets the stages' tension solves converge in one evaluation.
+    #[test]
+    fn tension_trend_extrapolates_a_step_ahead() {
+        use crate::engine::compliance::GuideSeries;
+        let law = ForceLaw { r: 61.662763466, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
+        let (xi0, v_bar) = (0.5, 0.318737819);
+        let bounds = Bounds { max_spans: 10.0, max_steps: 200_000 };
+        let (trajectory, _) = adaptive(&law, xi0, v_bar, 3.410070497, 6e-8, bounds).unwrap();
+        let nodes = trajectory.nodes();
+        // Three consecutive nodes in the first span, mid-contact (ξ ≈ 0.64–0.71).
+        let (left, right, ahead) = (&nodes[3], &nodes[4], &nodes[5]);
+        let mut trend = TensionTrend::new(left, right, v_bar).unwrap();
+        let relative = |predicted: f64| (predicted - ahead.state.tension).abs() / ahead.state.tension;
+        let at = trend.at(ahead.tau);
+        let raw = relative(at.raw(ahead.displacement));
+        // A solve at 0.7 of the new step, on the solution, as the third stage would be.
+        let tau = right.tau + 0.7 * (ahead.tau - right.tau);
+        let (y, _) = hermite(right, ahead, tau);
+        let mut hint = 0.0;
+        let station = Station::new(fractional(xi0 + v_bar * tau));
+        let solved = law.solve(&station, y, &mut hint);
+        let inside = trend.at(tau);
+        trend.error_coefficient = (solved.tension - inside.raw(y)) * inside.inverse_weight;
+        let learnt = relative(at.raw(ahead.displacement) + trend.error_coefficient * at.weight);
+        assert!(raw <= 3e-3 && learnt <= 1e-4, "raw {raw:e}, learnt {learnt:e}");
     }
 
     /// The controller's `x^(−1/5)` to 1e-7 over its whole range (exactly at powers of 32).
