@@ -1,8 +1,10 @@
 //! Maxima over the contact, located between steps.
 //!
 //! Sampling a peak at the step nodes errs by O(Δτ²) — the 1–2 % of the thesis. Instead each
-//! local maximum among the nodes is refined by Brent's method on the interpolated trajectory
-//! over the two steps around it, so the peak is as accurate as the trajectory itself.
+//! local maximum among the nodes is refined on the interpolated trajectory over the two steps
+//! around it, so the peak is as accurate as the trajectory itself: by Newton's method on the
+//! quantity's rate `dQ/dτ` ([`rate_maximum`]) where the force law gives the slopes it needs,
+//! by Brent's method on the values otherwise.
 
 use super::compliance::GuideSeries;
 use super::trajectory::{Rates, Sample, Trajectory};
