@@ -144,7 +144,7 @@ const COS: [f64; 10] = [
 
 /// `Σ c_k x^k` by Horner's rule.
 #[inline(always)]
-fn horner(coefficients: &[f64], x: f64) -> f64 {
+pub(crate) fn horner(coefficients: &[f64], x: f64) -> f64 {
     coefficients.iter().rev().fold(0.0, |acc, &c| acc * x + c)
 }
 

@@ -15,7 +15,7 @@
 //! state at each. Work is bounded by `max_steps` (every attempted step counts) and by the
 //! number of spans the skip may travel in contact.
 
-use super::compliance::{GuideSeries, Station};
+use super::compliance::{horner, GuideSeries, Station};
 use super::force::{ContactState, ForceLaw, TensionPredictor};
 use super::trajectory::{fractional, hermite, Node, Trajectory};
 use super::EventError;
@@ -179,8 +179,8 @@ impl TensionTrend {
         // The cubic Hermite's error kernel s²(s−1)².
         let weight = s * s * (s - 1.0) * (s - 1.0);
         TrendAt {
-            along: polynomial(&self.tension, s),
-            solution: polynomial(&self.displacement, s).abs(),
+            along: horner(&self.tension, s),
+            solution: horner(&self.displacement, s).abs(),
             slope: self.slope + s * self.slope_change,
             weight,
             inverse_weight: if weight >= KERNEL_WEIGHT_MIN { 1.0 / weight } else { 0.0 },
@@ -222,12 +222,6 @@ struct Instant {
     xi: f64,
     station: Station,
     trend: Option<TrendAt>,
-}
-
-/// `Σ c_k s^k` by Horner's rule.
-#[inline(always)]
-fn polynomial(coefficients: &[f64], s: f64) -> f64 {
-    coefficients.iter().rev().fold(0.0, |acc, &c| acc * s + c)
 }
 
 impl<'a> Dynamics<'a> {

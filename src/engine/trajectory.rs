@@ -275,10 +275,7 @@ impl Trajectory {
 
     /// The interpolated displacement at `tau` (no force solve).
     pub fn displacement_at(&self, tau: f64) -> f64 {
-        let segment = self.segment_of(tau);
-        let left = &self.nodes[segment];
-        let right = &self.nodes[(segment + 1).min(self.nodes.len() - 1)];
-        hermite(left, right, tau).0
+        self.displacement_and_velocity_at(tau).0
     }
 
     /// The interpolated displacement and velocity at `tau` (no force solve).
