@@ -54,7 +54,8 @@ pub struct ContactState {
     /// not a result.
     pub tension_xi_slope: f64,
     /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed, and in
-    /// the integrators' states ([`ForceLaw::solve_counted`] leaves it out). With
+    /// the integrators' stage states ([`ForceLaw::solve_counted`] leaves it out there; the
+    /// adaptive method's nodes have it). With
     /// `stiffness` it gives the rate `dT̄/dτ` along a trajectory, which the peak search
     /// follows to the maxima. Like `tension_xi_slope` good to ~1e-5 relative, which is far
     /// more than a peak search needs (see the test `position_slopes_match_finite_differences`).
@@ -189,12 +190,17 @@ impl ForceLaw {
 
     /// [`ForceLaw::solve`] for the integrators: with the number of compliance evaluations it
     /// took (each one a sum over the guide's terms), which they count against their work
-    /// budget, and without `force_xi_slope` and `guide_displacement_slopes` (left NaN): only
-    /// the peak search needs those, and computing them in every stage cost ~6 % of a Newmark
-    /// event.
+    /// budget, and with `force_xi_slope` and `guide_displacement_slopes` only if
+    /// `POSITION_SLOPES` (NaN otherwise). Only the peak search needs those, at the step nodes
+    /// and its own points: computing them in every stage cost ~6 % of a Newmark event.
     #[inline(always)]
-    pub fn solve_counted(&self, station: &Station, y: f64, tension_hint: &mut f64) -> (ContactState, usize) {
-        self.solve_with::<false>(station, y, tension_hint)
+    pub fn solve_counted<const POSITION_SLOPES: bool>(
+        &self,
+        station: &Station,
+        y: f64,
+        tension_hint: &mut f64,
+    ) -> (ContactState, usize) {
+        self.solve_with::<POSITION_SLOPES>(station, y, tension_hint)
     }
 
     /// The solve, with or without the ξ-slopes of the force and the guide displacement.

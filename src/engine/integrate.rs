@@ -249,12 +249,18 @@ impl<'a> Dynamics<'a> {
     #[cfg(test)]
     fn state(&mut self, tau: f64, displacement: f64) -> ContactState {
         let instant = self.instant(tau);
-        self.state_at(&instant, displacement)
+        self.state_at::<false>(&instant, displacement)
     }
 
-    /// The equilibrium at a prepared instant with displacement `displacement`.
+    /// The equilibrium at a prepared instant with displacement `displacement`, with the
+    /// ξ-slopes of force and guide displacement if `POSITION_SLOPES` (see
+    /// [`ForceLaw::solve_counted`]).
     #[inline]
-    fn state_at(&mut self, instant: &Instant, displacement: f64) -> ContactState {
+    fn state_at<const POSITION_SLOPES: bool>(
+        &mut self,
+        instant: &Instant,
+        displacement: f64,
+    ) -> ContactState {
         self.evaluations += 1;
         let raw = instant.trend.map(|trend| trend.raw(displacement));
         let mut hint = match (raw, &self.trend, &instant.trend) {
@@ -269,7 +275,7 @@ impl<'a> Dynamics<'a> {
             _ => self.predictor.predict(displacement, instant.xi),
         };
         let (state, compliance_evaluations) =
-            self.law.solve_counted(&instant.station, displacement, &mut hint);
+            self.law.solve_counted::<POSITION_SLOPES>(&instant.station, displacement, &mut hint);
         if let (Some(raw), Some(trend), Some(at)) = (raw, self.trend.as_mut(), &instant.trend) {
             if at.inverse_weight > 0.0 {
                 trend.error_coefficient = (state.tension - raw) * at.inverse_weight;
@@ -371,7 +377,12 @@ fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f6
             sum += A[stage][j] * k[j];
         }
         y = start.displacement + h * (C[stage] * start.velocity + h * sum);
-        state = dynamics.state_at(&instants[stage - 1], y);
+        // The last stage is the new node, whose state the peak search reads with its rates.
+        state = if stage == 5 {
+            dynamics.state_at::<true>(&instants[stage - 1], y)
+        } else {
+            dynamics.state_at::<false>(&instants[stage - 1], y)
+        };
         k[stage] = -state.skip_force;
     }
     let (mut dv, mut ey, mut ev) = (0.0, 0.0, 0.0);
@@ -390,9 +401,9 @@ fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f6
     (node, h * h * ey, h * ev)
 }
 
-/// The impact node: no displacement, the impact velocity, no force.
-fn impact_node(law: &ForceLaw, y_dot0: f64) -> Node {
-    let station = Station::new(0.5);
+/// The impact node at `xi0`: no displacement, the impact velocity, no force.
+fn impact_node(law: &ForceLaw, xi0: f64, y_dot0: f64) -> Node {
+    let station = Station::new(fractional(xi0));
     let mut hint = 0.0;
     let state = law.solve(&station, 0.0, &mut hint);
     Node { tau: 0.0, displacement: 0.0, velocity: y_dot0, acceleration: 0.0, state }
@@ -453,7 +464,7 @@ pub fn adaptive(
     let mut velocity_scale = y_dot0;
 
     let mut effort = Effort::default();
-    let mut nodes = vec![impact_node(law, y_dot0)];
+    let mut nodes = vec![impact_node(law, xi0, y_dot0)];
     let mut h = 0.05 * period_scale * (tolerance / 1e-9).powf(0.2);
     let mut next_crossing = 1.0; // the next integer ξ the corner reaches (ξ0 < 1)
     let mut crossing_tau = (next_crossing - xi0) / v_bar;
@@ -557,10 +568,13 @@ fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacemen
         node = nystrom_step(dynamics, start, length).0;
         velocity = node.velocity;
     }
-    // At the separation the corner is at the guide surface and the force is zero.
+    // At the separation the corner is at the guide surface and the force is zero (the state
+    // there still has the stiffness and slopes of its position, for the peak search's rates).
+    let tau = start.tau + length;
     let mut hint = 0.0;
-    let rest = dynamics.law.solve(&Station::new(0.5), 0.0, &mut hint);
-    Node { tau: start.tau + length, displacement: 0.0, velocity, acceleration: 0.0, state: rest }
+    let station = Station::new(fractional(dynamics.xi0 + dynamics.v_bar * tau));
+    let rest = dynamics.law.solve(&station, 0.0, &mut hint);
+    Node { tau, displacement: 0.0, velocity, acceleration: 0.0, state: rest }
 }
 
 /// The thesis' Newmark average-acceleration method (δ = 1/2, α = 1/4) at fixed `time_step`,
@@ -575,7 +589,7 @@ pub fn newmark(
 ) -> Result<(Trajectory, Effort), EventError> {
     let mut dynamics = Dynamics::new(law, xi0, v_bar);
     let mut effort = Effort::default();
-    let mut nodes = vec![impact_node(law, y_dot0)];
+    let mut nodes = vec![impact_node(law, xi0, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
     let dt = time_step;
     let work_budget = bounds.work_budget();
@@ -596,7 +610,7 @@ pub fn newmark(
         let known = start.displacement + dt * start.velocity + 0.25 * dt * dt * start.acceleration;
         let mut y = known + 0.25 * dt * dt * start.acceleration;
         let instant = dynamics.instant(tau);
-        let mut state = dynamics.state_at(&instant, y);
+        let mut state = dynamics.state_at::<false>(&instant, y);
         for _ in 0..100 {
             if dynamics.work >= work_budget {
                 break; // the check at the top of the step loop reports it
@@ -605,7 +619,7 @@ pub fn newmark(
             let slope = 1.0 + 0.25 * dt * dt * state.stiffness;
             let correction = residual / slope;
             y -= correction;
-            state = dynamics.state_at(&instant, y);
+            state = dynamics.state_at::<false>(&instant, y);
             if correction.abs() <= 1e-14 * y.abs().max(start.displacement.abs()).max(f64::MIN_POSITIVE) {
                 break;
             }
@@ -619,10 +633,11 @@ pub fn newmark(
             if start.tau + fraction * dt > tau_limit {
                 return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
             }
+            let separation = start.tau + fraction * dt;
             let mut hint = 0.0;
-            let rest = law.solve(&Station::new(0.5), 0.0, &mut hint);
+            let rest = law.solve(&Station::new(fractional(xi0 + v_bar * separation)), 0.0, &mut hint);
             nodes.push(Node {
-                tau: start.tau + fraction * dt,
+                tau: separation,
                 displacement: 0.0,
                 velocity: start.velocity + fraction * (velocity - start.velocity),
                 acceleration: 0.0,

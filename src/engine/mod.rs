@@ -319,8 +319,9 @@ pub fn simulate_event(parameters: &Parameters, settings: &Settings) -> Result<Ev
     };
     let samples = trajectory.every_step();
     let peak = |quantity| match settings.method {
-        // Peaks are refined to far below the integration error: at a smooth maximum an
-        // abscissa error of 1e-4 of a step errs by ~½Q''·(1e-4·Δτ)², ~1e-10 relative.
+        // Peaks are refined to far below the integration error: to 1e-4 of a step in the
+        // abscissa, or a value the quadratic model corrects by less than 1e-8 (its error then
+        // ~1e-10, see `peaks::CORRECTION_TOLERANCE`).
         Method::Adaptive { .. } => peaks::refined_peak(&trajectory, &samples, quantity, 1e-4),
         Method::Newmark { .. } => peaks::sampled_peak(&samples, quantity),
     };

@@ -76,27 +76,53 @@ pub fn sampled_peak(samples: &[Sample], quantity: Quantity) -> Peak {
     Peak { value: quantity.of(best), tau: best.tau, xi: best.xi }
 }
 
-/// The maximum of `quantity` over the contact, refined between steps: Brent's method on the
-/// interpolated trajectory around each candidate node, to an abscissa tolerance of
-/// `tolerance` times the local step.
+/// The maximum of `quantity` over the contact, refined between steps, to an abscissa
+/// tolerance of `tolerance` times the local step or a value that the quadratic model around
+/// the maximum no longer corrects by more than [`CORRECTION_TOLERANCE`].
 ///
 /// A candidate node `i` (a local maximum among the nodes) has the true maximum of its hump
-/// in `(τ_{i−1}, τ_{i+1})`; one Brent search over that window, started from the parabola
-/// through the three node values, needs far fewer force solves than two searches over the
-/// single steps from golden-section starts.
+/// in `(τ_{i−1}, τ_{i+1})`. Where the quantity is smooth there and the force law gives rates,
+/// the search starts from the maximum of the quintic through the three nodes' values and rates
+/// ([`hermite_start`]), close enough that one force solve usually settles it
+/// ([`rate_maximum`]); Brent's method on the values is the fallback.
 pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quantity, tolerance: f64) -> Peak {
-    let values: Vec<f64> = samples.iter().map(|s| quantity.of(s)).collect();
-    let last = values.len() - 1;
-    let mut candidates: Vec<usize> = (0..=last)
-        .filter(|&i| (i == 0 || values[i] >= values[i - 1]) && (i == last || values[i] >= values[i + 1]))
-        .collect();
-    candidates.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
-    candidates.truncate(CANDIDATES);
+    let value = |i: usize| quantity.of(&samples[i]);
+    let last = samples.len() - 1;
+    // The largest local maxima among the nodes, best first (equal values in node order), and
+    // the largest node value (the last of equals, as `sampled_peak` takes it).
+    let mut top = [0usize; CANDIDATES];
+    let mut top_values = [0.0f64; CANDIDATES];
+    let mut count = 0;
+    let (mut best_node, mut best_value) = (0, value(0));
+    // One pass with the values of the node before, at and after `i`.
+    let (mut before, mut at) = (f64::NEG_INFINITY, best_value);
+    for i in 0..=last {
+        let after = if i < last { value(i + 1) } else { f64::NEG_INFINITY };
+        if at.total_cmp(&best_value).is_ge() {
+            (best_node, best_value) = (i, at);
+        }
+        if at >= before && at >= after {
+            let mut position = count;
+            while position > 0 && top_values[position - 1].total_cmp(&at).is_lt() {
+                position -= 1;
+            }
+            if position < CANDIDATES {
+                for k in (position..count.min(CANDIDATES - 1)).rev() {
+                    top[k + 1] = top[k];
+                    top_values[k + 1] = top_values[k];
+                }
+                (top[position], top_values[position]) = (i, at);
+                count = (count + 1).min(CANDIDATES);
+            }
+        }
+        (before, at) = (at, after);
+    }
+    let best_sample = &samples[best_node];
+    let mut best = Peak { value: best_value, tau: best_sample.tau, xi: best_sample.xi };
     // A node value errs from the true peak by O(Δτ²), a fraction of a per cent at the step
     // sizes the error control chooses; only humps within 2 % of the best can hold the maximum.
-    let top = candidates.first().map_or(0.0, |&i| values[i]);
-    candidates.retain(|&i| values[i] >= top - 0.02 * top.abs());
-    let mut best = sampled_peak(samples, quantity);
+    let threshold = top_values[0] - 0.02 * top_values[0].abs();
+    let candidates = (0..count).filter(|&k| top_values[k] >= threshold).map(|k| top[k]);
     let nodes = trajectory.nodes();
     // Successive points of a search are close together: each solve starts from the last.
     let mut warm = None;
@@ -106,6 +132,15 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
         } else {
             let (sample, rates) = trajectory.state_and_rates_near(tau, &mut warm);
             (quantity.of(&sample), quantity.rate(&sample, &rates))
+        }
+    };
+    // A node's rate, from the slopes its state carries (NaN where it has none).
+    let node_rate = |i: usize| {
+        let sample = &samples[i];
+        if quantity == Quantity::Displacement {
+            sample.velocity
+        } else {
+            quantity.rate(sample, &trajectory.rates(sample, &nodes[i].state))
         }
     };
     // The exact guide's force law has no ξ-slopes, so no rates: Brent's search alone.
@@ -128,24 +163,34 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
         let xi = trajectory.xi0 + trajectory.v_bar * nodes[i].tau;
         i > 0 && i < last && (xi - xi.round()).abs() < 1e-9
     };
-    let mut single_steps: Vec<usize> = Vec::new(); // step k spans nodes k and k + 1
+    // Steps searched on their own (step k spans nodes k and k + 1): at most two per candidate.
+    let mut single_steps = [0usize; 2 * CANDIDATES];
+    let mut singles = 0;
+    let mut single = |step: usize| {
+        single_steps[singles] = step;
+        singles += 1;
+    };
     for index in candidates {
         if index == 0 || index == last {
             // A maximum at the impact or the separation: only one step borders it.
-            single_steps.push(index.min(last - 1));
+            single(index.min(last - 1));
             continue;
         }
         if on_crossing(index) {
             // The kink is at the node itself: each side may hold its own maximum (the
             // quantity can dip into the kink and rise again), so each step gets its search.
-            single_steps.extend([index - 1, index]);
+            single(index - 1);
+            single(index);
             continue;
         }
-        let (lo, mid, hi) = (nodes[index - 1].tau, nodes[index].tau, nodes[index + 1].tau);
-        let seed = [(lo, values[index - 1]), (mid, values[index]), (hi, values[index + 1])];
+        let window = [index - 1, index, index + 1];
+        let (lo, hi) = (nodes[index - 1].tau, nodes[index + 1].tau);
+        let seed = window.map(|i| (nodes[i].tau, value(i)));
         let window_tolerance = tolerance * 0.5 * (hi - lo);
         let by_rate = if rates_known && !(quantity == Quantity::BuntonForce && straddles_midspan(lo, hi)) {
-            rate_maximum(lo, hi, window_tolerance, seed, &mut evaluate)
+            hermite_start(window.map(|i| (nodes[i].tau, value(i), node_rate(i))), lo, hi)
+                .or_else(|| parabola_start(seed, lo, hi))
+                .and_then(|start| rate_maximum(lo, hi, window_tolerance, start, &mut evaluate))
         } else {
             None
         };
@@ -155,19 +200,19 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
             }),
         );
         if on_crossing(index - 1) && index >= 2 {
-            single_steps.push(index - 2);
+            single(index - 2);
         }
         if on_crossing(index + 1) && index + 1 < last {
-            single_steps.push(index + 1);
+            single(index + 1);
         }
     }
+    let single_steps = &mut single_steps[..singles];
     single_steps.sort_unstable();
-    single_steps.dedup();
     // Beyond a crossing, and at the ends, each step on its own: within one step every quantity
     // is smooth (the bunton force's switch of side at midspan aside, a kink Brent tolerates).
-    for step in single_steps {
+    for (k, &step) in single_steps.iter().enumerate() {
         let (lo, hi) = (nodes[step].tau, nodes[step + 1].tau);
-        if hi > lo {
+        if hi > lo && (k == 0 || single_steps[k - 1] != step) {
             consider(brent_maximum(lo, hi, tolerance * (hi - lo), |tau| evaluate(tau).0));
         }
     }
@@ -175,48 +220,122 @@ pub fn refined_peak(trajectory: &Trajectory, samples: &[Sample], quantity: Quant
 }
 
 /// The most iterations [`rate_maximum`] takes before leaving the search to Brent's method
-/// (from the parabola's vertex it converges in two or three).
+/// (from a quintic's maximum it settles in one, from a parabola's vertex in two or three).
 const RATE_ITERATIONS: usize = 8;
 
-/// The maximum of a smooth `f` on `[a, b]` from its value and rate, `f(τ) = (Q, dQ/dτ)`:
-/// Newton's method on the rate, with the rate's own derivative taken from the parabola
-/// through the three `seed` points (the ends `a`, `b` and the interior node, which holds the
-/// largest value) for the first step and from the last two rates (a secant) after. It starts
-/// at the parabola's vertex and stops once the next step `δ` would be below `tol`, returning
-/// the quadratic model's maximum `Q + ½·Q'·δ` at `τ + δ`: third-order in `δ`, so the value
-/// is exact far below the integration error while the abscissa is only good to `tol`.
+/// The largest correction `½·Q'·δ`, relative to the value, with which [`rate_maximum`]
+/// accepts the quadratic model's maximum. The correction errs by the relative error of the
+/// curvature it divides by — a few per cent from a parabola through the node values, far less
+/// from a quintic or a secant of two rates — so the value is good to ~1e-10, two orders below
+/// the integration error the default tolerance leaves (~1e-8).
+pub const CORRECTION_TOLERANCE: f64 = 1e-8;
+
+/// Where a rate search starts: the abscissa and the quantity's curvature `d²Q/dτ²` there.
+pub type SearchStart = (f64, f64);
+
+/// The vertex of the parabola through three points `(τ, Q)` whose middle one holds the
+/// largest value, clamped into `[a, b]`, with the parabola's curvature; `None` if the points
+/// are not concave.
+pub fn parabola_start(seed: [(f64, f64); 3], a: f64, b: f64) -> Option<SearchStart> {
+    let [(x0, f0), (x1, f1), (x2, f2)] = seed;
+    // The parabola through the seeds: p'(x) = s1 + κ·(x − x1).
+    let d01 = (f1 - f0) / (x1 - x0);
+    let d12 = (f2 - f1) / (x2 - x1);
+    let curvature = 2.0 * (d12 - d01) / (x2 - x0);
+    // A maximum needs a concave quantity (NaN included in the refusal).
+    if curvature.is_nan() || curvature >= 0.0 {
+        return None;
+    }
+    let s1 = d01 + 0.5 * curvature * (x1 - x0);
+    Some(((x1 - s1 / curvature).clamp(a, b), curvature))
+}
+
+/// The maximum in `[a, b]` of the quintic matching the values and rates `(τ, Q, dQ/dτ)` at
+/// three points, with the quintic's curvature there; `None` if a rate is not finite or the
+/// quintic has no concave maximum inside.
 ///
-/// Every peak of the summary but the displacement's costs one force solve per evaluation;
-/// this search needs two or three where Brent's, which sees only values, needs about six.
+/// The nodes' rates come from the slopes of their force solves, so the start costs no solve;
+/// its abscissa errs by the quintic's O(Δτ⁵) rate error over the curvature — on the datum
+/// event ~1e-6 of a step, against the ~1e-2 of the parabola through the values alone.
+pub fn hermite_start(points: [(f64, f64, f64); 3], a: f64, b: f64) -> Option<SearchStart> {
+    if points.iter().any(|&(_, value, rate)| !(value.is_finite() && rate.is_finite())) {
+        return None;
+    }
+    let [(x0, f0, r0), (x1, f1, r1), (x2, f2, r2)] = points;
+    // Newton's form on the doubled abscissae z = (x0, x0, x1, x1, x2, x2): confluent divided
+    // differences, whose first order at a doubled point is the rate.
+    let z = [x0, x0, x1, x1, x2, x2];
+    let mut differences = [r0, (f1 - f0) / (x1 - x0), r1, (f2 - f1) / (x2 - x1), r2];
+    let mut coefficients = [f0, r0, 0.0, 0.0, 0.0, 0.0];
+    for order in 2..6 {
+        for i in 0..6 - order {
+            differences[i] = (differences[i + 1] - differences[i]) / (z[i + order] - z[i]);
+        }
+        coefficients[order] = differences[0];
+    }
+    // Q'(x) and Q''(x) of the Newton form, nested from the inside.
+    let slopes = |x: f64| {
+        let (mut value, mut rate, mut curvature) = (coefficients[5], 0.0, 0.0);
+        for k in (0..5).rev() {
+            let w = x - z[k];
+            curvature = curvature * w + 2.0 * rate;
+            rate = rate * w + value;
+            value = value * w + coefficients[k];
+        }
+        (rate, curvature)
+    };
+    // Newton's method on Q' from the middle point, towards the side its rate points to.
+    let mut x = x1;
+    let (mut rate, mut curvature) = slopes(x);
+    for _ in 0..RATE_ITERATIONS {
+        if curvature.is_nan() || curvature >= 0.0 {
+            return None;
+        }
+        let step = -rate / curvature;
+        x += step;
+        if !(x >= a && x <= b) {
+            return None;
+        }
+        (rate, curvature) = slopes(x);
+        if step.abs() <= 1e-12 * (b - a) {
+            return (curvature < 0.0).then_some((x, curvature));
+        }
+    }
+    None
+}
+
+/// The maximum of a smooth `f` on `[a, b]` from its value and rate, `f(τ) = (Q, dQ/dτ)`:
+/// Newton's method on the rate from `start`, with the curvature given there for the first
+/// step and from the last two rates (a secant) after. It stops once the next step `δ` would
+/// be below `tol` or the quadratic model's correction `½·Q'·δ` below
+/// [`CORRECTION_TOLERANCE`] of the value, returning the model's maximum `Q + ½·Q'·δ` at
+/// `τ + δ`: third-order in `δ`, so the value is exact far below the integration error while
+/// the abscissa is only as good as the criterion makes it.
+///
+/// Every peak of the summary but the displacement's costs one force solve per evaluation.
 /// `None` — the caller then runs Brent's search — when a rate is not finite, the quantity is
 /// not concave, an iterate leaves the window, or the iteration does not settle.
 pub fn rate_maximum(
     a: f64,
     b: f64,
     tol: f64,
-    seed: [(f64, f64); 3],
+    start: SearchStart,
     mut f: impl FnMut(f64) -> (f64, f64),
 ) -> Option<(f64, f64)> {
-    let [(x0, f0), (x1, f1), (x2, f2)] = seed;
-    // The parabola through the seeds: p'(x) = s1 + κ·(x − x1).
-    let d01 = (f1 - f0) / (x1 - x0);
-    let d12 = (f2 - f1) / (x2 - x1);
-    let mut curvature = 2.0 * (d12 - d01) / (x2 - x0);
-    // A maximum needs a concave quantity (NaN included in the refusal).
+    let (mut tau, mut curvature) = start;
     if curvature.is_nan() || curvature >= 0.0 {
         return None;
     }
-    let s1 = d01 + 0.5 * curvature * (x1 - x0);
-    let mut tau = (x1 - s1 / curvature).clamp(a, b);
     let (mut value, mut rate) = f(tau);
     for _ in 0..RATE_ITERATIONS {
         if !(rate.is_finite() && value.is_finite()) {
             return None;
         }
         let step = -rate / curvature;
-        if step.abs() <= tol {
+        let correction = 0.5 * rate * step;
+        if step.abs() <= tol || correction.abs() <= CORRECTION_TOLERANCE * value.abs() {
             let at = tau + step;
-            return (at >= a && at <= b).then_some((at, value + 0.5 * rate * step));
+            return (at >= a && at <= b).then_some((at, value + correction));
         }
         let next = tau + step;
         if !(next >= a && next <= b) {
@@ -381,24 +500,60 @@ mod tests {
 
     #[test]
     fn rate_search_finds_the_maximum_and_its_value_in_few_evaluations() {
-        // The function of the seeded Brent test, with its rate: from the three samples the
-        // search settles in a few evaluations, and the quadratic model's value is exact to
-        // round-off though the abscissa tolerance is 1e-6.
+        // The function of the seeded Brent test, with its rate: from the parabola through
+        // three samples the search settles in a few evaluations. It stops on the value
+        // criterion: the last correction is below 1e-8 of the value and errs by the secant
+        // curvature's relative error (~1e-2 here), so the value is good to ~1e-10 (observed
+        // 4e-14) while the abscissa is only as good as √(2e-8·Q/|Q''|) ≈ 1.4e-4 (observed
+        // 6e-9: the last secant step is far better than the criterion demands).
         let f = |x: f64| (x - 0.43).cos() + 0.1 * (x - 0.43).powi(3);
         let rate = |x: f64| -(x - 0.43).sin() + 0.3 * (x - 0.43).powi(2);
         let seed = [(0.0, f(0.0)), (0.5, f(0.5)), (1.0, f(1.0))];
         let mut evaluations = 0;
-        let (x, fx) = rate_maximum(0.0, 1.0, 1e-6, seed, |x| {
+        let start = parabola_start(seed, 0.0, 1.0).expect("concave seeds");
+        let (x, fx) = rate_maximum(0.0, 1.0, 1e-9, start, |x| {
             evaluations += 1;
             (f(x), rate(x))
         })
         .expect("a smooth concave maximum");
-        assert!((x - 0.43).abs() < 1e-6 && (fx - 1.0).abs() < 1e-14, "x={x} f={fx}");
+        assert!((x - 0.43).abs() < 1.4e-4 && (fx - 1.0).abs() < 1e-10, "x={x} f={fx}");
         assert!(evaluations <= 5, "{evaluations} evaluations");
         // Convex, or without rates: left to Brent.
         let convex = [(0.0, 1.0), (0.5, 0.9), (1.0, 1.0)];
-        assert!(rate_maximum(0.0, 1.0, 1e-6, convex, |x| (x, 1.0)).is_none());
-        assert!(rate_maximum(0.0, 1.0, 1e-6, seed, |x| (f(x), f64::NAN)).is_none());
+        assert!(parabola_start(convex, 0.0, 1.0).is_none());
+        assert!(rate_maximum(0.0, 1.0, 1e-6, (0.5, 1.0), |x| (x, 1.0)).is_none());
+        assert!(rate_maximum(0.0, 1.0, 1e-6, start, |x| (f(x), f64::NAN)).is_none());
+    }
+
+    /// From three nodes' values and rates the quintic's maximum is close enough for one
+    /// evaluation to settle the search, where the parabola through the values needs more.
+    /// Nodes 0.1 apart around the maximum at 0.43 (a hump ~1 wide, so the steps are a tenth
+    /// of its scale, like the integrator's): the quintic errs by O(h⁶), observed 4.7e-9, and
+    /// the bound 1e-5 is what leaves the first correction ½·Q''·δ² below the criterion's 1e-8.
+    #[test]
+    fn quintic_start_settles_the_search_in_one_evaluation() {
+        let f = |x: f64| (x - 0.43).cos() + 0.1 * (x - 0.43).powi(3);
+        let rate = |x: f64| -(x - 0.43).sin() + 0.3 * (x - 0.43).powi(2);
+        let (a, b) = (0.35, 0.55);
+        let points = [a, 0.45, b].map(|x| (x, f(x), rate(x)));
+        let (vertex, curvature) = hermite_start(points, a, b).expect("a concave maximum inside");
+        assert!((vertex - 0.43).abs() < 1e-5, "vertex {vertex}");
+        assert!((curvature + 1.0).abs() < 1e-2, "curvature {curvature}");
+        let mut evaluations = 0;
+        let (x, fx) = rate_maximum(a, b, 1e-9, (vertex, curvature), |x| {
+            evaluations += 1;
+            (f(x), rate(x))
+        })
+        .expect("a smooth concave maximum");
+        assert_eq!(evaluations, 1);
+        assert!((x - 0.43).abs() < 1e-9 && (fx - 1.0).abs() < 1e-14, "x={x} f={fx}");
+        // A rate that is not finite (a node without slopes) leaves the start to the parabola.
+        let mut unknown = points;
+        unknown[1].2 = f64::NAN;
+        assert!(hermite_start(unknown, a, b).is_none());
+        // A minimum has no concave maximum to find.
+        let valley = [a, 0.45, b].map(|x| (x, -f(x), -rate(x)));
+        assert!(hermite_start(valley, a, b).is_none());
     }
 
     #[test]

@@ -217,7 +217,7 @@ impl Trajectory {
 
     /// The rates of a sample's quantities from its state's slopes, along `Y(τ)` and
     /// `ξ = ξ0 + V̄s·τ`: `dQ/dτ = ∂Q/∂Y·Y' + ∂Q/∂ξ·V̄s`.
-    fn rates(&self, sample: &Sample, state: &ContactState) -> Rates {
+    pub(crate) fn rates(&self, sample: &Sample, state: &ContactState) -> Rates {
         let v_bar = self.v_bar;
         let fraction = fractional(sample.xi);
         let force = state.skip_force;
