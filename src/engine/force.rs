@@ -162,7 +162,15 @@ const MAX_TENSION_ITERATIONS: usize = 1200;
 /// Error in `q`, relative to `q`, at which a solve stops. Far below anything the integrator
 /// can see (its local tolerance is ~1e-8), yet three orders above the 1e-10 agreement with the
 /// thesis' N×N Newton that the tests demand.
-const TENSION_TOLERANCE: f64 = 1e-13;
+pub(crate) const TENSION_TOLERANCE: f64 = 1e-13;
+
+/// The looser stop for the adaptive method's stage solves. A stage force that errs by
+/// `ε·T̄` moves the step's end by about `h²·ε·T̄ ≤ h²K·ε·Y` (`K` the tangent stiffness,
+/// `h²K ≲ 0.05` at the steps the error control takes), so `ε ~ 1e-9` is ~1e-10 of `Y` — nearly
+/// three orders below the local tolerance (6e-8). From the trend's warm start (1e-3 to 1e-7
+/// of `q`) one Halley step then always suffices where 1e-13 needed a second for one solve in
+/// four (41 of the datum event's 160; 16 remain, at the first step and across a crossing).
+pub(crate) const STAGE_TENSION_TOLERANCE: f64 = 1e-9;
 
 impl ForceLaw {
     /// Linear stiffness (β = 0, q = 0) at `station`: the first guess of any solve and the
@@ -185,12 +193,13 @@ impl ForceLaw {
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
-        self.solve_with::<true>(station, y, tension_hint).0
+        self.solve_with::<true>(station, y, tension_hint, TENSION_TOLERANCE).0
     }
 
-    /// [`ForceLaw::solve`] for the integrators: with the number of compliance evaluations it
-    /// took (each one a sum over the guide's terms), which they count against their work
-    /// budget, and with `force_xi_slope` and `guide_displacement_slopes` only if
+    /// [`ForceLaw::solve`] for the integrators, to relative error `tolerance` in `q`
+    /// ([`TENSION_TOLERANCE`] or [`STAGE_TENSION_TOLERANCE`]): with the number of compliance
+    /// evaluations it took (each one a sum over the guide's terms), which they count against
+    /// their work budget, and with `force_xi_slope` and `guide_displacement_slopes` only if
     /// `POSITION_SLOPES` (NaN otherwise). Only the peak search needs those, at the step nodes
     /// and its own points: computing them in every stage cost ~6 % of a Newmark event.
     #[inline(always)]
@@ -199,8 +208,9 @@ impl ForceLaw {
         station: &Station,
         y: f64,
         tension_hint: &mut f64,
+        tolerance: f64,
     ) -> (ContactState, usize) {
-        self.solve_with::<POSITION_SLOPES>(station, y, tension_hint)
+        self.solve_with::<POSITION_SLOPES>(station, y, tension_hint, tolerance)
     }
 
     /// The solve, with or without the ξ-slopes of the force and the guide displacement.
@@ -210,6 +220,7 @@ impl ForceLaw {
         station: &Station,
         y: f64,
         tension_hint: &mut f64,
+        tolerance: f64,
     ) -> (ContactState, usize) {
         let magnitude = y.abs();
         let c_b = bunton_compliance(station.xi, self.r);
@@ -241,7 +252,7 @@ impl ForceLaw {
             return (state, 1);
         }
         let Tension { q, compliance: c, inv_total, inv_slope, evaluations } =
-            self.solve_tension(station, c_b, magnitude, *tension_hint);
+            self.solve_tension(station, c_b, magnitude, *tension_hint, tolerance);
         *tension_hint = q;
         let force_magnitude = magnitude * inv_total;
         // dT/dY = [1 − T·g'(q)·q'(Y)] / (c_b + g), with g' = −(π⁴/96)·h and
@@ -283,11 +294,12 @@ impl ForceLaw {
     ///
     /// Halley steps where `F''` is known (the Fourier sums), Newton's otherwise, inside a
     /// bracket that bisection falls back on. A solve stops after the step whose error bound
-    /// is below [`TENSION_TOLERANCE`]: every singularity of `F` lies on the real axis at
-    /// `q ≤ p − 1` (the poles `λ_n = 0` and the zeros of `c_b + g`, which interlace them), so
+    /// is below `tolerance` (relative to `q`: [`TENSION_TOLERANCE`], or in the adaptive
+    /// method's stages [`STAGE_TENSION_TOLERANCE`]). Every singularity of `F` lies on the real
+    /// axis at `q ≤ p − 1` (the poles `λ_n = 0` and the zeros of `c_b + g`, which interlace them), so
     /// the Taylor coefficients of `F` about `q` shrink like `d^{−k}` with `d = q + 1 − p`,
     /// and a Halley step `δ` leaves an error of about `(x² + (δ/d)²)·|δ|` with `x = δF''/2F'`.
-    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64) -> Tension {
+    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64, tolerance: f64) -> Tension {
         let beta_y2 = self.beta * y * y;
         let evaluate = |q: f64| {
             let c = self.series.compliance(station, self.p, q);
@@ -364,7 +376,7 @@ impl ForceLaw {
             // 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the
             // order of the step's own error. (1/F' is first-order only: it feeds derivatives,
             // the tangent stiffness and the predictor's slopes, never the force.)
-            if inside && error_bound_times_gap2 <= TENSION_TOLERANCE * q * gap2 && q > 0.0 {
+            if inside && error_bound_times_gap2 <= tolerance * q * gap2 && q > 0.0 {
                 let half_step2 = 0.5 * step * step;
                 let dg = -PI4_OVER_NINETY_SIX * (c.h * step + c.dh_dq * half_step2);
                 // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)

@@ -16,7 +16,7 @@
 //! number of spans the skip may travel in contact.
 
 use super::compliance::{horner, GuideSeries, Station};
-use super::force::{ContactState, ForceLaw, TensionPredictor};
+use super::force::{ContactState, ForceLaw, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE};
 use super::trajectory::{fractional, hermite, Node, Trajectory};
 use super::EventError;
 
@@ -83,6 +83,8 @@ struct Dynamics<'a> {
     work: u64,
     /// What one compliance evaluation adds to `work`.
     evaluation_cost: u64,
+    /// The tension solves' stop (see [`STAGE_TENSION_TOLERANCE`]).
+    tension_tolerance: f64,
     /// The tension along the last accepted step, extrapolated for the stages of the next.
     trend: Option<TensionTrend>,
 }
@@ -225,7 +227,8 @@ struct Instant {
 }
 
 impl<'a> Dynamics<'a> {
-    fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64) -> Self {
+    /// The dynamics of `law` along `ξ = xi0 + v_bar·τ`, solved to `tension_tolerance`.
+    fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64, tension_tolerance: f64) -> Self {
         Dynamics {
             law,
             xi0,
@@ -234,6 +237,7 @@ impl<'a> Dynamics<'a> {
             evaluations: 0,
             work: 0,
             evaluation_cost: evaluation_cost(law.series),
+            tension_tolerance,
             trend: None,
         }
     }
@@ -274,8 +278,12 @@ impl<'a> Dynamics<'a> {
             }
             _ => self.predictor.predict(displacement, instant.xi),
         };
-        let (state, compliance_evaluations) =
-            self.law.solve_counted::<POSITION_SLOPES>(&instant.station, displacement, &mut hint);
+        let (state, compliance_evaluations) = self.law.solve_counted::<POSITION_SLOPES>(
+            &instant.station,
+            displacement,
+            &mut hint,
+            self.tension_tolerance,
+        );
         if let (Some(raw), Some(trend), Some(at)) = (raw, self.trend.as_mut(), &instant.trend) {
             if at.inverse_weight > 0.0 {
                 trend.error_coefficient = (state.tension - raw) * at.inverse_weight;
@@ -455,7 +463,7 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics::new(law, xi0, v_bar);
+    let mut dynamics = Dynamics::new(law, xi0, v_bar, STAGE_TENSION_TOLERANCE);
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -587,7 +595,9 @@ pub fn newmark(
     time_step: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics::new(law, xi0, v_bar);
+    // Newmark's equilibrium iteration stops on a 1e-14 correction: it needs the force law
+    // solved to the full tolerance, or round-off in `T̄` would keep it iterating.
+    let mut dynamics = Dynamics::new(law, xi0, v_bar, TENSION_TOLERANCE);
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, xi0, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -660,7 +670,7 @@ mod tests {
     fn local_errors(h: f64) -> [f64; 4] {
         use crate::engine::compliance::GuideSeries;
         let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
-        let mut dynamics = Dynamics::new(&law, 0.3, 0.3);
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, TENSION_TOLERANCE);
         let state = dynamics.state(0.0, 1.2);
         let start =
             Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
@@ -698,7 +708,7 @@ mod tests {
     fn last_stage_is_the_new_node() {
         use crate::engine::compliance::GuideSeries;
         let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
-        let mut dynamics = Dynamics::new(&law, 0.3, 0.3);
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, TENSION_TOLERANCE);
         let state = dynamics.state(0.0, 1.2);
         let start =
             Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
@@ -710,17 +720,24 @@ mod tests {
         assert_eq!(rkn6::C[5], 1.0);
     }
 
+    /// The datum event (model.md §9, p = 0.5, ξ0 = 0.5) at the default tolerance: its law,
+    /// ξ0, V̄s and trajectory.
+    fn datum_event() -> (ForceLaw, f64, f64, Trajectory) {
+        use crate::engine::compliance::GuideSeries;
+        let law = ForceLaw { r: 61.662763466, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
+        let (xi0, v_bar) = (0.5, 0.318737819);
+        let bounds = Bounds { max_spans: 10.0, max_steps: 200_000 };
+        let (trajectory, _) = adaptive(&law, xi0, v_bar, 3.410070497, 6e-8, bounds).unwrap();
+        (law, xi0, v_bar, trajectory)
+    }
+
     /// The tension trend of an accepted step predicts the tension a step ahead: raw within
     /// 3e-3 (the cubic's extrapolation error, observed 9.7e-4), and within 1e-4 once
     /// its error coefficient is learnt from a solve inside the new step (observed
     /// 1.4e-5) — what lets the stages' tension solves converge in one evaluation.
     #[test]
     fn tension_trend_extrapolates_a_step_ahead() {
-        use crate::engine::compliance::GuideSeries;
-        let law = ForceLaw { r: 61.662763466, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
-        let (xi0, v_bar) = (0.5, 0.318737819);
-        let bounds = Bounds { max_spans: 10.0, max_steps: 200_000 };
-        let (trajectory, _) = adaptive(&law, xi0, v_bar, 3.410070497, 6e-8, bounds).unwrap();
+        let (law, xi0, v_bar, trajectory) = datum_event();
         let nodes = trajectory.nodes();
         // Three consecutive nodes in the first span, mid-contact (ξ ≈ 0.64–0.71).
         let (left, right, ahead) = (&nodes[3], &nodes[4], &nodes[5]);
@@ -738,6 +755,23 @@ mod tests {
         trend.error_coefficient = (solved.tension - inside.raw(y)) * inside.inverse_weight;
         let learnt = relative(at.raw(ahead.displacement) + trend.error_coefficient * at.weight);
         assert!(raw <= 3e-3 && learnt <= 1e-4, "raw {raw:e}, learnt {learnt:e}");
+    }
+
+    /// The stage solves stop at `STAGE_TENSION_TOLERANCE` (1e-9 in `q`): every node of the
+    /// datum event (each the last stage of its step) agrees with a full-tolerance solve at its
+    /// position and displacement to 1e-9 in the force (the force moves less than `q` does:
+    /// `|∂ln T̄/∂ln q| < 1`). Observed 3.6e-12: the stop's error bound is pessimistic.
+    #[test]
+    fn stage_solves_are_within_their_tolerance() {
+        let (law, xi0, v_bar, trajectory) = datum_event();
+        let mut worst: f64 = 0.0;
+        for node in &trajectory.nodes()[1..trajectory.nodes().len() - 1] {
+            let mut hint = 0.0;
+            let station = Station::new(fractional(xi0 + v_bar * node.tau));
+            let exact = law.solve(&station, node.displacement, &mut hint);
+            worst = worst.max((node.state.skip_force - exact.skip_force).abs() / exact.skip_force.abs());
+        }
+        assert!(worst <= 1e-9, "worst relative force error at a node {worst:e}");
     }
 
     /// The controller's `x^(−1/5)` to 1e-7 over its whole range (exactly at powers of 32).

@@ -228,7 +228,7 @@ const RATE_ITERATIONS: usize = 8;
 /// curvature it divides by — a few per cent from a parabola through the node values, far less
 /// from a quintic or a secant of two rates — so the value is good to ~1e-10, two orders below
 /// the integration error the default tolerance leaves (~1e-8).
-pub const CORRECTION_TOLERANCE: f64 = 1e-8;
+pub(crate) const CORRECTION_TOLERANCE: f64 = 1e-8;
 
 /// Where a rate search starts: the abscissa and the quantity's curvature `d²Q/dτ²` there.
 pub type SearchStart = (f64, f64);
