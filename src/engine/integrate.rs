@@ -445,8 +445,14 @@ fn separation_on_interpolant(left: &Node, right: &Node) -> f64 {
             hi = tau;
         }
         let newton = tau - y / v;
+        // Converged: a Newton step at round-off. (Checked before the bracket test: the iterate
+        // itself has just become one end of the bracket, so the step's target can sit on that
+        // end, and halving the bracket from there took ~40 needless interpolant evaluations.)
+        if (newton - tau).abs() <= 2.0 * f64::EPSILON * tau.abs() {
+            return newton.clamp(lo, hi);
+        }
         let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if next == tau || next <= lo || next >= hi || (next - tau).abs() <= 2.0 * f64::EPSILON * tau.abs() {
+        if next == tau || next <= lo || next >= hi {
             return next.clamp(lo, hi);
         }
         tau = next;
@@ -772,6 +778,32 @@ mod tests {
             worst = worst.max((node.state.skip_force - exact.skip_force).abs() / exact.skip_force.abs());
         }
         assert!(worst <= 1e-9, "worst relative force error at a node {worst:e}");
+    }
+
+    /// The separation is the interpolant's own zero to round-off, found from either side of a
+    /// step that crosses `Y = 0` near its end (as the overshooting last step does) or early.
+    #[test]
+    fn separation_is_the_interpolant_zero() {
+        use crate::engine::compliance::GuideSeries;
+        // Y = sin τ crosses zero at π, inside each of the steps below. (The state plays no
+        // part in the search.)
+        let law = ForceLaw { r: 10.0, p: 0.0, beta: 0.0, series: GuideSeries::Fourier(1) };
+        let state = impact_node(&law, 0.5, 0.0).state;
+        let node = |tau: f64| Node {
+            tau,
+            displacement: tau.sin(),
+            velocity: tau.cos(),
+            acceleration: -tau.sin(),
+            state,
+        };
+        for (a, b) in [(3.0, 3.2), (2.5, 3.2), (3.1, 3.5)] {
+            let (left, right) = (node(a), node(b));
+            let root = separation_on_interpolant(&left, &right);
+            let (y, v) = hermite(&left, &right, root);
+            // One ulp of τ moves Y by |V|·ε·τ.
+            assert!(y.abs() <= 4.0 * f64::EPSILON * root * v.abs(), "[{a}, {b}]: Y({root}) = {y:e}");
+            assert!((root - std::f64::consts::PI).abs() < 1e-3, "[{a}, {b}]: {root}");
+        }
     }
 
     /// The controller's `x^(−1/5)` to 1e-7 over its whole range (exactly at powers of 32).
