@@ -478,7 +478,9 @@ pub fn adaptive(
     let mut velocity_scale = y_dot0;
 
     let mut effort = Effort::default();
-    let mut nodes = vec![impact_node(law, xi0, y_dot0)];
+    // A default event takes 20–60 steps: room for them up front instead of six reallocations.
+    let mut nodes = Vec::with_capacity(64);
+    nodes.push(impact_node(law, xi0, y_dot0));
     let mut h = 0.05 * period_scale * (tolerance / 1e-9).powf(0.2);
     let mut next_crossing = 1.0; // the next integer ξ the corner reaches (ξ0 < 1)
     let mut crossing_tau = (next_crossing - xi0) / v_bar;

@@ -265,13 +265,21 @@ pub fn hermite_start(points: [(f64, f64, f64); 3], a: f64, b: f64) -> Option<Sea
     // Newton's form on the doubled abscissae z = (x0, x0, x1, x1, x2, x2): confluent divided
     // differences, whose first order at a doubled point is the rate.
     let z = [x0, x0, x1, x1, x2, x2];
-    let mut differences = [r0, (f1 - f0) / (x1 - x0), r1, (f2 - f1) / (x2 - x1), r2];
+    // The divisors z[i + order] − z[i] are the three spacings x1 − x0, x2 − x1, x2 − x0.
+    let (inverse_left, inverse_right, inverse_whole) = (1.0 / (x1 - x0), 1.0 / (x2 - x1), 1.0 / (x2 - x0));
+    // z[k] is point k/2.
+    let inverse_spacing = |i: usize, order: usize| match (i / 2, (i + order) / 2) {
+        (0, 1) => inverse_left,
+        (1, 2) => inverse_right,
+        _ => inverse_whole,
+    };
+    let mut differences = [r0, (f1 - f0) * inverse_left, r1, (f2 - f1) * inverse_right, r2];
     let mut coefficients = [f0, r0, 0.0, 0.0, 0.0, 0.0];
-    for order in 2..6 {
+    for (order, coefficient) in coefficients.iter_mut().enumerate().skip(2) {
         for i in 0..6 - order {
-            differences[i] = (differences[i + 1] - differences[i]) / (z[i + order] - z[i]);
+            differences[i] = (differences[i + 1] - differences[i]) * inverse_spacing(i, order);
         }
-        coefficients[order] = differences[0];
+        *coefficient = differences[0];
     }
     // Q'(x) and Q''(x) of the Newton form, nested from the inside.
     let slopes = |x: f64| {
@@ -297,7 +305,9 @@ pub fn hermite_start(points: [(f64, f64, f64); 3], a: f64, b: f64) -> Option<Sea
             return None;
         }
         (rate, curvature) = slopes(x);
-        if step.abs() <= 1e-12 * (b - a) {
+        // The search's own solve corrects the abscissa (see `rate_maximum`): a start within
+        // 1e-9 of the window leaves a correction far below its criterion.
+        if step.abs() <= 1e-9 * (b - a) {
             return (curvature < 0.0).then_some((x, curvature));
         }
     }
