@@ -310,6 +310,8 @@ impl<'a> Dynamics<'a> {
 /// acceleration (first same as last): five force solves per step, against Dormand–Prince
 /// 5(4)'s six on the first-order system.
 mod rkn6 {
+    /// Index of the last of the six stages: the new node (c = 1).
+    pub const LAST: usize = 5;
     /// Stage abscissae.
     pub const C: [f64; 6] = [0.0, 1.0 / 10.0, 3.0 / 10.0, 7.0 / 10.0, 17.0 / 25.0, 1.0];
     /// Stage matrix; its last row is the position weights `b`.
@@ -373,20 +375,20 @@ fn inverse_fifth_root(x: f64) -> f64 {
 /// One Runge–Kutta–Nyström step from `start` of length `h`: the new node and the error
 /// estimate of displacement and velocity. The last stage is the new node's acceleration.
 fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f64) {
-    use rkn6::{A, BP, C, E, EP};
-    let instants: [Instant; 5] = std::array::from_fn(|i| dynamics.instant(start.tau + C[i + 1] * h));
-    let mut k = [0.0; 6];
+    use rkn6::{A, BP, C, E, EP, LAST};
+    let instants: [Instant; LAST] = std::array::from_fn(|i| dynamics.instant(start.tau + C[i + 1] * h));
+    let mut k = [0.0; LAST + 1];
     k[0] = start.acceleration;
     let mut state = start.state;
     let mut y = start.displacement;
-    for stage in 1..6 {
+    for stage in 1..LAST + 1 {
         let mut sum = 0.0;
         for j in 0..stage {
             sum += A[stage][j] * k[j];
         }
         y = start.displacement + h * (C[stage] * start.velocity + h * sum);
         // The last stage is the new node, whose state the peak search reads with its rates.
-        state = if stage == 5 {
+        state = if stage == LAST {
             dynamics.state_at::<true>(&instants[stage - 1], y)
         } else {
             dynamics.state_at::<false>(&instants[stage - 1], y)
@@ -394,7 +396,7 @@ fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f6
         k[stage] = -state.skip_force;
     }
     let (mut dv, mut ey, mut ev) = (0.0, 0.0, 0.0);
-    for j in 0..6 {
+    for j in 0..LAST + 1 {
         dv += BP[j] * k[j];
         ey += E[j] * k[j];
         ev += EP[j] * k[j];
@@ -403,7 +405,7 @@ fn nystrom_step(dynamics: &mut Dynamics, start: &Node, h: f64) -> (Node, f64, f6
         tau: start.tau + h,
         displacement: y,
         velocity: start.velocity + h * dv,
-        acceleration: k[5],
+        acceleration: k[LAST],
         state,
     };
     (node, h * h * ey, h * ev)
@@ -725,7 +727,7 @@ mod tests {
         let mut hint = 0.0;
         let at_node = law.solve(&Station::new(0.3 + 0.3 * h), end.displacement, &mut hint);
         assert!((end.acceleration + at_node.skip_force).abs() <= 1e-13 * at_node.skip_force.abs());
-        assert_eq!(rkn6::C[5], 1.0);
+        assert_eq!(rkn6::C[rkn6::LAST], 1.0);
     }
 
     /// The datum event (model.md §9, p = 0.5, ξ0 = 0.5) at the default tolerance: its law,
