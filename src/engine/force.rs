@@ -193,7 +193,7 @@ impl ForceLaw {
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
-        self.solve_with::<true>(station, y, tension_hint, TENSION_TOLERANCE).0
+        self.solve_counted::<true>(station, y, tension_hint, TENSION_TOLERANCE).0
     }
 
     /// [`ForceLaw::solve`] for the integrators, to relative error `tolerance` in `q`
@@ -204,18 +204,6 @@ impl ForceLaw {
     /// and its own points: computing them in every stage cost ~6 % of a Newmark event.
     #[inline(always)]
     pub fn solve_counted<const POSITION_SLOPES: bool>(
-        &self,
-        station: &Station,
-        y: f64,
-        tension_hint: &mut f64,
-        tolerance: f64,
-    ) -> (ContactState, usize) {
-        self.solve_with::<POSITION_SLOPES>(station, y, tension_hint, tolerance)
-    }
-
-    /// The solve, with or without the ξ-slopes of the force and the guide displacement.
-    #[inline(always)]
-    fn solve_with<const POSITION_SLOPES: bool>(
         &self,
         station: &Station,
         y: f64,
