@@ -5,8 +5,10 @@
 //! * [`adaptive`] — the Runge–Kutta–Nyström pair RKN6(4)6FM on the second-order equation
 //!   itself (five force solves per step), with step-size control on the local error, steps
 //!   landing exactly on every span crossing (ξ through an integer, where the force law has a
-//!   kink), and the separation `Y = 0` located between steps on the interpolant and then hit
-//!   by a final step of exactly the right length. The default: converged answers.
+//!   kink), and a last step aimed at the separation `Y = 0` that the node before predicts, the
+//!   remaining sliver closed by Taylor's formula (a step that overshoots instead has the
+//!   separation located on its interpolant and hit by a repeated step of the right length).
+//!   The default: converged answers.
 //! * [`newmark`] — the thesis' average-acceleration Newmark at a fixed step, each step iterated
 //!   to equilibrium, the separation found by linear interpolation of the step in which `Y`
 //!   changes sign. Faithful to UCTSTIFF, accurate to O(Δτ²) only.
@@ -501,8 +503,19 @@ pub fn adaptive(
         if start.tau >= tau_limit {
             return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: start.tau });
         }
-        let landing = start.tau + h >= crossing_tau;
-        let step = if landing { crossing_tau - start.tau } else { h };
+        let mut landing = start.tau + h >= crossing_tau;
+        let mut step = if landing { crossing_tau - start.tau } else { h };
+        // Aim at the separation the node's Taylor polynomial predicts, if it comes before the
+        // crossing and within a little more than the controller's step (10 %: the error then
+        // grows by at most 1.1⁵ over the proposal's, which the safety factor 0.85⁵ = 0.44
+        // absorbs). Landing within the closure's reach of `Y = 0` saves the step that would
+        // overshoot and the repeated step from its start.
+        let horizon = if landing { step } else { SEPARATION_STRETCH * h };
+        let aiming = separation_ahead(&start, v_bar, horizon);
+        if let Some(length) = aiming {
+            step = length;
+            landing = false;
+        }
         let (mut end, error_y, error_v) = nystrom_step(&mut dynamics, &start, step);
         // The larger of the two scaled components (an RMS norm, as in Hairer's DOPRI5, lets
         // the p → 1 corner of the design space exceed 1e-6 at the default tolerance).
@@ -522,8 +535,13 @@ pub fn adaptive(
         if landing {
             end.tau = crossing_tau;
         }
-        if end.displacement <= 0.0 {
-            let final_node = separate(&mut dynamics, &start, &end, displacement_scale);
+        let closed =
+            if aiming.is_some() || end.displacement <= 0.0 { close_separation(&end, step) } else { None };
+        if closed.is_some() || end.displacement <= 0.0 {
+            let final_node = match closed {
+                Some((offset, velocity)) => separation_node(&dynamics, end.tau + offset, velocity),
+                None => separate(&mut dynamics, &start, &end, displacement_scale),
+            };
             if final_node.tau > tau_limit {
                 return Err(EventError::DidNotEnd { spans: bounds.max_spans, tau: tau_limit });
             }
@@ -551,6 +569,94 @@ pub fn adaptive(
     }
     effort.force_evaluations = dynamics.evaluations;
     Ok((Trajectory { law: *law, xi0, v_bar, nodes }, effort))
+}
+
+/// How far past the controller's step a step may be stretched to land on the separation.
+const SEPARATION_STRETCH: f64 = 1.1;
+
+/// `dA/dτ = −dT̄/dτ = −(∂T̄/∂Y·Y' + ∂T̄/∂ξ·V̄s)` at `node`: the third Taylor coefficient.
+/// Nodes of the adaptive method carry `∂T̄/∂ξ` except for the exact guide, whose `∂g/∂ξ` is
+/// not computed; there the `Y`-part alone is used (near `Y = 0`, where it matters, `∂T̄/∂ξ` is
+/// proportional to `T̄ ≈ 0`).
+fn acceleration_rate(node: &Node, v_bar: f64) -> f64 {
+    let along_y = node.state.stiffness * node.velocity;
+    let along_xi = node.state.force_xi_slope * v_bar;
+    -(if along_xi.is_finite() { along_y + along_xi } else { along_y })
+}
+
+/// The time from `node` to `Y = 0` on its cubic Taylor polynomial, if the corner is on its way
+/// back (`Y > 0`, `Y' < 0`) and gets there within `horizon`.
+///
+/// The polynomial errs by `Y⁗h⁴/24`, so the landing misses the separation by about
+/// `(ωh)⁴·h/24` (`ω²` the tangent stiffness): ~1e-9 of the step on the datum event, well
+/// inside what [`close_separation`] closes.
+fn separation_ahead(node: &Node, v_bar: f64, horizon: f64) -> Option<f64> {
+    let (y, v, a) = (node.displacement, node.velocity, node.acceleration);
+    if !(y > 0.0 && v < 0.0 && horizon > 0.0) {
+        return None;
+    }
+    let jerk = acceleration_rate(node, v_bar);
+    let taylor = |t: f64| y + t * (v + t * (0.5 * a + t * jerk / 6.0));
+    let at_horizon = taylor(horizon);
+    if at_horizon.is_nan() || at_horizon > 0.0 {
+        return None;
+    }
+    // A sign change on (0, horizon]: Newton's method inside the bracket, bisecting whenever a
+    // step would leave it. The root is simple (the slope is Y' < 0 there), so a few iterations
+    // reach round-off.
+    let (mut lo, mut hi) = (0.0, horizon);
+    let mut t = (-y / v).clamp(0.0, horizon);
+    for _ in 0..60 {
+        let value = taylor(t);
+        if value > 0.0 {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        let slope = v + t * (a + 0.5 * t * jerk);
+        let newton = t - value / slope;
+        // Converged: a Newton step at round-off (tested before the bracket, of which the
+        // iterate has just become an end, so that the step's target may sit on it).
+        if value == 0.0 || (newton - t).abs() <= 4.0 * f64::EPSILON * horizon {
+            t = newton.clamp(lo, hi);
+            break;
+        }
+        t = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+    }
+    (t > 0.0 && t <= horizon).then_some(t)
+}
+
+/// The remaining time `δ` from `node`, which a step has brought close to `Y = 0`, to the
+/// separation, and the velocity there, by the cubic Taylor polynomial of `Y` — if `δ` is so
+/// small that the neglected terms cannot matter: `|δ| ≤ 1e-3` of the step just taken and
+/// `ω|δ| ≤ 3e-4` (`ω²` the tangent stiffness). The velocity then errs by the `Y⁗δ³/6` term,
+/// about `(ωδ)³/6 ≤ 5e-12` of itself.
+fn close_separation(node: &Node, step: f64) -> Option<(f64, f64)> {
+    let (y, v, a) = (node.displacement, node.velocity, node.acceleration);
+    if v.is_nan() || v >= 0.0 {
+        return None;
+    }
+    // Y ≈ 0 here, where ∂T̄/∂ξ ∝ T̄ vanishes: dA/dτ = −(∂T̄/∂Y)·Y'.
+    let jerk = -node.state.stiffness * v;
+    let mut offset = -y / v;
+    for _ in 0..3 {
+        let value = y + offset * (v + offset * (0.5 * a + offset * jerk / 6.0));
+        let slope = v + offset * (a + 0.5 * offset * jerk);
+        offset -= value / slope;
+    }
+    let omega = node.state.stiffness.max(0.0).sqrt();
+    let reach = (1e-3 * step).min(3e-4 / omega);
+    (offset.abs() <= reach).then_some((offset, v + offset * (a + 0.5 * offset * jerk)))
+}
+
+/// The final node: at the separation the corner is at the guide surface and the force is zero
+/// (the state there still has the stiffness and slopes of its position, for the peak search's
+/// rates).
+fn separation_node(dynamics: &Dynamics, tau: f64, velocity: f64) -> Node {
+    let mut hint = 0.0;
+    let station = Station::new(fractional(dynamics.xi0 + dynamics.v_bar * tau));
+    let rest = dynamics.law.solve(&station, 0.0, &mut hint);
+    Node { tau, displacement: 0.0, velocity, acceleration: 0.0, state: rest }
 }
 
 /// Final node at the separation: located on the interpolant, then reached by a step of
@@ -586,13 +692,7 @@ fn separate(dynamics: &mut Dynamics, start: &Node, overshoot: &Node, displacemen
         node = nystrom_step(dynamics, start, length).0;
         velocity = node.velocity;
     }
-    // At the separation the corner is at the guide surface and the force is zero (the state
-    // there still has the stiffness and slopes of its position, for the peak search's rates).
-    let tau = start.tau + length;
-    let mut hint = 0.0;
-    let station = Station::new(fractional(dynamics.xi0 + dynamics.v_bar * tau));
-    let rest = dynamics.law.solve(&station, 0.0, &mut hint);
-    Node { tau, displacement: 0.0, velocity, acceleration: 0.0, state: rest }
+    separation_node(dynamics, start.tau + length, velocity)
 }
 
 /// The thesis' Newmark average-acceleration method (δ = 1/2, α = 1/4) at fixed `time_step`,
@@ -786,6 +886,39 @@ mod tests {
 
     /// The separation is the interpolant's own zero to round-off, found from either side of a
     /// step that crosses `Y = 0` near its end (as the overshooting last step does) or early.
+    #[test]
+    fn landing_on_the_separation_matches_the_repeated_step() {
+        use crate::engine::compliance::GuideSeries;
+        // The datum event, a nearly buckled guide and a linear one, from three positions.
+        let cases = [(0.5, 0.0236, 0.5), (0.99, 0.0236, 0.95), (0.9, 0.0, 0.8), (0.0, 0.0236, 0.0)];
+        for (p, beta, xi0) in cases {
+            let law = ForceLaw { r: 61.662763466, p, beta, series: GuideSeries::Fourier(3) };
+            let v_bar = 0.318737819;
+            let bounds = Bounds { max_spans: 10.0, max_steps: 200_000 };
+            let (trajectory, _) = adaptive(&law, xi0, v_bar, 3.410070497, 6e-8, bounds).unwrap();
+            let nodes = trajectory.nodes();
+            let (start, last) = (nodes[nodes.len() - 2], nodes[nodes.len() - 1]);
+            // The way before the landing: a step past the separation, the zero on its
+            // interpolant, the step repeated to it from the same start.
+            let mut dynamics = Dynamics::new(&law, xi0, v_bar, STAGE_TENSION_TOLERANCE);
+            let overshoot = nystrom_step(&mut dynamics, &start, 1.5 * (last.tau - start.tau)).0;
+            assert!(overshoot.displacement < 0.0, "p = {p}: the step should overshoot");
+            let scale = nodes.iter().map(|n| n.displacement).fold(0.0, f64::max);
+            let reference = separate(&mut dynamics, &start, &overshoot, scale);
+            // Both are sixth-order steps of almost the same length from the same node; what
+            // separates them is the landing's cubic closure (≤ 5e-12 by its reach) and the
+            // stage solves' 1e-9 in the force, which moves a step's end by ~1e-10 of it.
+            // (Observed: at most 5e-14.)
+            let time_error = (last.tau - reference.tau).abs() / reference.tau;
+            let velocity_error = (last.velocity - reference.velocity).abs() / reference.velocity.abs();
+            assert!(time_error < 1e-10, "p = {p}, ξ0 = {xi0}: contact time differs by {time_error:e}");
+            assert!(
+                velocity_error < 1e-10,
+                "p = {p}, ξ0 = {xi0}: rebound velocity differs by {velocity_error:e}"
+            );
+        }
+    }
+
     #[test]
     fn separation_is_the_interpolant_zero() {
         use crate::engine::compliance::GuideSeries;
