@@ -329,12 +329,11 @@ impl ForceLaw {
             let inv_slope = 1.0 / slope;
             let newton_step = -residual * inv_slope;
             let (candidate, error_bound_times_gap2, gap2) = if curvature.is_finite() {
-                // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'); near the root |x| ≪ 1 and the
-                // series 1 − x + x² replaces the division (its error x³·δ_N is of the next
-                // order).
+                // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'), written −2FF'/(2F'² − FF'') so
+                // that the next point waits on one division, not on 1/F' and then the
+                // products (1/F' and x, for the error bound, are computed beside it).
                 let x = 0.5 * newton_step * curvature * inv_slope;
-                let step =
-                    if x.abs() < 1e-2 { newton_step * (1.0 - x + x * x) } else { newton_step / (1.0 + x) };
+                let step = -2.0 * residual * slope / (2.0 * slope * slope - residual * curvature);
                 // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
                 let gap = q + singularity_gap;
                 let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
