@@ -100,8 +100,9 @@ struct Dynamics<'a> {
 /// tension solve to converge in its first evaluation (it needs ~1e-5). Along the solution
 /// itself `q(τ)` is smooth, and the last step gives it at both ends with its rate
 /// `dq/dτ = ∂q/∂|Y|·|Y|' + ∂q/∂ξ·V̄s`: a cubic Hermite through them extrapolates it. A stage
-/// sits off the solution by its own truncation error; that offset is corrected to first order
-/// with `∂q/∂|Y|`, the displacement of the solution itself being the step's quintic Hermite,
+/// sits off the solution by its own truncation error; the prediction leaves that offset out
+/// (see [`Dynamics::state_at`]), and the measurement below takes it out to first order with
+/// `∂q/∂|Y|`, the displacement of the solution itself being the step's quintic Hermite,
 /// extrapolated the same way.
 ///
 /// Extrapolating a whole step ahead, the cubic errs by up to ~1e-3 of `q`. That error is
@@ -268,10 +269,15 @@ impl<'a> Dynamics<'a> {
         displacement: f64,
     ) -> ContactState {
         self.evaluations += 1;
-        let raw = instant.trend.map(|trend| trend.raw(displacement));
-        let mut hint = match (raw, &self.trend, &instant.trend) {
-            (Some(raw), Some(trend), Some(at)) => {
-                let guess = raw + trend.error_coefficient * at.weight;
+        // The trend's prediction on the solution. The stage's own offset from the solution
+        // (its truncation error) moves the tension by ~5e-7 of itself (median on the datum
+        // event; 3e-4 at most), which the first Halley step absorbs (it leaves about the cube
+        // of its start's error): leaving it out
+        // keeps the stage's displacement, which waits on the previous stage's force, off the
+        // operations that lead to this stage's first evaluation (~10 % of an event).
+        let mut hint = match (&self.trend, &instant.trend) {
+            (Some(trend), Some(at)) => {
+                let guess = at.along + trend.error_coefficient * at.weight;
                 if guess > 0.0 && guess.is_finite() {
                     guess
                 } else {
@@ -286,9 +292,10 @@ impl<'a> Dynamics<'a> {
             &mut hint,
             self.tension_tolerance,
         );
-        if let (Some(raw), Some(trend), Some(at)) = (raw, self.trend.as_mut(), &instant.trend) {
+        // The error coefficient is measured on the solution: the offset is taken out.
+        if let (Some(trend), Some(at)) = (self.trend.as_mut(), &instant.trend) {
             if at.inverse_weight > 0.0 {
-                trend.error_coefficient = (state.tension - raw) * at.inverse_weight;
+                trend.error_coefficient = (state.tension - at.raw(displacement)) * at.inverse_weight;
             }
         }
         self.work += compliance_evaluations as u64 * self.evaluation_cost;
