@@ -169,8 +169,28 @@ pub(crate) const TENSION_TOLERANCE: f64 = 1e-13;
 /// `h²K ≲ 0.05` at the steps the error control takes), so `ε ~ 1e-9` is ~1e-10 of `Y` — nearly
 /// three orders below the local tolerance (6e-8). From the trend's warm start (1e-3 to 1e-7
 /// of `q`) one Halley step then always suffices where 1e-13 needed a second for one solve in
-/// four (41 of the datum event's 160; 16 remain, at the first step and across a crossing).
+/// four (41 of the datum event's 160).
 pub(crate) const STAGE_TENSION_TOLERANCE: f64 = 1e-9;
+
+/// Where a tension solve stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    /// Once `q` is within this fraction of itself: every solve whose state is reported
+    /// ([`TENSION_TOLERANCE`]).
+    Tension(f64),
+    /// Once `q` or the force is within this fraction of itself, whichever comes first: the
+    /// adaptive method's stages ([`STAGE_TENSION_TOLERANCE`]), which only pass their force on.
+    ///
+    /// The force depends on `q` through `g(q)` alone, `δT̄/T̄ = (π⁴/96)·h·δq/(c_b + g)`, and
+    /// near a bunton, where `q` falls to 1e-5 within a few steps while `h ~ g ~ (1−ξ)²`
+    /// vanishes, the force no longer sees an error the tension solve would still iterate on
+    /// (its relative error needs 1e-9 of a `q` the trend predicts poorly there). On the datum
+    /// event this leaves 3 of 155 stage solves with a second evaluation instead of 13.
+    /// The stage states' own `q` is then within 1e-9 of itself or of `(c_b + g)/(π⁴h/96)`:
+    /// they feed only the next warm starts, and the nodes' histories (where `q ≈ 0` near the
+    /// bunton and such an error is ~1e-12 or less).
+    TensionOrForce(f64),
+}
 
 impl ForceLaw {
     /// Linear stiffness (β = 0, q = 0) at `station`: the first guess of any solve and the
@@ -193,11 +213,11 @@ impl ForceLaw {
     /// updated with the solution. Any finite non-negative hint is safe.
     #[inline]
     pub fn solve(&self, station: &Station, y: f64, tension_hint: &mut f64) -> ContactState {
-        self.solve_counted::<true>(station, y, tension_hint, TENSION_TOLERANCE).0
+        self.solve_counted::<true>(station, y, tension_hint, Stop::Tension(TENSION_TOLERANCE)).0
     }
 
-    /// [`ForceLaw::solve`] for the integrators, to relative error `tolerance` in `q`
-    /// ([`TENSION_TOLERANCE`] or [`STAGE_TENSION_TOLERANCE`]): with the number of compliance
+    /// [`ForceLaw::solve`] for the integrators, iterated until `stop` (see [`Stop`]): with the
+    /// number of compliance
     /// evaluations it took (each one a sum over the guide's terms), which they count against
     /// their work budget, and with `force_xi_slope` and `guide_displacement_slopes` only if
     /// `POSITION_SLOPES` (NaN otherwise). Only the peak search needs those, at the step nodes
@@ -208,7 +228,7 @@ impl ForceLaw {
         station: &Station,
         y: f64,
         tension_hint: &mut f64,
-        tolerance: f64,
+        stop: Stop,
     ) -> (ContactState, usize) {
         let magnitude = y.abs();
         let c_b = bunton_compliance(station.xi, self.r);
@@ -240,7 +260,7 @@ impl ForceLaw {
             return (state, 1);
         }
         let Tension { q, compliance: c, inv_total, inv_slope, evaluations } =
-            self.solve_tension(station, c_b, magnitude, *tension_hint, tolerance);
+            self.solve_tension(station, c_b, magnitude, *tension_hint, stop);
         *tension_hint = q;
         let force_magnitude = magnitude * inv_total;
         // dT/dY = [1 − T·g'(q)·q'(Y)] / (c_b + g), with g' = −(π⁴/96)·h and
@@ -282,12 +302,11 @@ impl ForceLaw {
     ///
     /// Halley steps where `F''` is known (the Fourier sums), Newton's otherwise, inside a
     /// bracket that bisection falls back on. A solve stops after the step whose error bound
-    /// is below `tolerance` (relative to `q`: [`TENSION_TOLERANCE`], or in the adaptive
-    /// method's stages [`STAGE_TENSION_TOLERANCE`]). Every singularity of `F` lies on the real
+    /// meets `stop` (see [`Stop`]). Every singularity of `F` lies on the real
     /// axis at `q ≤ p − 1` (the poles `λ_n = 0` and the zeros of `c_b + g`, which interlace them), so
     /// the Taylor coefficients of `F` about `q` shrink like `d^{−k}` with `d = q + 1 − p`,
     /// and a Halley step `δ` leaves an error of about `(x² + (δ/d)²)·|δ|` with `x = δF''/2F'`.
-    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64, tolerance: f64) -> Tension {
+    fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64, stop: Stop) -> Tension {
         let beta_y2 = self.beta * y * y;
         let evaluate = |q: f64| {
             let c = self.series.compliance(station, self.p, q);
@@ -363,7 +382,15 @@ impl ForceLaw {
             // 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the
             // order of the step's own error. (1/F' is first-order only: it feeds derivatives,
             // the tangent stiffness and the predictor's slopes, never the force.)
-            if inside && error_bound_times_gap2 <= tolerance * q * gap2 && q > 0.0 {
+            let converged = match stop {
+                Stop::Tension(tolerance) => error_bound_times_gap2 <= tolerance * q * gap2,
+                Stop::TensionOrForce(tolerance) => {
+                    // δT̄/T̄ = sensitivity·δq; within tolerance of q or of 1/sensitivity.
+                    let sensitivity = PI4_OVER_NINETY_SIX * c.h * inv_total;
+                    error_bound_times_gap2 * sensitivity <= tolerance * (q * sensitivity).max(1.0) * gap2
+                }
+            };
+            if inside && converged && q > 0.0 {
                 let half_step2 = 0.5 * step * step;
                 let dg = -PI4_OVER_NINETY_SIX * (c.h * step + c.dh_dq * half_step2);
                 // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)

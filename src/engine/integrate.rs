@@ -18,7 +18,9 @@
 //! number of spans the skip may travel in contact.
 
 use super::compliance::{horner, GuideSeries, Station};
-use super::force::{ContactState, ForceLaw, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE};
+use super::force::{
+    ContactState, ForceLaw, Stop, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE,
+};
 use super::trajectory::{fractional, hermite, Node, Trajectory};
 use super::EventError;
 
@@ -85,8 +87,8 @@ struct Dynamics<'a> {
     work: u64,
     /// What one compliance evaluation adds to `work`.
     evaluation_cost: u64,
-    /// The tension solves' stop (see [`STAGE_TENSION_TOLERANCE`]).
-    tension_tolerance: f64,
+    /// Where the tension solves stop (see [`Stop`]).
+    stop: Stop,
     /// The tension along the last accepted step, extrapolated for the stages of the next.
     trend: Option<TensionTrend>,
 }
@@ -230,8 +232,8 @@ struct Instant {
 }
 
 impl<'a> Dynamics<'a> {
-    /// The dynamics of `law` along `ξ = xi0 + v_bar·τ`, solved to `tension_tolerance`.
-    fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64, tension_tolerance: f64) -> Self {
+    /// The dynamics of `law` along `ξ = xi0 + v_bar·τ`, each solve iterated until `stop`.
+    fn new(law: &'a ForceLaw, xi0: f64, v_bar: f64, stop: Stop) -> Self {
         Dynamics {
             law,
             xi0,
@@ -240,7 +242,7 @@ impl<'a> Dynamics<'a> {
             evaluations: 0,
             work: 0,
             evaluation_cost: evaluation_cost(law.series),
-            tension_tolerance,
+            stop,
             trend: None,
         }
     }
@@ -286,12 +288,8 @@ impl<'a> Dynamics<'a> {
             }
             _ => self.predictor.predict(displacement, instant.xi),
         };
-        let (state, compliance_evaluations) = self.law.solve_counted::<POSITION_SLOPES>(
-            &instant.station,
-            displacement,
-            &mut hint,
-            self.tension_tolerance,
-        );
+        let (state, compliance_evaluations) =
+            self.law.solve_counted::<POSITION_SLOPES>(&instant.station, displacement, &mut hint, self.stop);
         // The error coefficient is measured on the solution: the offset is taken out.
         if let (Some(trend), Some(at)) = (self.trend.as_mut(), &instant.trend) {
             if at.inverse_weight > 0.0 {
@@ -480,7 +478,7 @@ pub fn adaptive(
     tolerance: f64,
     bounds: Bounds,
 ) -> Result<(Trajectory, Effort), EventError> {
-    let mut dynamics = Dynamics::new(law, xi0, v_bar, STAGE_TENSION_TOLERANCE);
+    let mut dynamics = Dynamics::new(law, xi0, v_bar, Stop::TensionOrForce(STAGE_TENSION_TOLERANCE));
     let initial_stiffness = law.linear_stiffness(&Station::new(xi0));
     let period_scale = 1.0 / initial_stiffness.sqrt();
     // Error is measured against the size of the solution, not its instantaneous value: Y is
@@ -714,7 +712,7 @@ pub fn newmark(
 ) -> Result<(Trajectory, Effort), EventError> {
     // Newmark's equilibrium iteration stops on a 1e-14 correction: it needs the force law
     // solved to the full tolerance, or round-off in `T̄` would keep it iterating.
-    let mut dynamics = Dynamics::new(law, xi0, v_bar, TENSION_TOLERANCE);
+    let mut dynamics = Dynamics::new(law, xi0, v_bar, Stop::Tension(TENSION_TOLERANCE));
     let mut effort = Effort::default();
     let mut nodes = vec![impact_node(law, xi0, y_dot0)];
     let tau_limit = bounds.max_spans / v_bar;
@@ -787,7 +785,7 @@ mod tests {
     fn local_errors(h: f64) -> [f64; 4] {
         use crate::engine::compliance::GuideSeries;
         let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
-        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, TENSION_TOLERANCE);
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, Stop::Tension(TENSION_TOLERANCE));
         let state = dynamics.state(0.0, 1.2);
         let start =
             Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
@@ -825,7 +823,7 @@ mod tests {
     fn last_stage_is_the_new_node() {
         use crate::engine::compliance::GuideSeries;
         let law = ForceLaw { r: 61.66, p: 0.5, beta: 0.0236, series: GuideSeries::Fourier(3) };
-        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, TENSION_TOLERANCE);
+        let mut dynamics = Dynamics::new(&law, 0.3, 0.3, Stop::Tension(TENSION_TOLERANCE));
         let state = dynamics.state(0.0, 1.2);
         let start =
             Node { tau: 0.0, displacement: 1.2, velocity: 2.0, acceleration: -state.skip_force, state };
@@ -874,10 +872,10 @@ mod tests {
         assert!(raw <= 3e-3 && learnt <= 1e-4, "raw {raw:e}, learnt {learnt:e}");
     }
 
-    /// The stage solves stop at `STAGE_TENSION_TOLERANCE` (1e-9 in `q`): every node of the
-    /// datum event (each the last stage of its step) agrees with a full-tolerance solve at its
-    /// position and displacement to 1e-9 in the force (the force moves less than `q` does:
-    /// `|∂ln T̄/∂ln q| < 1`). Observed 3.6e-12: the stop's error bound is pessimistic.
+    /// The stage solves stop at `STAGE_TENSION_TOLERANCE` (1e-9 in `q` or in the force, see
+    /// [`Stop::TensionOrForce`]): every node of the datum event (each the last stage of its
+    /// step) agrees with a full-tolerance solve at its position and displacement to 1e-9 in
+    /// the force. Observed 1.7e-10 (3.6e-12 while the stop was on `q` alone).
     #[test]
     fn stage_solves_are_within_their_tolerance() {
         let (law, xi0, v_bar, trajectory) = datum_event();
@@ -907,7 +905,7 @@ mod tests {
             let (start, last) = (nodes[nodes.len() - 2], nodes[nodes.len() - 1]);
             // The way before the landing: a step past the separation, the zero on its
             // interpolant, the step repeated to it from the same start.
-            let mut dynamics = Dynamics::new(&law, xi0, v_bar, STAGE_TENSION_TOLERANCE);
+            let mut dynamics = Dynamics::new(&law, xi0, v_bar, Stop::TensionOrForce(STAGE_TENSION_TOLERANCE));
             let overshoot = nystrom_step(&mut dynamics, &start, 1.5 * (last.tau - start.tau)).0;
             assert!(overshoot.displacement < 0.0, "p = {p}: the step should overshoot");
             let scale = nodes.iter().map(|n| n.displacement).fold(0.0, f64::max);
