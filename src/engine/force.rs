@@ -187,8 +187,9 @@ pub enum Stop {
     /// (its relative error needs 1e-9 of a `q` the trend predicts poorly there). On the datum
     /// event this leaves 3 of 155 stage solves with a second evaluation instead of 13.
     /// The stage states' own `q` is then within 1e-9 of itself or of `(c_b + g)/(π⁴h/96)`:
-    /// they feed only the next warm starts, and the nodes' histories (where `q ≈ 0` near the
-    /// bunton and such an error is ~1e-12 or less).
+    /// they feed the next warm starts and, at the nodes, the every-step histories, where the
+    /// datum event's `q` stays within 4e-9 of itself (the test
+    /// `stage_solves_are_within_their_tolerance`).
     TensionOrForce(f64),
 }
 

@@ -875,18 +875,28 @@ mod tests {
     /// The stage solves stop at `STAGE_TENSION_TOLERANCE` (1e-9 in `q` or in the force, see
     /// [`Stop::TensionOrForce`]): every node of the datum event (each the last stage of its
     /// step) agrees with a full-tolerance solve at its position and displacement to 1e-9 in
-    /// the force. Observed 1.7e-10 (3.6e-12 while the stop was on `q` alone).
+    /// the force. Observed 1.7e-10 (3.6e-12 while the stop was on `q` alone). The nodes' `q`,
+    /// which the every-step histories report, is held to 1e-8 of itself: where the stop
+    /// accepted on the force, the tension may err by more than 1e-9 (observed 3.8e-9, at
+    /// ξ = 0.99 with q = 0.08), and 1e-8 is still two orders below anything a history is read
+    /// for.
     #[test]
     fn stage_solves_are_within_their_tolerance() {
         let (law, xi0, v_bar, trajectory) = datum_event();
-        let mut worst: f64 = 0.0;
+        let (mut worst_force, mut worst_tension): (f64, f64) = (0.0, 0.0);
         for node in &trajectory.nodes()[1..trajectory.nodes().len() - 1] {
             let mut hint = 0.0;
             let station = Station::new(fractional(xi0 + v_bar * node.tau));
             let exact = law.solve(&station, node.displacement, &mut hint);
-            worst = worst.max((node.state.skip_force - exact.skip_force).abs() / exact.skip_force.abs());
+            let force_error = (node.state.skip_force - exact.skip_force).abs() / exact.skip_force.abs();
+            worst_force = worst_force.max(force_error);
+            if exact.tension > 0.0 {
+                let tension_error = (node.state.tension - exact.tension).abs() / exact.tension;
+                worst_tension = worst_tension.max(tension_error);
+            }
         }
-        assert!(worst <= 1e-9, "worst relative force error at a node {worst:e}");
+        assert!(worst_force <= 1e-9, "worst relative force error at a node {worst_force:e}");
+        assert!(worst_tension <= 1e-8, "worst relative tension error at a node {worst_tension:e}");
     }
 
     /// The separation is the interpolant's own zero to round-off, found from either side of a
