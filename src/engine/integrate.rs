@@ -274,9 +274,9 @@ impl<'a> Dynamics<'a> {
         // The trend's prediction on the solution. The stage's own offset from the solution
         // (its truncation error) moves the tension by ~5e-7 of itself (median on the datum
         // event; 3e-4 at most), which the first Halley step absorbs (it leaves about the cube
-        // of its start's error): leaving it out
-        // keeps the stage's displacement, which waits on the previous stage's force, off the
-        // operations that lead to this stage's first evaluation (~10 % of an event).
+        // of its start's error). Leaving it out keeps the stage's displacement, which waits on
+        // the previous stage's force, off the operations that lead to this stage's first
+        // evaluation (2–10 % of an event in two interleaved timings, BENCHMARKS.md).
         let mut hint = match (&self.trend, &instant.trend) {
             (Some(trend), Some(at)) => {
                 let guess = at.along + trend.error_coefficient * at.weight;
@@ -445,28 +445,44 @@ fn separation_on_interpolant(left: &Node, right: &Node) -> f64 {
             break;
         }
     }
-    let mut tau = 0.5 * (lo + hi);
+    let start = 0.5 * (lo + hi);
+    falling_zero(lo, hi, start, |tau| 2.0 * f64::EPSILON * tau.abs(), |tau| hermite(left, right, tau))
+}
+
+/// The zero of a function that falls through 0 in `[lo, hi]` (positive before the zero, not
+/// after it), by Newton's method from `start`, halving the bracket whenever a step would leave
+/// it, until a Newton step is within `round_off(t)`. `value_and_slope(t)` is the function and
+/// its derivative; both separation searches (on a step's interpolant, on a node's Taylor
+/// polynomial) are this.
+fn falling_zero(
+    mut lo: f64,
+    mut hi: f64,
+    start: f64,
+    round_off: impl Fn(f64) -> f64,
+    mut value_and_slope: impl FnMut(f64) -> (f64, f64),
+) -> f64 {
+    let mut t = start;
     for _ in 0..200 {
-        let (y, v) = hermite(left, right, tau);
-        if y > 0.0 {
-            lo = tau;
+        let (value, slope) = value_and_slope(t);
+        if value > 0.0 {
+            lo = t;
         } else {
-            hi = tau;
+            hi = t;
         }
-        let newton = tau - y / v;
+        let newton = t - value / slope;
         // Converged: a Newton step at round-off. (Checked before the bracket test: the iterate
         // itself has just become one end of the bracket, so the step's target can sit on that
-        // end, and halving the bracket from there took ~40 needless interpolant evaluations.)
-        if (newton - tau).abs() <= 2.0 * f64::EPSILON * tau.abs() {
+        // end, and halving the bracket from there took ~40 needless evaluations.)
+        if value == 0.0 || (newton - t).abs() <= round_off(t) {
             return newton.clamp(lo, hi);
         }
         let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if next == tau || next <= lo || next >= hi {
+        if next == t || next <= lo || next >= hi {
             return next.clamp(lo, hi);
         }
-        tau = next;
+        t = next;
     }
-    tau
+    t
 }
 
 /// The adaptive method. `tolerance` is the local relative error per step.
@@ -606,28 +622,15 @@ fn separation_ahead(node: &Node, v_bar: f64, horizon: f64) -> Option<f64> {
     if at_horizon.is_nan() || at_horizon > 0.0 {
         return None;
     }
-    // A sign change on (0, horizon]: Newton's method inside the bracket, bisecting whenever a
-    // step would leave it. The root is simple (the slope is Y' < 0 there), so a few iterations
-    // reach round-off.
-    let (mut lo, mut hi) = (0.0, horizon);
-    let mut t = (-y / v).clamp(0.0, horizon);
-    for _ in 0..60 {
-        let value = taylor(t);
-        if value > 0.0 {
-            lo = t;
-        } else {
-            hi = t;
-        }
-        let slope = v + t * (a + 0.5 * t * jerk);
-        let newton = t - value / slope;
-        // Converged: a Newton step at round-off (tested before the bracket, of which the
-        // iterate has just become an end, so that the step's target may sit on it).
-        if value == 0.0 || (newton - t).abs() <= 4.0 * f64::EPSILON * horizon {
-            t = newton.clamp(lo, hi);
-            break;
-        }
-        t = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-    }
+    // A sign change on (0, horizon]; the root is simple (the slope is Y' < 0 there).
+    let start = (-y / v).clamp(0.0, horizon);
+    let t = falling_zero(
+        0.0,
+        horizon,
+        start,
+        |_| 4.0 * f64::EPSILON * horizon,
+        |t| (taylor(t), v + t * (a + 0.5 * t * jerk)),
+    );
     (t > 0.0 && t <= horizon).then_some(t)
 }
 
