@@ -166,9 +166,11 @@ async fn concurrent_synchronous_studies_are_bounded_and_single_cases_still_answe
     settings.studies.max_concurrent = 1;
     settings.studies.threads = 1;
     let s = start(settings).await;
-    // A study of a few thousand events occupies the only slot for a while.
-    let big = json!({"base": datum_base(), "xi0": {"start": 0.0, "stop": 0.99, "step": 0.01},
-                     "p_values": [0.0, 0.2, 0.4, 0.6, 0.8], "compare_with": {}});
+    // A study of several thousand events occupies the only slot for a while: long enough
+    // (~0.1 s at ~20 µs per event) that a faster engine cannot finish it inside the 10 ms
+    // below, as the 500-event study did once engine 0.6.0 was faster (a CI run failed so).
+    let big = json!({"base": datum_base(), "xi0": {"start": 0.0, "stop": 0.99, "step": 0.002},
+                     "p_values": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8], "compare_with": {}});
     let url = s.url("/v1/studies/impact-sweep");
     let client = s.client.clone();
     let first = tokio::spawn({
