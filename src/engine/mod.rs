@@ -264,7 +264,10 @@ impl Parameters {
 }
 
 /// The summary of one event (model.md §7), dimensionless.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Serde derives are here so that a summary can travel between processes exactly (a work
+/// queue's chunk results); with serde_json's `float_roundtrip` a value reads back to the bit.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// `ξ0 + V̄s·τ_c`, in spans from the bunton below the impact (may exceed 1).
     pub rebound_position: f64,

@@ -10,7 +10,7 @@ use super::compliance::GuideSeries;
 use super::trajectory::{Rates, Sample, Trajectory};
 
 /// A maximum and where it occurs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Peak {
     /// The largest value over the contact.
     pub value: f64,

@@ -26,6 +26,7 @@ pub mod events;
 pub mod parametric;
 pub mod sweep;
 pub mod table;
+pub mod units;
 pub mod worst_case;
 
 use std::fmt;
@@ -44,6 +45,7 @@ pub use events::{EventCache, Events};
 pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
 pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
 pub use table::{RatioTable, SummaryTable, SummaryTableSi};
+pub use units::{chunks, Mismatch, UnitOutput, Units};
 pub use worst_case::{
     find_worst, SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
 };

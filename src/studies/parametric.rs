@@ -16,7 +16,6 @@
 //! `p` is a ratio to the Euler load of each varied guide (the thesis' convention), so a family
 //! of `p` compares guides at the same fraction of their buckling load.
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
@@ -25,9 +24,10 @@ use super::amplification::{ComparisonInput, ComparisonModel};
 use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
+use super::units::{searches_of, Mismatch, UnitOutput, Units};
 use super::worst_case::{
-    amplification_of, resolve_search, rows, with_reference, worst_case_csv, FamilySearch, Search,
-    SearchInput, SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
+    amplification_of, find_worst, resolve_search, rows, with_reference, worst_case_csv, Search, SearchInput,
+    SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
 };
 use super::{checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{
@@ -415,25 +415,16 @@ impl ParametricStudy {
     /// Events the study needs, at most and expected.
     pub fn cost(&self) -> StudyCost {
         let one = self.search.cost(self.targets.len());
-        let per_value = with_reference(&self.p_values, self.amplification).len()
-            + self.p_values.len() * usize::from(self.comparison.is_some());
-        let searches = per_value * self.parameter_values.len();
+        let (main, other) = self.searches_per_value();
+        let searches = (main + other) * self.parameter_values.len();
         StudyCost { max_events: one.max_events * searches, expected_events: one.expected_events * searches }
     }
 
-    fn family(
-        &self,
-        base: &NormalisedBase,
-        value: f64,
-        comparison: Option<&ComparisonModel>,
-        events: Events<'_>,
-    ) -> Result<Vec<Search>, StudyError> {
-        let p_values = match comparison {
-            None => with_reference(&self.p_values, self.amplification),
-            Some(_) => self.p_values.clone(),
-        };
-        let family = FamilySearch { comparison, targets: &self.targets, search: &self.search, events };
-        family.run(base, &p_values, Some(value))
+    /// Searches per parameter value: of the main guide (the computed `p` values) and of the
+    /// comparison guide (the family, when there is one).
+    fn searches_per_value(&self) -> (usize, usize) {
+        let main = with_reference(&self.p_values, self.amplification).len();
+        (main, self.p_values.len() * usize::from(self.comparison.is_some()))
     }
 
     /// Runs every search (parameter values and `p` in parallel) and assembles the table.
@@ -449,27 +440,17 @@ impl ParametricStudy {
 
     /// [`ParametricStudy::run`] with its events from `events` (counted, cancellable, cached).
     pub fn run_using(&self, events: Events<'_>) -> Result<ParametricResult, StudyError> {
+        self.run_all(&events)
+    }
+
+    /// The result from each parameter value's searches: `main[value][computed p]` of the main
+    /// guide, `other[value][p]` of the comparison guide when there is one.
+    fn tables(&self, main: &[&[Search]], other: Option<&[&[Search]]>) -> ParametricResult {
         let computed = with_reference(&self.p_values, self.amplification);
         let per_value_rows = self.p_values.len() * self.targets.len();
-        let main: Vec<Vec<Search>> = self
-            .bases
-            .par_iter()
-            .zip(&self.parameter_values)
-            .map(|(base, &v)| self.family(base, v, None, events))
-            .collect::<Result<_, _>>()?;
-        let other: Option<Vec<Vec<Search>>> = match &self.comparison {
-            None => None,
-            Some(model) => Some(
-                self.bases
-                    .par_iter()
-                    .zip(&self.parameter_values)
-                    .map(|(base, &v)| self.family(base, v, Some(model), events))
-                    .collect::<Result<_, _>>()?,
-            ),
-        };
         let mut events = 0;
         // Rows: (value index, p, worst impact).
-        let collect_rows = |families: &[Vec<Search>], events: &mut usize| -> Vec<(usize, f64, WorstImpact)> {
+        let collect_rows = |families: &[&[Search]], events: &mut usize| -> Vec<(usize, f64, WorstImpact)> {
             let mut all = Vec::new();
             for (i, family) in families.iter().enumerate() {
                 *events += family.iter().map(|s| s.events).sum::<usize>();
@@ -479,7 +460,7 @@ impl ParametricStudy {
             }
             all
         };
-        let main_rows = collect_rows(&main, &mut events);
+        let main_rows = collect_rows(main, &mut events);
         let row_scales: Vec<Scales> = main_rows
             .iter()
             .map(|(i, _, _)| self.bases[*i].scales.expect("a parametric base is physical"))
@@ -488,7 +469,7 @@ impl ParametricStudy {
             rows.iter().zip(&row_scales).map(|((_, _, w), s)| w.value * w.target.si_factor(s)).collect()
         };
         let summary = SummaryTable::of(main_rows.iter().map(|(_, _, w)| &w.summary));
-        let comparison = match (&self.comparison, &other) {
+        let comparison = match (&self.comparison, other) {
             (Some(model), Some(families)) => {
                 let other_rows = collect_rows(families, &mut events);
                 let other_summary = SummaryTable::of(other_rows.iter().map(|(_, _, w)| &w.summary));
@@ -517,7 +498,7 @@ impl ParametricStudy {
                 warnings.push(w.clone());
             }
         }
-        Ok(ParametricResult {
+        ParametricResult {
             id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameter: self.parameter,
@@ -545,7 +526,43 @@ impl ParametricStudy {
             comparison,
             events,
             warnings,
-        })
+        }
+    }
+}
+
+/// A parametric study's units are its searches: for each parameter value, one per computed `p`
+/// of the main guide; then for each value, one per `p` of the family for the comparison guide.
+impl Units for ParametricStudy {
+    type Output = ParametricResult;
+
+    fn unit_costs(&self) -> Vec<usize> {
+        let (main, other) = self.searches_per_value();
+        let one = self.search.cost(self.targets.len()).expected_events;
+        vec![one; (main + other) * self.parameter_values.len()]
+    }
+
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError> {
+        let computed = with_reference(&self.p_values, self.amplification);
+        let n_main = computed.len() * self.parameter_values.len();
+        let (value, p, comparison) = if unit < n_main {
+            (unit / computed.len(), computed[unit % computed.len()], None)
+        } else {
+            let u = unit - n_main;
+            let n = self.p_values.len();
+            (u / n, self.p_values[u % n], self.comparison.as_ref())
+        };
+        find_worst(&self.bases[value], p, comparison, &self.targets, &self.search, events)
+            .map(UnitOutput::Search)
+            .map_err(|e| e.at_parameter_value(self.parameter_values[value]))
+    }
+
+    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<ParametricResult, Mismatch> {
+        let (main_per_value, other_per_value) = self.searches_per_value();
+        let searches = searches_of(outputs, self.unit_costs().len())?;
+        let (main, other) = searches.split_at(main_per_value * self.parameter_values.len());
+        let main: Vec<&[Search]> = main.chunks(main_per_value).collect();
+        let other: Vec<&[Search]> = other.chunks(other_per_value.max(1)).collect();
+        Ok(self.tables(&main, self.comparison.is_some().then_some(&other[..])))
     }
 }
 

@@ -1,7 +1,6 @@
 //! Impact-position sweeps (model.md §8, thesis figs 4.1–4.11): the summary of every event over
 //! a grid of impact positions `ξ0`, for each `p` of a family.
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use utoipa::ToSchema;
@@ -10,6 +9,7 @@ use super::amplification::{index_of_zero, ComparisonInput, ComparisonModel};
 use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase};
 use super::csv::Csv;
 use super::table::{RatioTable, SummaryTable, SummaryTableSi};
+use super::units::{events_of, Mismatch, UnitOutput, Units};
 use super::{
     checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters,
 };
@@ -235,23 +235,6 @@ pub struct ImpactSweepResult {
     pub warnings: Vec<String>,
 }
 
-/// Runs `(p, ξ0)` events of one guide in parallel, in order.
-fn run_grid(
-    base: &NormalisedBase,
-    comparison: Option<&ComparisonModel>,
-    points: &[(f64, f64)],
-    events: &Events<'_>,
-) -> Result<Vec<Summary>, StudyError> {
-    points
-        .par_iter()
-        .map(|&point| {
-            events.event(base, point, comparison).map_err(|failure| {
-                StudyError::of_event(failure, point, comparison.is_some(), events.progress())
-            })
-        })
-        .collect()
-}
-
 impl ImpactSweep {
     /// Stable id of this study (engine version, kind and canonical plan).
     pub fn id(&self) -> String {
@@ -285,14 +268,25 @@ impl ImpactSweep {
 
     /// [`ImpactSweep::run`] with its events from `events` (counted, cancellable, cached).
     pub fn run_using(&self, events: Events<'_>) -> Result<ImpactSweepResult, StudyError> {
+        self.run_all(&events)
+    }
+
+    /// The `(p, ξ0)` of point `i` of the grid (computed `p` major).
+    fn point(&self, i: usize) -> (f64, f64) {
+        let n_xi = self.xi0_values.len();
+        // The computed `p` values are the family, then `p = 0` when amplification needs it.
+        let p = self.p_values.get(i / n_xi).copied().unwrap_or(0.0);
+        (p, self.xi0_values[i % n_xi])
+    }
+
+    fn points(&self) -> usize {
+        self.computed_p_values().len() * self.xi0_values.len()
+    }
+
+    /// The tables of the sweep from the summaries of its main and comparison events.
+    fn tables(&self, main: &[Summary], compared: Option<&[Summary]>) -> ImpactSweepResult {
         let computed = self.computed_p_values();
-        let points: Vec<(f64, f64)> =
-            computed.iter().flat_map(|&p| self.xi0_values.iter().map(move |&x| (p, x))).collect();
-        let main = run_grid(&self.base, None, &points, &events)?;
-        let compared = match &self.comparison {
-            Some(model) => Some(run_grid(&self.base, Some(model), &points, &events)?),
-            None => None,
-        };
+        let points: Vec<(f64, f64)> = (0..self.points()).map(|i| self.point(i)).collect();
         let rows = self.p_values.len() * self.xi0_values.len();
         let n_xi = self.xi0_values.len();
         let zero = index_of_zero(&computed);
@@ -304,7 +298,7 @@ impl ImpactSweep {
         };
         let summary = table(&main);
         let scales = self.base.scales;
-        let comparison = match (&self.comparison, &compared) {
+        let comparison = match (&self.comparison, compared) {
             (Some(model), Some(summaries)) => {
                 let other = table(summaries);
                 Some(SweepComparison {
@@ -316,7 +310,7 @@ impl ImpactSweep {
             }
             _ => None,
         };
-        Ok(ImpactSweepResult {
+        ImpactSweepResult {
             id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameters: StudyParameters::of(&self.base.parameters),
@@ -327,12 +321,37 @@ impl ImpactSweep {
             p: points[..rows].iter().map(|&(p, _)| p).collect(),
             xi0: points[..rows].iter().map(|&(_, x)| x).collect(),
             summary_si: scales.as_ref().map(|s| summary.to_si(s)),
-            amplification: self.amplification.then(|| RatioTable::of(&summary, &reference(&main))),
+            amplification: self.amplification.then(|| RatioTable::of(&summary, &reference(main))),
             summary,
             comparison,
             events: points.len() * (1 + usize::from(self.comparison.is_some())),
             warnings: self.base.warnings.clone(),
-        })
+        }
+    }
+}
+
+/// A sweep's units are its events: the main guide's grid, then the comparison guide's.
+impl Units for ImpactSweep {
+    type Output = ImpactSweepResult;
+
+    fn unit_costs(&self) -> Vec<usize> {
+        vec![1; self.cost().max_events]
+    }
+
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError> {
+        let n = self.points();
+        let point = self.point(unit % n);
+        let comparison = if unit < n { None } else { self.comparison.as_ref() };
+        events
+            .event(&self.base, point, comparison)
+            .map(UnitOutput::Event)
+            .map_err(|failure| StudyError::of_event(failure, point, comparison.is_some(), events.progress()))
+    }
+
+    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<ImpactSweepResult, Mismatch> {
+        let summaries = events_of(outputs, self.cost().max_events)?;
+        let (main, compared) = summaries.split_at(self.points());
+        Ok(self.tables(main, self.comparison.is_some().then_some(compared)))
     }
 }
 

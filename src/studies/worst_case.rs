@@ -31,6 +31,7 @@ use super::amplification::{index_of_zero, ComparisonInput, ComparisonModel};
 use super::base::{resolve_targets, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
 use super::table::{SummaryTable, SummaryTableSi};
+use super::units::{searches_of, Mismatch, UnitOutput, Units};
 use super::{checked, flag, Events, Progress, StudyCost, StudyError, StudyLimits, StudyParameters};
 use crate::case::{InvalidCase, NormalisedSettings, Problems, Scales, ENGINE_VERSION};
 use crate::engine::Summary;
@@ -151,7 +152,7 @@ impl SearchSettings {
 }
 
 /// The worst impact position of one target.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WorstImpact {
     /// The target maximised.
     pub target: Target,
@@ -166,7 +167,7 @@ pub struct WorstImpact {
 }
 
 /// The worst impact positions of one base for several targets, and the events spent.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Search {
     /// One per target, in the order asked.
     pub worst: Vec<WorstImpact>,
@@ -495,37 +496,6 @@ pub struct WorstCaseResult {
     pub warnings: Vec<String>,
 }
 
-/// What a family of searches shares: guide, targets, search, events.
-pub(crate) struct FamilySearch<'a> {
-    pub(crate) comparison: Option<&'a ComparisonModel>,
-    pub(crate) targets: &'a [Target],
-    pub(crate) search: &'a SearchSettings,
-    pub(crate) events: Events<'a>,
-}
-
-impl FamilySearch<'_> {
-    /// Worst cases of `base` for every `p` of a family, in parallel: `searches[p index]`.
-    /// Errors name `parameter_value` when given (parametric studies).
-    pub(crate) fn run(
-        &self,
-        base: &NormalisedBase,
-        p_values: &[f64],
-        parameter_value: Option<f64>,
-    ) -> Result<Vec<Search>, StudyError> {
-        p_values
-            .par_iter()
-            .map(|&p| {
-                find_worst(base, p, self.comparison, self.targets, self.search, &self.events).map_err(|e| {
-                    match parameter_value {
-                        Some(v) => e.at_parameter_value(v),
-                        None => e,
-                    }
-                })
-            })
-            .collect()
-    }
-}
-
 /// The rows of a family's searches, `p` major: the worst impacts and their `p`.
 pub(crate) fn rows(searches: &[Search], p_values: &[f64]) -> Vec<(f64, WorstImpact)> {
     p_values.iter().zip(searches).flat_map(|(&p, s)| s.worst.iter().map(move |w| (p, *w))).collect()
@@ -569,11 +539,13 @@ impl WorstCaseStudy {
 
     /// [`WorstCaseStudy::run`] with its events from `events` (counted, cancellable, cached).
     pub fn run_using(&self, events: Events<'_>) -> Result<WorstCaseResult, StudyError> {
-        let base = &self.base;
+        self.run_all(&events)
+    }
+
+    /// The result from the searches of the main guide (the computed `p` values) and of the
+    /// comparison guide (the family), when there is one.
+    fn tables(&self, main: &[Search], other: Option<&[Search]>) -> WorstCaseResult {
         let computed = with_reference(&self.p_values, self.amplification);
-        let family =
-            |comparison| FamilySearch { comparison, targets: &self.targets, search: &self.search, events };
-        let main = family(None).run(base, &computed, None)?;
         let n_rows = self.p_values.len() * self.targets.len();
         let main_rows = rows(&main[..self.p_values.len()], &self.p_values);
         let scales = self.base.scales;
@@ -582,12 +554,10 @@ impl WorstCaseStudy {
         };
         let summary = SummaryTable::of(main_rows.iter().map(|(_, w)| &w.summary));
         let mut events: usize = main.iter().map(|s| s.events).sum();
-        let comparison = match &self.comparison {
-            None => None,
-            Some(model) => {
-                let other = family(Some(model)).run(base, &self.p_values, None)?;
+        let comparison = match (&self.comparison, other) {
+            (Some(model), Some(other)) => {
                 events += other.iter().map(|s| s.events).sum::<usize>();
-                let other_rows = rows(&other, &self.p_values);
+                let other_rows = rows(other, &self.p_values);
                 let other_summary = SummaryTable::of(other_rows.iter().map(|(_, w)| &w.summary));
                 Some(WorstCaseComparison {
                     model: *model,
@@ -604,8 +574,9 @@ impl WorstCaseStudy {
                         .collect(),
                 })
             }
+            _ => None,
         };
-        Ok(WorstCaseResult {
+        WorstCaseResult {
             id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
             parameters: StudyParameters::of(&self.base.parameters),
@@ -622,11 +593,38 @@ impl WorstCaseStudy {
             converged: main_rows.iter().map(|(_, w)| w.converged).collect(),
             summary_si: scales.as_ref().map(|s| summary.to_si(s)),
             summary,
-            amplification: self.amplification.then(|| amplification_of(&main, &computed, n_rows)),
+            amplification: self.amplification.then(|| amplification_of(main, &computed, n_rows)),
             comparison,
             events,
             warnings: self.base.warnings.clone(),
-        })
+        }
+    }
+}
+
+/// A worst-case study's units are its searches: one per computed `p` of the main guide, then
+/// one per `p` of the family for the comparison guide.
+impl Units for WorstCaseStudy {
+    type Output = WorstCaseResult;
+
+    fn unit_costs(&self) -> Vec<usize> {
+        let main = with_reference(&self.p_values, self.amplification).len();
+        let other = self.p_values.len() * usize::from(self.comparison.is_some());
+        vec![self.search.cost(self.targets.len()).expected_events; main + other]
+    }
+
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError> {
+        let computed = with_reference(&self.p_values, self.amplification);
+        let (p, comparison) = match computed.get(unit) {
+            Some(&p) => (p, None),
+            None => (self.p_values[unit - computed.len()], self.comparison.as_ref()),
+        };
+        find_worst(&self.base, p, comparison, &self.targets, &self.search, events).map(UnitOutput::Search)
+    }
+
+    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<WorstCaseResult, Mismatch> {
+        let searches = searches_of(outputs, self.unit_costs().len())?;
+        let (main, other) = searches.split_at(with_reference(&self.p_values, self.amplification).len());
+        Ok(self.tables(main, self.comparison.is_some().then_some(other)))
     }
 }
 
