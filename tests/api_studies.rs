@@ -189,7 +189,7 @@ async fn concurrent_synchronous_studies_are_bounded_and_single_cases_still_answe
     // Until the big study is under way (it holds the slot from just after it joins the flight).
     let state = s.state.clone();
     eventually("the big study in flight", || {
-        let n = state.flights.in_flight();
+        let n = state.results.in_flight();
         async move { n > 0 }
     })
     .await;

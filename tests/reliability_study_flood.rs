@@ -159,7 +159,11 @@ async fn cancel_jobs(s: &TestServer, flood: &Flood) {
         let res = s.client.delete(s.url(job)).send().await.unwrap();
         assert!(matches!(res.status().as_u16(), 200 | 202), "DELETE {job}: {}", res.status());
     }
-    eventually("every job has ended", || async { s.state.jobs.active() == 0 }).await;
+    eventually("every job has ended", || async {
+        let c = s.state.jobs.counts().await;
+        c.queued + c.running == 0
+    })
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -193,7 +197,7 @@ async fn flood_of_large_studies_is_shed_and_the_server_stays_responsive() {
 
     let flood_started = Instant::now();
     let (first, during) = tokio::join!(flood(&s, 0), async {
-        eventually("a study is running", || async { s.state.flights.in_flight() > 0 }).await;
+        eventually("a study is running", || async { s.state.results.in_flight() > 0 }).await;
         let (mut health, mut cached) = (Duration::ZERO, Duration::ZERO);
         let mut peak_rss = 0;
         for _ in 0..5 {
@@ -203,7 +207,7 @@ async fn flood_of_large_studies_is_shed_and_the_server_stays_responsive() {
             peak_rss = peak_rss.max(rss_kib());
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
-        let still_busy = s.state.flights.in_flight() > 0;
+        let still_busy = s.state.results.in_flight() > 0;
         (health, cached, peak_rss, still_busy)
     });
     let flood_time = flood_started.elapsed();
@@ -249,7 +253,7 @@ async fn flood_of_large_studies_is_shed_and_the_server_stays_responsive() {
     // Back to normal: the admitted jobs are cancelled (or have finished), nothing is in
     // flight, and a fresh study of each kind, synchronous and as a job, is served.
     cancel_jobs(&s, &first).await;
-    eventually("no study in flight", || async { s.state.flights.in_flight() == 0 }).await;
+    eventually("no study in flight", || async { s.state.results.in_flight() == 0 }).await;
     for i in 0..3 {
         let (path, body) = study(900 + i);
         let res = s.post_json(path, &body).send().await.unwrap();

@@ -29,6 +29,40 @@ pub trait ResultCache: Send + Sync + 'static {
     fn insert(&self, id: String, json: Bytes) -> BoxFuture<'_, ()>;
     /// Current size (brought up to date first where the cache keeps its books lazily).
     fn stats(&self) -> BoxFuture<'_, CacheStats>;
+
+    /// Whether a lookup is cheap next to an event (~20–80 µs), so that a study may look up
+    /// each of its events (see [`crate::studies::events`]). True in memory; a cache across
+    /// the network says no (a round trip per event would cost as much as the event).
+    fn event_lookups(&self) -> bool {
+        true
+    }
+
+    /// Claims the computation of `id` for this process for at most `ttl`, so that identical
+    /// large computations on other replicas wait for this one instead of repeating it:
+    /// `None` when another process holds the claim. A process-local cache has no one to
+    /// share with and always grants it (its single flight already coalesces within the
+    /// process). The claim ends by itself after `ttl`, so a replica that dies holding it
+    /// delays the others by at most that.
+    fn claim<'a>(&'a self, _id: &'a str, _ttl: Duration) -> BoxFuture<'a, Option<Claim>> {
+        Box::pin(async { Some(Claim::default()) })
+    }
+}
+
+/// A computation claimed with [`ResultCache::claim`]; release it with [`Claim::release`]
+/// (dropping it leaves the claim to expire).
+#[derive(Default)]
+pub struct Claim {
+    /// What releases the claim (none for a process-local cache).
+    pub release: Option<BoxFuture<'static, ()>>,
+}
+
+impl Claim {
+    /// Releases the claim now.
+    pub async fn release(self) {
+        if let Some(release) = self.release {
+            release.await;
+        }
+    }
 }
 
 /// In-memory cache (moka), bounded by the bytes of JSON it holds.

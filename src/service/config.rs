@@ -39,6 +39,34 @@ pub struct Settings {
     pub log: LogSettings,
     pub studies: StudySettings,
     pub jobs: JobSettings,
+    pub redis: RedisSettings,
+}
+
+/// `[redis]`: the shared store of a deployment of several replicas (empty `url`: none).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RedisSettings {
+    pub url: String,
+    pub key_prefix: String,
+    pub cache_ttl_s: u64,
+    pub chunk_events: usize,
+    pub visibility_timeout_s: u64,
+    pub claim_ttl_s: u64,
+    pub timeout_ms: u64,
+    pub retry_after_s: u64,
+}
+
+impl RedisSettings {
+    /// Whether a shared store is configured.
+    pub fn enabled(&self) -> bool {
+        !self.url.is_empty()
+    }
+
+    /// How long a synchronous study's computation is claimed across replicas (none without a
+    /// shared store).
+    pub fn claim_ttl(&self) -> Option<std::time::Duration> {
+        self.enabled().then(|| std::time::Duration::from_secs(self.claim_ttl_s))
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -225,6 +253,17 @@ impl Settings {
         }
         if self.limits.max_spans.is_nan() || self.limits.max_spans <= 0.0 {
             return Err(ConfigError("limits.max_spans must be > 0".into()));
+        }
+        let r = &self.redis;
+        if r.enabled() {
+            if r.chunk_events == 0 || r.visibility_timeout_s == 0 || r.claim_ttl_s == 0 || r.timeout_ms == 0 {
+                return Err(ConfigError(
+                    "redis.chunk_events, visibility_timeout_s, claim_ttl_s and timeout_ms must be > 0".into(),
+                ));
+            }
+            if r.key_prefix.is_empty() || r.key_prefix.contains(char::is_whitespace) {
+                return Err(ConfigError("redis.key_prefix must be a non-empty word".into()));
+            }
         }
         for origin in &self.cors.allowed_origins {
             if origin != "*" && http::HeaderValue::from_str(origin).is_err() {

@@ -13,8 +13,9 @@ use prometheus_client::metrics::gauge::Gauge;
 use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::registry::Registry;
 
+use std::sync::Arc;
+
 use super::cache::CacheStats;
-use super::state::AppState;
 
 /// Labels of the HTTP metrics.
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
@@ -25,10 +26,11 @@ pub struct HttpLabels {
     pub status: u16,
 }
 
-/// Labels of the simulation counter.
+/// Labels of the simulation and chunk counters.
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct OutcomeLabels {
-    /// `ok`, `failed` (the engine reported an error) or `panicked`.
+    /// `ok`, `failed` (the engine reported an error), `panicked` (or, for chunks,
+    /// `cancelled`).
     pub outcome: &'static str,
 }
 
@@ -46,6 +48,13 @@ pub struct StudyLabels {
 pub struct EventSourceLabels {
     /// `computed` (by the engine) or `cache` (a single case's cached result).
     pub source: &'static str,
+}
+
+/// Labels of the shared-store error counter.
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+pub struct RedisLabels {
+    /// `cache`, `jobs` or `queue`.
+    pub purpose: &'static str,
 }
 
 /// Labels of the job gauge.
@@ -86,6 +95,9 @@ pub struct Metrics {
     pub pool_rejected: Counter,
     pub studies: Family<StudyLabels, Counter>,
     pub study_events: Family<EventSourceLabels, Counter>,
+    pub study_chunks: Family<OutcomeLabels, Counter>,
+    pub redis_errors: Family<RedisLabels, Counter>,
+    pub redis_up: Gauge,
     jobs: Family<JobStateLabels, Gauge>,
     job_queue_depth: Gauge,
     pub jobs_pruned: Counter,
@@ -120,6 +132,9 @@ impl Metrics {
         let pool_rejected = Counter::default();
         let studies = Family::<StudyLabels, Counter>::default();
         let study_events = Family::<EventSourceLabels, Counter>::default();
+        let study_chunks = Family::<OutcomeLabels, Counter>::default();
+        let redis_errors = Family::<RedisLabels, Counter>::default();
+        let redis_up = Gauge::default();
         let jobs = Family::<JobStateLabels, Gauge>::default();
         let job_queue_depth = Gauge::default();
         let jobs_pruned = Counter::default();
@@ -186,6 +201,21 @@ impl Metrics {
             "Events of the studies run, by source: computed by the engine, or a single case's cached result",
             study_events.clone(),
         );
+        registry.register(
+            "study_chunks",
+            "Chunks of jobs' studies this replica took from the shared work queue and ran, by outcome",
+            study_chunks.clone(),
+        );
+        registry.register(
+            "redis_errors",
+            "Commands to the shared store (Redis) that failed, by what they were for",
+            redis_errors.clone(),
+        );
+        registry.register(
+            "redis_up",
+            "1 while the last command to the shared store (Redis) succeeded, 0 after a failure; absent meaning: no Redis configured (always 0)",
+            redis_up.clone(),
+        );
         registry.register("jobs", "Jobs held by this server, by state", jobs.clone());
         registry.register("job_queue_depth", "Jobs waiting for a job slot", job_queue_depth.clone());
         registry.register(
@@ -210,6 +240,9 @@ impl Metrics {
             pool_rejected,
             studies,
             study_events,
+            study_chunks,
+            redis_errors,
+            redis_up,
             jobs,
             job_queue_depth,
             jobs_pruned,
@@ -253,8 +286,7 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
 }
 
 /// Outer middleware: counts and times every request.
-pub async fn track(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    let metrics = &state.metrics;
+pub async fn track(State(metrics): State<Arc<Metrics>>, req: Request, next: Next) -> Response {
     let start = Instant::now();
     let method = req.method().as_str().to_string();
     metrics.http_in_flight.inc();

@@ -15,11 +15,12 @@ pub mod negotiate;
 pub mod openapi;
 pub mod pool;
 pub mod problem;
+pub mod redis;
+pub mod results;
 pub mod routes;
 pub mod singleflight;
 pub mod startup;
 pub mod state;
-pub mod store;
 pub mod studies;
 pub mod telemetry;
 

@@ -116,6 +116,36 @@ impl ApiError {
     pub fn internal(detail: impl Into<String>) -> Self {
         Self::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "Internal error", detail)
     }
+
+    /// 422 for a case or study with out-of-range fields, each named in `errors`.
+    pub fn invalid_case(e: super::domain::InvalidCase) -> Self {
+        let n = e.errors.len();
+        ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "invalid-case",
+            "Invalid case",
+            format!(
+                "{n} field{} of the request {} out of range",
+                if n == 1 { "" } else { "s" },
+                if n == 1 { "is" } else { "are" }
+            ),
+        )
+        .with_errors(e.errors)
+    }
+
+    /// 503 with `Retry-After` while a shared store the answer needs (Redis) is unreachable.
+    pub fn store_unavailable(what: &str, retry_after_s: u64) -> Self {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "store-unavailable",
+            "Shared store unavailable",
+            format!(
+                "{what} live in the shared store (Redis), which this replica cannot reach now; \
+                 retry later (single cases are still computed)"
+            ),
+        )
+        .with_retry_after(retry_after_s)
+    }
 }
 
 impl IntoResponse for ApiError {

@@ -24,13 +24,17 @@ use tracing::Level;
 use super::cache::{MemoryCache, ResultCache};
 use super::compute::{Engine, ShaftslamEngine};
 use super::config::{ServeArgs, Settings};
+use super::jobs::embedded::EmbeddedJobs;
+use super::jobs::store::{JobStore, StoreError};
 use super::jobs::Jobs;
 use super::metrics::{self, Metrics};
 use super::pool::BlockingPool;
 use super::problem::{self, ApiError};
-use super::singleflight::SingleFlight;
+use super::redis::cache::RedisCache;
+use super::redis::jobs::RedisJobs;
+use super::redis::{ConnectError, Shared};
+use super::results::Results;
 use super::state::{AppState, Inner};
-use super::store::{JobStore, StoreError};
 use super::studies::{StudyContext, StudyPool};
 use super::{docs, openapi, routes, telemetry};
 
@@ -52,7 +56,8 @@ pub fn state_with(settings: Settings, engine: Arc<dyn Engine>, cache: Arc<dyn Re
     state_with_store(settings, engine, cache, store)
 }
 
-/// The state of a server with the given settings, engine, cache and job store.
+/// The state of a single-process server (the embedded job store) with the given settings,
+/// engine, cache and job store.
 pub fn state_with_store(
     settings: Settings,
     engine: Arc<dyn Engine>,
@@ -60,25 +65,63 @@ pub fn state_with_store(
     store: Option<JobStore>,
 ) -> AppState {
     let metrics = Arc::new(Metrics::new());
+    let job_pool = job_pool(&settings, &cache, &metrics);
+    let jobs = EmbeddedJobs::new(&settings.jobs, job_pool, cache.clone(), metrics.clone(), store);
+    state_of(settings, engine, cache, Arc::new(jobs), None, metrics)
+}
+
+/// The state of a replica of a multi-replica deployment: cache and jobs in the shared store
+/// (`redis.url`), which must answer (the error names the URL).
+pub async fn state_shared(settings: Settings, engine: Arc<dyn Engine>) -> Result<AppState, ConnectError> {
+    let metrics = Arc::new(Metrics::new());
+    let shared = Shared::connect(&settings.redis, metrics.clone()).await?;
+    let cache: Arc<dyn ResultCache> = Arc::new(RedisCache::new(shared.clone()));
+    let job_pool = job_pool(&settings, &cache, &metrics);
+    let jobs = RedisJobs::new(
+        shared.clone(),
+        &settings.jobs,
+        job_pool,
+        cache.clone(),
+        metrics.clone(),
+        settings.study_limits(),
+    );
+    super::redis::queue::start(&jobs, settings.jobs.max_running).await;
+    Ok(state_of(settings, engine, cache, Arc::new(jobs), Some(shared), metrics))
+}
+
+/// The pool jobs run on (whole, or chunk by chunk): `jobs.threads` at `jobs.nice`, at most
+/// `jobs.max_running` at once.
+fn job_pool(settings: &Settings, cache: &Arc<dyn ResultCache>, metrics: &Arc<Metrics>) -> StudyPool {
     let context = StudyContext { cache: cache.clone(), metrics: metrics.clone() };
-    let jobs = Jobs::new(&settings.jobs, settings.job_threads(), settings.jobs.nice, context.clone(), store);
+    let admission = (settings.jobs.max_running, settings.jobs.retry_after_s);
+    StudyPool::new("shaftslam-job", settings.job_threads(), settings.jobs.nice, admission, context)
+}
+
+fn state_of(
+    settings: Settings,
+    engine: Arc<dyn Engine>,
+    cache: Arc<dyn ResultCache>,
+    jobs: Arc<dyn Jobs>,
+    shared: Option<Shared>,
+    metrics: Arc<Metrics>,
+) -> AppState {
     let pool = BlockingPool::new(settings.pool_size(), settings.pool.queue, metrics.clone());
     let study_pool = StudyPool::new(
         "shaftslam-study",
         settings.study_threads(),
         settings.studies.nice,
-        settings.studies.max_concurrent,
-        context,
+        (settings.studies.max_concurrent, settings.studies.retry_after_s),
+        StudyContext { cache: cache.clone(), metrics: metrics.clone() },
     );
     AppState::new(Inner {
         limits: settings.engine_limits(),
         study_limits: settings.study_limits(),
         study_pool,
         jobs,
+        shared,
         openapi_json: Bytes::from(openapi::json(&settings)),
         engine,
-        cache,
-        flights: SingleFlight::default(),
+        results: Arc::new(Results::new(cache, metrics.clone())),
         pool,
         metrics,
         ready: AtomicBool::new(true),
@@ -86,14 +129,22 @@ pub fn state_with_store(
     })
 }
 
-/// The state of a server with the real engine and the in-memory cache.
-pub fn state(settings: Settings, store: Option<JobStore>) -> AppState {
+/// The state of a server with the real engine: shared (`redis.url`) or single-process
+/// (in-memory cache, embedded job store).
+pub async fn state(settings: Settings) -> Result<AppState, ServeError> {
+    if settings.redis.enabled() {
+        return state_shared(settings, Arc::new(ShaftslamEngine)).await.map_err(|e| {
+            ServeError::Io("connecting to the shared store".into(), std::io::Error::other(e.0))
+        });
+    }
+    let store = open_store(&settings)
+        .map_err(|e| ServeError::Io("opening the job store".into(), std::io::Error::other(e.to_string())))?;
     let idle = match settings.cache.idle_timeout_s {
         0 => None,
         s => Some(Duration::from_secs(s)),
     };
     let cache = Arc::new(MemoryCache::new(settings.cache.max_bytes, idle));
-    state_with_store(settings, Arc::new(ShaftslamEngine), cache, store)
+    Ok(state_with_store(settings, Arc::new(ShaftslamEngine), cache, store))
 }
 
 /// The whole HTTP application: routes and middleware.
@@ -117,6 +168,7 @@ pub fn router(state: AppState) -> Router {
         .fallback(not_found)
         .layer(DefaultBodyLimit::disable())
         .with_state(state.clone());
+    let metrics = state.metrics.clone();
 
     let trace = TraceLayer::new_for_http()
         .make_span_with(|req: &Request<_>| {
@@ -143,7 +195,7 @@ pub fn router(state: AppState) -> Router {
         Some(cors) => api.layer(cors),
         None => api,
     };
-    api.layer(axum::middleware::from_fn_with_state(state.clone(), metrics::track))
+    api.layer(axum::middleware::from_fn_with_state(metrics, metrics::track))
         .layer(PropagateRequestIdLayer::new(X_REQUEST_ID))
         .layer(trace)
         .layer(SetRequestIdLayer::new(X_REQUEST_ID, MakeRequestUuid))
@@ -215,7 +267,7 @@ pub async fn serve(
         state.ready.store(false, Ordering::Relaxed);
         // Jobs cannot finish once the process ends: say so now (a crash is caught at the next
         // start instead).
-        state.jobs.interrupt_all().await;
+        state.jobs.shut_down().await;
         tracing::info!("shutting down: no new connections, finishing in-flight requests");
     };
     tokio::pin!(signal);
@@ -329,8 +381,6 @@ impl std::error::Error for ServeError {}
 pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
     let settings = Settings::load(args).map_err(ServeError::Config)?;
     telemetry::init(&settings.log);
-    let store = open_store(&settings)
-        .map_err(|e| ServeError::Io("opening the job store".into(), std::io::Error::other(e.to_string())))?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(settings.worker_threads())
         .thread_name("shaftslam-worker")
@@ -338,21 +388,24 @@ pub fn run(args: &ServeArgs) -> Result<(), ServeError> {
         .build()
         .map_err(|e| ServeError::Io("starting the runtime".into(), e))?;
     runtime.block_on(async move {
-        let listener = TcpListener::bind(&settings.server.bind)
-            .await
-            .map_err(|e| ServeError::Io(format!("binding {}", settings.server.bind), e))?;
-        let addr = listener
-            .local_addr()
-            .map_or_else(|_| settings.server.bind.clone(), |a: SocketAddr| a.to_string());
+        // The state first: a shared store that does not answer stops the start before the
+        // port is bound or "serving" is logged.
+        let bind = settings.server.bind.clone();
+        let (workers, pool, queue) = (settings.worker_threads(), settings.pool_size(), settings.pool.queue);
+        let shared = settings.redis.enabled();
+        let state = state(settings).await?;
+        let listener =
+            TcpListener::bind(&bind).await.map_err(|e| ServeError::Io(format!("binding {bind}"), e))?;
+        let addr = listener.local_addr().map_or_else(|_| bind.clone(), |a: SocketAddr| a.to_string());
         tracing::info!(
             addr = %addr,
-            workers = settings.worker_threads(),
-            pool = settings.pool_size(),
-            queue = settings.pool.queue,
+            workers,
+            pool,
+            queue,
+            shared_store = shared,
             engine_version = super::domain::ENGINE_VERSION,
             "shaftslam serving; API docs at /docs"
         );
-        let state = state(settings, store);
         serve(listener, state, shutdown_signal()).await.map_err(|e| ServeError::Io("serving".into(), e))
     })?;
     tracing::info!("stopped");

@@ -2,9 +2,12 @@
 //! the dedicated, bounded thread pools that run them (never the simulation pool, never the
 //! async workers), and the case cache as the studies' [`EventCache`].
 
+use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+
+use axum::http::StatusCode;
 
 use bytes::Bytes;
 use serde::{Deserialize, Serialize};
@@ -12,13 +15,14 @@ use tokio::sync::{oneshot, Semaphore};
 use utoipa::ToSchema;
 
 use super::cache::ResultCache;
-use super::metrics::{EventSourceLabels, Metrics, StudyLabels};
+use super::metrics::{EventSourceLabels, Metrics, OutcomeLabels, StudyLabels};
+use super::problem::ApiError;
 use crate::case::InvalidCase;
 use crate::engine::Summary;
 use crate::studies::{
-    EventCache, Events, ImpactSweep, ImpactSweepRequest, ImpactSweepResult, ParametricRequest,
-    ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, WorstCaseRequest,
-    WorstCaseResult, WorstCaseStudy,
+    EventCache, Events, ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Mismatch, ParametricRequest,
+    ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, UnitOutput, Units,
+    WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
 };
 
 /// The kind of a study.
@@ -67,8 +71,11 @@ pub enum Plan {
     Parametric(ParametricStudy),
 }
 
-/// A study request of any kind (the body of the route of its kind).
-#[derive(Debug, Clone)]
+/// A study request of any kind (the body of the route of its kind). Serialisable, so that a
+/// job's study can be handed to another replica, which normalises it again (and checks that
+/// it gets the same study id).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "request", rename_all = "kebab-case")]
 pub enum StudyRequest {
     ImpactSweep(ImpactSweepRequest),
     WorstCase(WorstCaseRequest),
@@ -116,10 +123,34 @@ impl Plan {
     /// Runs the study on the current thread pool (rayon), its events from `events`; the
     /// result as JSON.
     pub fn run_json(&self, events: Events<'_>) -> Result<Bytes, StudyError> {
+        let outputs = self.run_units(0..self.unit_costs().len(), events)?;
+        Ok(self.assemble_json(outputs).expect("a study's own units assemble"))
+    }
+
+    /// The expected events of each of the study's units (see [`crate::studies::units`]).
+    pub fn unit_costs(&self) -> Vec<usize> {
+        match self {
+            Plan::ImpactSweep(p) => p.unit_costs(),
+            Plan::WorstCase(p) => p.unit_costs(),
+            Plan::Parametric(p) => p.unit_costs(),
+        }
+    }
+
+    /// Computes the units `units` on the current thread pool.
+    pub fn run_units(&self, units: Range<usize>, events: Events<'_>) -> Result<Vec<UnitOutput>, StudyError> {
+        match self {
+            Plan::ImpactSweep(p) => p.run_units(units, &events),
+            Plan::WorstCase(p) => p.run_units(units, &events),
+            Plan::Parametric(p) => p.run_units(units, &events),
+        }
+    }
+
+    /// The result JSON assembled from the outputs of every unit, in order.
+    pub fn assemble_json(&self, outputs: Vec<UnitOutput>) -> Result<Bytes, Mismatch> {
         let json = match self {
-            Plan::ImpactSweep(p) => serde_json::to_vec(&p.run_using(events)?),
-            Plan::WorstCase(p) => serde_json::to_vec(&p.run_using(events)?),
-            Plan::Parametric(p) => serde_json::to_vec(&p.run_using(events)?),
+            Plan::ImpactSweep(p) => serde_json::to_vec(&p.assemble(outputs)?),
+            Plan::WorstCase(p) => serde_json::to_vec(&p.assemble(outputs)?),
+            Plan::Parametric(p) => serde_json::to_vec(&p.assemble(outputs)?),
         };
         Ok(Bytes::from(json.expect("a study result always serialises")))
     }
@@ -128,12 +159,55 @@ impl Plan {
 /// Why a study run on a pool returned no result.
 #[derive(Debug, Clone)]
 pub enum RunError {
-    /// Every slot of the pool is taken.
-    Busy,
+    /// Every slot of the pool is taken (`max_concurrent` studies; retry after that many
+    /// seconds).
+    Busy { max_concurrent: usize, retry_after_s: u64 },
     /// The study failed (an event, or cancelled).
     Study(StudyError),
     /// The study panicked (message).
     Panicked(String),
+}
+
+impl RunError {
+    /// The problem a request for the study is answered with (and a failed job reports).
+    pub fn into_problem(self) -> ApiError {
+        match self {
+            RunError::Busy { max_concurrent, retry_after_s } => ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "busy",
+                "Server busy",
+                format!(
+                    "{max_concurrent} studies are already running or waiting (studies.max_concurrent); \
+                     retry later, or send the study with \"async\": true to run it as a job"
+                ),
+            )
+            .with_retry_after(retry_after_s),
+            RunError::Study(e) => study_problem(e),
+            RunError::Panicked(msg) => {
+                tracing::error!(panic = %msg, "a study panicked");
+                ApiError::internal(
+                    "the study failed unexpectedly (it panicked); this is a bug, please report the \
+                     request. The server keeps serving.",
+                )
+            }
+        }
+    }
+}
+
+/// The problem of a failed study.
+fn study_problem(e: StudyError) -> ApiError {
+    match e {
+        StudyError::Invalid(invalid) => ApiError::invalid_case(invalid),
+        e @ StudyError::Event { .. } => ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "study-event-failed",
+            "A study event did not complete",
+            e.to_string(),
+        ),
+        e @ StudyError::Cancelled { .. } => {
+            ApiError::new(StatusCode::CONFLICT, "study-cancelled", "Study cancelled", e.to_string())
+        }
+    }
 }
 
 /// The case cache as a study sees it: each event of the study's guide is looked up by the id
@@ -178,13 +252,31 @@ pub struct StudyContext {
 pub struct StudyPool {
     pool: Arc<rayon::ThreadPool>,
     admitted: Arc<Semaphore>,
+    max_concurrent: usize,
+    retry_after_s: u64,
     context: StudyContext,
+}
+
+/// How a run on a [`StudyPool`] is counted in the metrics when it ends.
+#[derive(Debug, Clone, Copy)]
+pub enum Counted {
+    /// A whole study of this kind (`studies{kind, outcome}`).
+    Study(StudyKind),
+    /// A chunk of a job's study, taken from the shared work queue (`study_chunks{outcome}`).
+    Chunk,
 }
 
 impl StudyPool {
     /// A pool of `threads` threads named `name-N` at niceness `nice` (see
-    /// [`lower_priority`]), admitting `max_concurrent` studies.
-    pub fn new(name: &str, threads: usize, nice: i32, max_concurrent: usize, context: StudyContext) -> Self {
+    /// [`lower_priority`]), admitting `max_concurrent` studies (a study refused for that is
+    /// told to retry after `retry_after_s`).
+    pub fn new(
+        name: &str,
+        threads: usize,
+        nice: i32,
+        (max_concurrent, retry_after_s): (usize, u64),
+        context: StudyContext,
+    ) -> Self {
         let name = name.to_string();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
@@ -192,14 +284,24 @@ impl StudyPool {
             .start_handler(move |_| lower_priority(nice))
             .build()
             .expect("building a study thread pool");
-        StudyPool { pool: Arc::new(pool), admitted: Arc::new(Semaphore::new(max_concurrent.max(1))), context }
+        let max_concurrent = max_concurrent.max(1);
+        StudyPool {
+            pool: Arc::new(pool),
+            admitted: Arc::new(Semaphore::new(max_concurrent)),
+            max_concurrent,
+            retry_after_s,
+            context,
+        }
     }
 
     /// Runs `plan` on the pool, refusing at once when it is full. If the caller stops waiting
     /// the study still runs to its end (its result is dropped unless `then` keeps it).
     pub async fn run(&self, plan: Arc<Plan>, progress: Arc<Progress>) -> Result<Bytes, RunError> {
         let Ok(permit) = self.admitted.clone().try_acquire_owned() else {
-            return Err(RunError::Busy);
+            return Err(RunError::Busy {
+                max_concurrent: self.max_concurrent,
+                retry_after_s: self.retry_after_s,
+            });
         };
         self.run_admitted(plan, progress, permit).await
     }
@@ -209,16 +311,33 @@ impl StudyPool {
         self.admitted.clone().acquire_owned().await.expect("the admission semaphore is never closed")
     }
 
-    /// Runs `plan` on the pool under a permit already taken; its events are looked up in the
-    /// case cache, and the run is counted in the metrics (`studies`, `study_events`) when it
-    /// ends, whatever its outcome.
+    /// Runs `plan` on the pool under a permit already taken (see [`StudyPool::run_work`]).
     pub async fn run_admitted(
         &self,
         plan: Arc<Plan>,
         progress: Arc<Progress>,
         permit: tokio::sync::OwnedSemaphorePermit,
     ) -> Result<Bytes, RunError> {
+        let kind = plan.kind();
+        self.run_work(plan, progress, permit, Counted::Study(kind), |plan, events| plan.run_json(events))
+            .await
+    }
+
+    /// Runs `work` on `plan` on the pool under a permit already taken: a whole study or a
+    /// chunk of its units. Its events are looked up in the case cache where that is cheap
+    /// ([`ResultCache::event_lookups`]); a panic is caught and answered; the run is counted in
+    /// the metrics as `counted` (and its events in `study_events`) when it ends, whatever its
+    /// outcome.
+    pub async fn run_work<T: Send + 'static>(
+        &self,
+        plan: Arc<Plan>,
+        progress: Arc<Progress>,
+        permit: tokio::sync::OwnedSemaphorePermit,
+        counted: Counted,
+        work: impl FnOnce(&Plan, Events<'_>) -> Result<T, StudyError> + Send + 'static,
+    ) -> Result<T, RunError> {
         let (tx, rx) = oneshot::channel();
+        let lookups = self.context.cache.event_lookups();
         let cache = CaseCacheEvents {
             cache: self.context.cache.clone(),
             runtime: tokio::runtime::Handle::current(),
@@ -226,10 +345,11 @@ impl StudyPool {
             hits: AtomicU64::new(0),
         };
         self.pool.spawn(move || {
-            let out = catch_unwind(AssertUnwindSafe(|| plan.run_json(Events::with_cache(&progress, &cache))));
+            let events = if lookups { Events::with_cache(&progress, &cache) } else { Events::new(&progress) };
+            let out = catch_unwind(AssertUnwindSafe(|| work(&plan, events)));
             drop(permit);
             let out = match out {
-                Ok(Ok(json)) => Ok(json),
+                Ok(Ok(value)) => Ok(value),
                 Ok(Err(e)) => Err(RunError::Study(e)),
                 Err(payload) => Err(RunError::Panicked(
                     payload
@@ -239,23 +359,29 @@ impl StudyPool {
                         .unwrap_or_else(|| "non-string panic payload".to_string()),
                 )),
             };
-            count_run(&cache, plan.kind(), &progress, &out);
+            count_run(&cache, counted, &progress, out.as_ref().err());
             let _ = tx.send(out);
         });
         rx.await.unwrap_or_else(|_| Err(RunError::Panicked("the study thread went away".into())))
     }
 }
 
-/// Counts a finished study run: by kind and outcome, and its events by where they came from.
-fn count_run(cache: &CaseCacheEvents, kind: StudyKind, progress: &Progress, out: &Result<Bytes, RunError>) {
+/// Counts a finished run: by kind (or as a chunk) and outcome, and its events by where they
+/// came from.
+fn count_run(cache: &CaseCacheEvents, counted: Counted, progress: &Progress, error: Option<&RunError>) {
     let metrics = &cache.metrics;
-    let outcome = match out {
-        Ok(_) => "ok",
-        Err(RunError::Study(StudyError::Cancelled { .. })) => "cancelled",
-        Err(RunError::Panicked(_)) => "panicked",
-        Err(_) => "failed",
+    let outcome = match error {
+        None => "ok",
+        Some(RunError::Study(StudyError::Cancelled { .. })) => "cancelled",
+        Some(RunError::Panicked(_)) => "panicked",
+        Some(_) => "failed",
     };
-    metrics.studies.get_or_create(&StudyLabels { kind: kind.name(), outcome }).inc();
+    match counted {
+        Counted::Study(kind) => {
+            metrics.studies.get_or_create(&StudyLabels { kind: kind.name(), outcome }).inc()
+        }
+        Counted::Chunk => metrics.study_chunks.get_or_create(&OutcomeLabels { outcome }).inc(),
+    };
     let computed = (progress.events_done() as u64).saturating_sub(cache.hits.load(Ordering::Relaxed));
     metrics.study_events.get_or_create(&EventSourceLabels { source: "computed" }).inc_by(computed);
 }

@@ -296,7 +296,7 @@ impl ImpactSweep {
             let at_zero = &summaries[z * n_xi..(z + 1) * n_xi];
             SummaryTable::of((0..rows).map(|i| &at_zero[i % n_xi]))
         };
-        let summary = table(&main);
+        let summary = table(main);
         let scales = self.base.scales;
         let comparison = match (&self.comparison, compared) {
             (Some(model), Some(summaries)) => {

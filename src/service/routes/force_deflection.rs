@@ -13,7 +13,6 @@ use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
 
-use super::simulations::invalid_case;
 use super::{pool_error, represent};
 
 /// The static force–deflection curves of the guide at a load point.
@@ -56,7 +55,7 @@ pub async fn create(
         })
         .await
         .map_err(|e| pool_error(&state, e))?
-        .map_err(invalid_case)?
+        .map_err(ApiError::invalid_case)?
         .map_err(|e| ApiError::internal(format!("the curve could not be serialised: {e}")))?;
     represent(&state, format, Bytes::from(json), csv::force_deflection).await
 }

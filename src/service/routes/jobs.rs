@@ -64,10 +64,12 @@ fn status_response(status: &JobStatus, code: StatusCode) -> Response<Body> {
         (status = 200, description = "The job's status.", body = JobStatus),
         (status = 404, description = "No such job was ever issued by this service.", body = Problem, content_type = "application/problem+json"),
         (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Jobs live in the shared store (Redis) of a multi-replica deployment, and this replica cannot reach it now; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
     )
 )]
 pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response<Body>, ApiError> {
-    let status = state.jobs.status(&id).ok_or_else(|| unknown(&state, &id))?;
+    let status = state.jobs.status(&id).await?.ok_or_else(|| unknown(&state, &id))?;
     Ok(status_response(&status, StatusCode::OK))
 }
 
@@ -87,13 +89,15 @@ pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> Resul
         (status = 200, description = "The job is deleted; its last status (`cancelled` if it had not finished).", body = JobStatus),
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
         (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: it was deleted, or finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Jobs live in the shared store (Redis) of a multi-replica deployment, and this replica cannot reach it now; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
     )
 )]
 pub async fn delete(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response<Body>, ApiError> {
-    let last = state.jobs.delete(&id).await.ok_or_else(|| unknown(&state, &id))?;
+    let last = state.jobs.delete(&id).await?.ok_or_else(|| unknown(&state, &id))?;
     Ok(status_response(&last, StatusCode::OK))
 }
 
@@ -132,6 +136,8 @@ pub enum StudyResultDocument {
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
         (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has no result (yet): it is queued, running, failed, cancelled or interrupted.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Jobs live in the shared store (Redis) of a multi-replica deployment, and this replica cannot reach it now; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
     )
 )]
 pub async fn result(
@@ -140,8 +146,9 @@ pub async fn result(
     headers: HeaderMap,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let (kind, job_state, json) = state.jobs.result(&id).await.ok_or_else(|| unknown(&state, &id))?;
-    let Some(json) = json else {
+    let job = state.jobs.result(&id).await?.ok_or_else(|| unknown(&state, &id))?;
+    let (kind, job_state) = (job.kind, job.state);
+    let Some(json) = job.json else {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
             "job-has-no-result",
@@ -155,8 +162,7 @@ pub async fn result(
             ),
         ));
     };
-    let study_id = state.jobs.status(&id).map(|s| s.study_id).unwrap_or_default();
-    let tag = etag(&study_id, format);
+    let tag = etag(&job.study_id, format);
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
     }

@@ -14,7 +14,7 @@ use crate::service::state::AppState;
     responses((status = 200, description = "The metrics.", body = String,
                content_type = "application/openmetrics-text")))]
 pub async fn metrics(State(state): State<AppState>) -> Response<Body> {
-    let text = state.metrics.render(state.cache.stats().await, state.jobs.counts());
+    let text = state.metrics.render(state.results.cache().stats().await, state.jobs.counts().await);
     let mut res = Response::new(Body::from(text));
     res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(METRICS_CONTENT_TYPE));
     res

@@ -90,7 +90,7 @@ pub async fn create(
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
     let case: Case = body::parse_document(&headers, body)?;
-    let normalised = case.normalise(&state.limits).map_err(invalid_case)?;
+    let normalised = case.normalise(&state.limits).map_err(ApiError::invalid_case)?;
     let id = normalised.id();
     let tag = etag(&id, format);
     if negotiate::if_none_match(&headers, &tag) {
@@ -146,7 +146,7 @@ pub async fn get(
     }
     // The cache is shared with studies (their ids are hashes too): only a simulation result
     // is one here, anything else under this id is unknown to this resource.
-    let Some(json) = state.cache.get(&id).await.filter(|json| is_simulation_result(json)) else {
+    let Some(json) = state.results.cache().get(&id).await.filter(|json| is_simulation_result(json)) else {
         return Err(ApiError::new(
             StatusCode::NOT_FOUND,
             "unknown-result",
@@ -187,49 +187,21 @@ fn decorate(res: &mut Response<Body>, tag: &str, hit: bool) {
     res.headers_mut().insert(X_CACHE, HeaderValue::from_static(if hit { "hit" } else { "miss" }));
 }
 
-pub(crate) fn invalid_case(e: crate::service::domain::InvalidCase) -> ApiError {
-    let n = e.errors.len();
-    ApiError::new(
-        StatusCode::UNPROCESSABLE_ENTITY,
-        "invalid-case",
-        "Invalid case",
-        format!(
-            "{n} field{} of the request {} out of range",
-            if n == 1 { "" } else { "s" },
-            if n == 1 { "is" } else { "are" }
-        ),
-    )
-    .with_errors(e.errors)
-}
-
 /// The result JSON for a case: from the cache, or computed once however many ask at once.
 /// Returns the JSON and whether it was a cache hit.
 async fn result(state: &AppState, id: String, case: NormalisedCase) -> Result<(Bytes, bool), ApiError> {
-    if let Some(json) = state.cache.get(&id).await {
-        state.metrics.cache_hits.inc();
+    if let Some(json) = state.results.lookup(&id).await {
         return Ok((json, true));
     }
-    state.metrics.cache_misses.inc();
-    // In a task of its own, so that a request that times out or is cancelled still leaves
-    // its result in the cache for the retry.
+    // Single cases take microseconds: coalesced within the process only, never claimed across
+    // replicas (a claim would cost more round trips than the event).
     let st = state.clone();
-    let (json, computed) = tokio::spawn(async move {
-        let st = &st;
-        st.flights.run(&id, || compute(st, id.clone(), case)).await
-    })
-    .await
-    .map_err(|e| ApiError::internal(format!("the computation task failed: {e}")))?;
-    if !computed {
-        state.metrics.cache_coalesced.inc();
-    }
-    Ok((json?, false))
+    let json = state.results.compute(id, None, move || async move { simulate(&st, case).await }).await?;
+    Ok((json, false))
 }
 
-async fn compute(state: &AppState, id: String, case: NormalisedCase) -> Result<Bytes, ApiError> {
-    // Another flight may have finished between our cache miss and joining the flights.
-    if let Some(json) = state.cache.get(&id).await {
-        return Ok(json);
-    }
+/// Simulates `case` on the blocking pool (serialising its result there too), counted.
+async fn simulate(state: &AppState, case: NormalisedCase) -> Result<Bytes, ApiError> {
     let engine = state.engine.clone();
     let metrics = state.metrics.clone();
     let outcome = state
@@ -247,9 +219,7 @@ async fn compute(state: &AppState, id: String, case: NormalisedCase) -> Result<B
     match outcome {
         Ok(Ok(Ok(json))) => {
             count("ok");
-            let json = Bytes::from(json);
-            state.cache.insert(id, json.clone()).await;
-            Ok(json)
+            Ok(Bytes::from(json))
         }
         Ok(Ok(Err(e))) => {
             count("failed");

@@ -17,16 +17,17 @@ use utoipa::{PartialSchema, ToSchema};
 
 use crate::service::body;
 use crate::service::domain::FieldError;
+use crate::service::jobs::{JobSpec, JobStatus};
 use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
-use crate::service::studies::{Plan, RunError, StudyRequest};
+use crate::service::studies::{RunError, StudyRequest};
 use crate::studies::{
-    ImpactSweepRequest, ImpactSweepResult, ParametricRequest, ParametricResult, Progress, StudyError,
-    WorstCaseRequest, WorstCaseResult,
+    ImpactSweepRequest, ImpactSweepResult, ParametricRequest, ParametricResult, Progress, WorstCaseRequest,
+    WorstCaseResult,
 };
 
-use super::simulations::{invalid_case, X_CACHE};
+use super::simulations::X_CACHE;
 use super::{etag, not_modified, represent};
 
 /// The `If-None-Match` header of the study routes.
@@ -57,7 +58,7 @@ pub struct StudyQuery {
 pub enum StudyResponses {
     /// Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`.
     #[response(status = 202, headers(("location" = String, description = "`/v1/jobs/<job id>`.")))]
-    Accepted(crate::service::jobs::JobStatus),
+    Accepted(JobStatus),
     /// Not modified: `If-None-Match` matched.
     #[response(status = 304)]
     NotModified,
@@ -337,94 +338,44 @@ async fn handle(
     run_async: bool,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let plan = request.normalise(&state.study_limits).map_err(invalid_case)?;
+    let plan = request.normalise(&state.study_limits).map_err(ApiError::invalid_case)?;
     let id = plan.id();
     let kind = plan.kind();
     let tag = etag(&id, format);
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
     }
-    if let Some(json) = state.cache.get(&id).await {
-        state.metrics.cache_hits.inc();
+    if let Some(json) = state.results.lookup(&id).await {
         let mut res = represent(&state, format, json, kind.csv()).await?;
         decorate(&mut res, &tag, true);
         return Ok(res);
     }
-    state.metrics.cache_misses.inc();
     if run_async || plan.cost().expected_events > state.settings.studies.max_sync_events {
-        return crate::service::jobs::submit(&state, plan).await;
+        let status = state.jobs.submit(JobSpec { plan: Arc::new(plan), request }).await?;
+        return Ok(accepted(&status));
     }
-    let json = run_sync(&state, id, plan).await?;
+    let st = state.clone();
+    let claim = state.settings.redis.claim_ttl();
+    let json = state
+        .results
+        .compute(id, claim, move || async move {
+            st.study_pool.run(Arc::new(plan), Arc::new(Progress::new())).await.map_err(RunError::into_problem)
+        })
+        .await?;
     let mut res = represent(&state, format, json, kind.csv()).await?;
     decorate(&mut res, &tag, false);
     Ok(res)
 }
 
-/// Runs a study on the study pool, once however many ask at once, in a task of its own (a
-/// request that times out still leaves the result in the cache for the retry).
-async fn run_sync(state: &AppState, id: String, plan: Plan) -> Result<Bytes, ApiError> {
-    let st = state.clone();
-    let (json, computed) = tokio::spawn(async move {
-        let st = &st;
-        st.flights
-            .run(&id, || async {
-                if let Some(json) = st.cache.get(&id).await {
-                    return Ok(json);
-                }
-                let out = st.study_pool.run(Arc::new(plan), Arc::new(Progress::new())).await;
-                let json = out.map_err(|e| run_error(st, e))?;
-                st.cache.insert(id.clone(), json.clone()).await;
-                Ok(json)
-            })
-            .await
-    })
-    .await
-    .map_err(|e| ApiError::internal(format!("the study task failed: {e}")))?;
-    if !computed {
-        state.metrics.cache_coalesced.inc();
+/// 202 Accepted for a job, with its status and `Location`.
+fn accepted(status: &JobStatus) -> Response<Body> {
+    let mut res = Response::new(Body::from(serde_json::to_vec(status).expect("a status serialises")));
+    *res.status_mut() = StatusCode::ACCEPTED;
+    res.headers_mut().insert(axum::http::header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    if let Ok(v) = HeaderValue::from_str(&status.url) {
+        res.headers_mut().insert(axum::http::header::LOCATION, v);
     }
-    json
-}
-
-/// The problem of a study that returned no result.
-pub(crate) fn run_error(state: &AppState, e: RunError) -> ApiError {
-    match e {
-        RunError::Busy => ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
-            "busy",
-            "Server busy",
-            format!(
-                "{} studies are already running or waiting (studies.max_concurrent); retry later, \
-                 or send the study with \"async\": true to run it as a job",
-                state.settings.studies.max_concurrent
-            ),
-        )
-        .with_retry_after(state.settings.studies.retry_after_s),
-        RunError::Study(e) => study_error(e),
-        RunError::Panicked(msg) => {
-            tracing::error!(panic = %msg, "a study panicked");
-            ApiError::internal(
-                "the study failed unexpectedly (it panicked); this is a bug, please report the \
-                 request. The server keeps serving.",
-            )
-        }
-    }
-}
-
-/// The problem of a failed study.
-pub(crate) fn study_error(e: StudyError) -> ApiError {
-    match e {
-        StudyError::Invalid(invalid) => invalid_case(invalid),
-        e @ StudyError::Event { .. } => ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "study-event-failed",
-            "A study event did not complete",
-            e.to_string(),
-        ),
-        e @ StudyError::Cancelled { .. } => {
-            ApiError::new(StatusCode::CONFLICT, "study-cancelled", "Study cancelled", e.to_string())
-        }
-    }
+    res
 }
 
 /// Sets `ETag` and `x-cache`.

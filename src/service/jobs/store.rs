@@ -17,7 +17,7 @@ use bytes::Bytes;
 use redb::{Database, ReadableTable, TableDefinition};
 use tokio::sync::oneshot;
 
-use super::jobs::JobRecord;
+use super::record::JobRecord;
 
 const RECORDS: TableDefinition<&str, &[u8]> = TableDefinition::new("job_records");
 const RESULTS: TableDefinition<&str, &[u8]> = TableDefinition::new("job_results");
