@@ -719,7 +719,7 @@ impl Server {
 
     fn spawn(&mut self) -> Result<(), StartFailure> {
         let b = &self.builder;
-        let binary = PathBuf::from(env!("CARGO_BIN_EXE_shaftslam"));
+        let mut binary = PathBuf::from(env!("CARGO_BIN_EXE_shaftslam"));
         let mut env = BTreeMap::new();
         if b.default_env {
             env.insert("SHAFTSLAM__SERVER__BIND".to_string(), "127.0.0.1:0".to_string());
@@ -731,14 +731,16 @@ impl Server {
             None => Command::new(&binary),
             Some((uid, gid)) => {
                 assert!(is_root(), "Server::user({uid}, {gid}) needs root (setpriv)");
-                if let Some(p) = untraversable_ancestor(&binary) {
-                    panic!(
-                        "uid {uid} cannot reach the server binary {}: {} is not o+x",
-                        binary.display(),
-                        p.display()
-                    );
-                }
                 chown(self.dir.path(), uid, gid);
+                // A checkout under a directory closed to others (/root, say): the uid cannot
+                // reach the binary there, so it runs a copy in the server's own directory.
+                if untraversable_ancestor(&binary).is_some() {
+                    let copy = self.dir.join("shaftslam");
+                    std::fs::copy(&binary, &copy)
+                        .unwrap_or_else(|e| panic!("copying {} for uid {uid}: {e}", binary.display()));
+                    set_mode(&copy, 0o755);
+                    binary = copy;
+                }
                 let setpriv = find_program("setpriv", &["/usr/bin/setpriv", "/bin/setpriv"])
                     .expect("setpriv (util-linux) not found: needed to start the server as another uid");
                 let mut c = Command::new(setpriv);
