@@ -372,3 +372,30 @@ async fn an_unreachable_redis_at_start_up_is_an_error_naming_it() {
     assert!(text.contains(&url) && text.contains("unreachable"), "{text}");
     assert!(failure.status.is_some_and(|s| !s.success()), "{text}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn retention_holds_for_the_shared_jobs() {
+    let _serial = SERIAL.lock().await;
+    let redis = Redis::start();
+    let keep_one = [("SHAFTSLAM__JOBS__KEEP_FINISHED", "1")];
+    let (a, b) = (replica(&redis, &keep_one), replica(&redis, &keep_one));
+    let first = submit(&a.base(), &parametric(3, 20)).await;
+    assert_eq!(finished(&a.base(), &first, Duration::from_secs(60)).await["state"], "succeeded");
+    let second = submit(&b.base(), &parametric(4, 20)).await;
+    assert_eq!(finished(&b.base(), &second, Duration::from_secs(60)).await["state"], "succeeded");
+    // One finished job is kept: the older one is gone on every replica, with all it held.
+    for server in [&a, &b] {
+        assert_eq!(get(server.url(&format!("/v1/jobs/{first}"))).await.status, StatusCode::GONE);
+        assert_eq!(get(server.url(&format!("/v1/jobs/{second}/result"))).await.status, StatusCode::OK);
+    }
+    let leftover =
+        redis.cmd(&["EXISTS", &format!("shaftslam:job:{first}"), &format!("shaftslam:job:{first}:result")]);
+    assert_eq!(leftover.as_int(), Some(0));
+    assert!(
+        metric(&a, "shaftslam_jobs_pruned_total").await + metric(&b, "shaftslam_jobs_pruned_total").await
+            >= 1.0
+    );
+    // The metrics count the shared jobs by state, the same on every replica.
+    assert_eq!(metric(&a, "shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
+    assert_eq!(metric(&b, "shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
+}
