@@ -399,3 +399,25 @@ async fn retention_holds_for_the_shared_jobs() {
     assert_eq!(metric(&a, "shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
     assert_eq!(metric(&b, "shaftslam_jobs{state=\"succeeded\"}").await, 1.0);
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_study_whose_event_fails_fails_its_job_on_every_replica() {
+    let _serial = SERIAL.lock().await;
+    let redis = Redis::start();
+    // Three integrator steps end no event: every event of the study fails.
+    let starved = [("SHAFTSLAM__LIMITS__MAX_STEPS", "3"), ("SHAFTSLAM__REDIS__CHUNK_EVENTS", "100")];
+    let (a, b) = (replica(&redis, &starved), replica(&redis, &starved));
+    let id = submit(&a.base(), &parametric(6, 20)).await;
+    let status = finished(&b.base(), &id, Duration::from_secs(60)).await;
+    assert_eq!(status["state"], "failed", "{status}");
+    assert_eq!(status["error"]["status"], 422, "{status}");
+    assert!(status["error"]["detail"].as_str().unwrap().contains("failed"), "{status}");
+    let result = get(a.url(&format!("/v1/jobs/{id}/result"))).await;
+    assert_eq!(result.status, StatusCode::CONFLICT);
+    // Its other chunks stop: nothing of it stays on the queue.
+    let start = Instant::now();
+    while redis.cmd(&["XLEN", "shaftslam:chunks"]).as_int() != Some(0) {
+        assert!(start.elapsed() < Duration::from_secs(20), "chunks of a failed job still queued");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}

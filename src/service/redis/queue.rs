@@ -14,7 +14,7 @@
 //!    the job fails: replicas of different versions must not mix), marks it running;
 //! 3. runs the range on this replica's job pool, meanwhile writing its progress, touching the
 //!    entry (a heartbeat: `XCLAIM … JUSTID` resets its idle time) and cancelling it if the
-//!    job is deleted;
+//!    job is deleted or has ended (another chunk failed);
 //! 4. writes the outputs, and whoever writes the last chunk's outputs assembles the result
 //!    (every output is there, in order: the one-process result to the bit) and ends the job;
 //! 5. acknowledges and deletes the entry.
@@ -265,15 +265,16 @@ async fn run_chunk(jobs: &RedisJobs, queue: &Queue, chunk: Chunk) {
                 }
                 let mut pipe = redis::pipe();
                 pipe.cmd("HSET").arg(&progress_key).arg(chunk.index).arg(progress.events_done()).ignore();
-                pipe.cmd("HEXISTS").arg(jobs.keys_of(&chunk.job)[3].as_str()).arg("record");
+                pipe.cmd("HGET").arg(jobs.job_key(&chunk.job)).arg("state");
                 if touched.elapsed() >= visibility / 3 {
                     touched = Instant::now();
                     pipe.cmd("XCLAIM").arg(&queue.stream).arg(GROUP).arg(&queue.consumer)
                         .arg(0).arg(&chunk.entry).arg("JUSTID").ignore();
                 }
-                if let Ok((exists,)) = jobs.shared.run::<(bool,)>("queue", &pipe).await {
-                    if !exists {
-                        progress.cancel(); // deleted: stop before the next event
+                if let Ok((state,)) = jobs.shared.run::<(Option<String>,)>("queue", &pipe).await {
+                    // Deleted, or ended by another chunk's failure: stop before the next event.
+                    if !matches!(state.as_deref(), Some("queued" | "running")) {
+                        progress.cancel();
                     }
                 }
             }
