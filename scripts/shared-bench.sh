@@ -7,10 +7,10 @@
 #      alternated E, B, E, B, ... (ROUNDS pairs);
 #   2. jobs: one ~50 000-event parametric study (async), from the 202 to state "succeeded"
 #      (polled every POLL_S over one keep-alive connection), on the embedded server against
-#      one Redis replica at each chunk size of CHUNKS, alternated, JOB_ROUNDS rounds; then on
-#      2 and 3 replicas (REPLICAS) at each of MULTI_CHUNKS, next to the embedded server with
-#      two job threads; then one job per chunk size with Redis's command counts
-#      (INFO commandstats).
+#      one Redis replica at each chunk size of CHUNKS, alternated, JOB_ROUNDS rounds; then one
+#      job per chunk size with Redis's command counts (INFO commandstats); then on 2 and 3
+#      replicas (REPLICAS) at each of MULTI_CHUNKS, next to the embedded server with two job
+#      threads, MULTI_ROUNDS rounds.
 # Every study is a new one (its first parameter value moves by one each run), so none is a
 # cache hit. Each wrk run is bounded (DURATION), each job by JOB_TIMEOUT_S; every process
 # started here is stopped at the end. Needs redis-server, wrk (scripts/loadtest.sh installs
@@ -20,6 +20,7 @@
 #   PART=jobs JOB_ROUNDS=5 CHUNKS="2000 8000" scripts/shared-bench.sh   # only 2.
 #   CACHE_REQUEST=get scripts/shared-bench.sh                 # 1. with GET /v1/simulations/{id}
 #   SHAFTSLAM_BIN=path/to/shaftslam scripts/shared-bench.sh   # another binary (no build)
+# Ports: servers from PORT (18300) up, Redis on REDIS_PORT (16390); WORK_DIR for the logs.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"

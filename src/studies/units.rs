@@ -100,36 +100,33 @@ pub fn chunks(costs: &[usize], events_per_chunk: usize) -> Vec<Range<usize>> {
     out
 }
 
-/// The summaries of outputs that must all be events.
-pub(crate) fn events_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec<Summary>, Mismatch> {
-    let given = outputs.len();
-    let mismatch = Mismatch { expected, given };
-    if given != expected {
+/// The outputs, each of the kind `pick` takes, when there are `expected` of them.
+fn all_of<T>(
+    outputs: Vec<UnitOutput>,
+    expected: usize,
+    pick: fn(UnitOutput) -> Option<T>,
+) -> Result<Vec<T>, Mismatch> {
+    let mismatch = Mismatch { expected, given: outputs.len() };
+    if outputs.len() != expected {
         return Err(mismatch);
     }
-    outputs
-        .into_iter()
-        .map(|o| match o {
-            UnitOutput::Event(s) => Ok(s),
-            UnitOutput::Search(_) => Err(mismatch.clone()),
-        })
-        .collect()
+    outputs.into_iter().map(|o| pick(o).ok_or_else(|| mismatch.clone())).collect()
+}
+
+/// The summaries of outputs that must all be events.
+pub(crate) fn events_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec<Summary>, Mismatch> {
+    all_of(outputs, expected, |o| match o {
+        UnitOutput::Event(s) => Some(s),
+        UnitOutput::Search(_) => None,
+    })
 }
 
 /// The searches of outputs that must all be searches.
 pub(crate) fn searches_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec<Search>, Mismatch> {
-    let given = outputs.len();
-    let mismatch = Mismatch { expected, given };
-    if given != expected {
-        return Err(mismatch);
-    }
-    outputs
-        .into_iter()
-        .map(|o| match o {
-            UnitOutput::Search(s) => Ok(s),
-            UnitOutput::Event(_) => Err(mismatch.clone()),
-        })
-        .collect()
+    all_of(outputs, expected, |o| match o {
+        UnitOutput::Search(s) => Some(s),
+        UnitOutput::Event(_) => None,
+    })
 }
 
 #[cfg(test)]

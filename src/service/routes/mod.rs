@@ -8,7 +8,7 @@ pub mod simulations;
 pub mod studies;
 
 use axum::body::Body;
-use axum::http::{header, HeaderValue, Response, StatusCode};
+use axum::http::{header, HeaderName, HeaderValue, Response, StatusCode};
 use bytes::Bytes;
 
 use super::csv;
@@ -54,6 +54,17 @@ pub(crate) async fn represent(
     res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
     res.headers_mut().insert(header::VARY, HeaderValue::from_static("accept"));
     Ok(res)
+}
+
+/// Name of the header that tells whether the answer came from the cache.
+pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
+
+/// Sets `ETag` and `x-cache` on a result's answer.
+pub(crate) fn decorate(res: &mut Response<Body>, tag: &str, hit: bool) {
+    if let Ok(v) = HeaderValue::from_str(tag) {
+        res.headers_mut().insert(header::ETAG, v);
+    }
+    res.headers_mut().insert(X_CACHE, HeaderValue::from_static(if hit { "hit" } else { "miss" }));
 }
 
 /// 304 Not Modified with its validator.

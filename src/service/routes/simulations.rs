@@ -5,7 +5,7 @@ use std::time::Instant;
 use axum::body::Body;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
-use axum::http::{header, HeaderMap, HeaderName, HeaderValue, Response, StatusCode};
+use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
 use bytes::Bytes;
 
 use crate::service::body;
@@ -16,10 +16,7 @@ use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
 
-use super::{etag, not_modified, pool_error, represent};
-
-/// Name of the header that tells whether the answer came from the cache.
-pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
+use super::{decorate, etag, not_modified, pool_error, represent};
 
 /// Run one slamming simulation (or answer it from the cache).
 ///
@@ -177,14 +174,6 @@ fn is_simulation_result(json: &[u8]) -> bool {
         accuracy: serde::de::IgnoredAny,
     }
     serde_json::from_slice::<Shape>(json).is_ok()
-}
-
-/// Sets `ETag` and `x-cache`.
-fn decorate(res: &mut Response<Body>, tag: &str, hit: bool) {
-    if let Ok(v) = HeaderValue::from_str(tag) {
-        res.headers_mut().insert(header::ETAG, v);
-    }
-    res.headers_mut().insert(X_CACHE, HeaderValue::from_static(if hit { "hit" } else { "miss" }));
 }
 
 /// The result JSON for a case: from the cache, or computed once however many ask at once.

@@ -27,8 +27,7 @@ use crate::studies::{
     WorstCaseResult,
 };
 
-use super::simulations::X_CACHE;
-use super::{etag, not_modified, represent};
+use super::{decorate, etag, not_modified, represent};
 
 /// The `If-None-Match` header of the study routes.
 #[derive(utoipa::IntoParams)]
@@ -376,12 +375,4 @@ fn accepted(status: &JobStatus) -> Response<Body> {
         res.headers_mut().insert(axum::http::header::LOCATION, v);
     }
     res
-}
-
-/// Sets `ETag` and `x-cache`.
-fn decorate(res: &mut Response<Body>, tag: &str, hit: bool) {
-    if let Ok(v) = HeaderValue::from_str(tag) {
-        res.headers_mut().insert(axum::http::header::ETAG, v);
-    }
-    res.headers_mut().insert(X_CACHE, HeaderValue::from_static(if hit { "hit" } else { "miss" }));
 }
