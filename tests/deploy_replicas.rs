@@ -130,6 +130,15 @@ async fn metric(server: &Server, name: &str) -> f64 {
         .sum()
 }
 
+/// A counter summed over `servers`.
+async fn summed(servers: &[Server], name: &str) -> f64 {
+    let mut sum = 0.0;
+    for server in servers {
+        sum += metric(server, name).await;
+    }
+    sum
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn a_result_computed_on_one_replica_is_a_hit_on_another() {
     let _serial = SERIAL.lock().await;
@@ -244,6 +253,8 @@ async fn a_large_study_is_split_over_three_replicas() {
     }
     let result = get(servers[2].url(&format!("/v1/jobs/{id}/result"))).await;
     assert_eq!(result.body, one_process_result(&study).await, "the one-process result to the byte");
+    let ended: f64 = summed(&servers, "shaftslam_studies_total{kind=\"parametric\",outcome=\"ok\"}").await;
+    assert_eq!(ended, 1.0, "the replica that assembled it counted the study once");
     let done = status["progress"]["events_done"].as_u64().unwrap();
     assert_eq!(done, result.json()["events"].as_u64().unwrap(), "progress is the sum over chunks");
 }

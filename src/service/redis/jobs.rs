@@ -28,7 +28,7 @@ use crate::service::jobs::record::now_unix_s;
 use crate::service::jobs::{
     too_many_jobs, JobError, JobRecord, JobResult, JobSpec, JobState, JobStatus, Jobs, Retention,
 };
-use crate::service::metrics::{JobCounts, Metrics};
+use crate::service::metrics::{JobCounts, Metrics, StudyLabels};
 use crate::service::problem::ApiError;
 use crate::service::studies::StudyPool;
 use crate::studies::{chunks, StudyLimits};
@@ -228,8 +228,14 @@ impl RedisJobs {
 
     /// Ends job `record` (running or queued) in its final state; false if it had already
     /// ended or was deleted.
+    /// The replica that ends a job counts its study in `studies{kind, outcome}` (its chunks
+    /// are counted by the replicas that ran them, in `study_chunks`).
     pub(super) async fn finish(&self, record: &JobRecord) -> Result<bool, ApiError> {
         let moved = self.transition(&[JobState::Queued, JobState::Running], record).await?;
+        if moved {
+            let outcome = if record.state == JobState::Succeeded { "ok" } else { "failed" };
+            self.metrics.studies.get_or_create(&StudyLabels { kind: record.kind.name(), outcome }).inc();
+        }
         let _ = self.prune().await;
         Ok(moved)
     }
