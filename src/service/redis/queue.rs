@@ -226,7 +226,7 @@ fn plan_of(jobs: &RedisJobs, spec: &str, study_id: &str) -> Result<Plan, ApiErro
 }
 
 async fn run_chunk(jobs: &RedisJobs, queue: &Queue, chunk: Chunk) {
-    let job = match job_of(jobs, &chunk).await {
+    let mut job = match job_of(jobs, &chunk).await {
         Ok(Some(job)) => job,
         Ok(None) => return done_with(jobs, &chunk).await, // deleted, ended, or malformed
         Err(_) => return, // Redis away: the entry stays pending and is taken again later
@@ -239,10 +239,16 @@ async fn run_chunk(jobs: &RedisJobs, queue: &Queue, chunk: Chunk) {
         }
     };
     if job.record.state == JobState::Queued {
-        let mut running = job.record.clone();
-        running.state = JobState::Running;
-        running.started_unix_s = Some(crate::service::jobs::record::now_unix_s());
-        let _ = jobs.transition(&[JobState::Queued], &running).await;
+        job.record.state = JobState::Running;
+        job.record.started_unix_s = Some(crate::service::jobs::record::now_unix_s());
+        if !matches!(jobs.transition(&[JobState::Queued], &job.record).await, Ok(true)) {
+            // Another chunk's replica marked it running first: its start time is the job's.
+            match job_of(jobs, &chunk).await {
+                Ok(Some(fresh)) => job = fresh,
+                Ok(None) => return done_with(jobs, &chunk).await,
+                Err(_) => return,
+            }
+        }
     }
     let permit = jobs.pool.wait_for_slot().await;
     let progress = Arc::new(Progress::new());
