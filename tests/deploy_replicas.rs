@@ -432,3 +432,42 @@ async fn a_study_whose_event_fails_fails_its_job_on_every_replica() {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn identical_jobs_on_two_replicas_compute_the_study_once() {
+    let _serial = SERIAL.lock().await;
+    let redis = Redis::start();
+    let (a, b) = (replica(&redis, &[]), replica(&redis, &[]));
+    let servers = [a, b];
+    let study = parametric(40, 100);
+    // The second job follows the first: it is a job of its own (its own id, cancellable on its
+    // own), but the study is computed once.
+    let first = submit(&servers[0].base(), &study).await;
+    let second = submit(&servers[1].base(), &study).await;
+    assert_ne!(first, second);
+    let s1 = finished(&servers[1].base(), &first, Duration::from_secs(120)).await;
+    let s2 = finished(&servers[0].base(), &second, Duration::from_secs(120)).await;
+    assert_eq!((s1["state"].as_str(), s2["state"].as_str()), (Some("succeeded"), Some("succeeded")));
+    let r1 = get(servers[0].url(&format!("/v1/jobs/{first}/result"))).await;
+    let r2 = get(servers[1].url(&format!("/v1/jobs/{second}/result"))).await;
+    assert_eq!(r1.body, r2.body);
+    let events = r1.json()["events"].as_f64().unwrap();
+    let computed = summed(&servers, "shaftslam_study_events_total{source=\"computed\"}").await;
+    assert_eq!(computed, events, "the study's events were computed once");
+    assert_eq!(s2["progress"]["events_done"], s1["progress"]["events_done"]);
+
+    // Deleting the job that computes leaves its follower to compute the study itself.
+    let study = parametric(40, 101);
+    let leader = submit(&servers[0].base(), &study).await;
+    let follower = submit(&servers[1].base(), &study).await;
+    let deleted = send(client().delete(servers[1].url(&format!("/v1/jobs/{leader}")))).await;
+    assert_eq!(deleted.json()["state"], "cancelled", "the leader was still computing");
+    assert!(
+        servers[1].output().contains("takes over the study of a deleted job"),
+        "the follower was promoted"
+    );
+    let status = finished(&servers[0].base(), &follower, Duration::from_secs(120)).await;
+    assert_eq!(status["state"], "succeeded", "{status}");
+    let result = get(servers[0].url(&format!("/v1/jobs/{follower}/result"))).await;
+    assert_eq!(result.body, one_process_result(&study).await, "the one-process result to the byte");
+}

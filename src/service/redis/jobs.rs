@@ -30,30 +30,65 @@ use crate::service::jobs::{
 };
 use crate::service::metrics::{JobCounts, Metrics, StudyLabels};
 use crate::service::problem::ApiError;
-use crate::service::studies::StudyPool;
+use crate::service::studies::{StudyPool, StudyRequest};
 use crate::studies::{chunks, StudyLimits};
 
-/// Creates a job unless `jobs:active` already holds `max_active`: the record, its spec and
-/// one stream entry per chunk, at once. Returns the number of active jobs, negated if
-/// refused.
+/// Creates a job unless `jobs:active` already holds `max_active`. If another job of the same
+/// study is queued or running (its id in the study's `leader` key), the new job *follows* it:
+/// no chunks of its own, it ends with the leader (see [`RedisJobs::settle_followers`]).
+/// Otherwise it leads: the study's key names it, and its chunks go on the stream, all at once.
+/// Returns `{active jobs (negated if refused), the leader followed or ''}`.
 const SUBMIT: &str = r#"
 local active = redis.call('SCARD', KEYS[1])
-if active >= tonumber(ARGV[1]) then return -active end
+if active >= tonumber(ARGV[1]) then return {-active, ''} end
 redis.call('SADD', KEYS[1], ARGV[2])
+local leader = redis.call('GET', KEYS[4])
+if leader then
+  local state = redis.call('HGET', ARGV[7] .. leader, 'state')
+  if state == 'queued' or state == 'running' then
+    redis.call('HSET', KEYS[2], 'state', ARGV[3], 'record', ARGV[4], 'spec', ARGV[5], 'chunks', 0, 'leader', leader)
+    redis.call('SADD', ARGV[7] .. leader .. ':followers', ARGV[2])
+    return {active + 1, leader}
+  end
+end
+redis.call('SET', KEYS[4], ARGV[2])
 redis.call('HSET', KEYS[2], 'state', ARGV[3], 'record', ARGV[4], 'spec', ARGV[5], 'chunks', ARGV[6])
-local i = 7
+local i = 8
 local chunk = 0
 while ARGV[i] do
   redis.call('XADD', KEYS[3], '*', 'job', ARGV[2], 'chunk', chunk, 'start', ARGV[i], 'end', ARGV[i + 1])
   chunk = chunk + 1
   i = i + 2
 end
-return active + 1
+return {active + 1, ''}
+"#;
+
+/// Makes follower `ARGV[1]` the leader of its study (its leader was deleted): its `ARGV[2]`
+/// chunks (ranges from ARGV[4]; ARGV[3] is the prefix of job keys) go on the stream, the study's key names it, the other followers (KEYS[4])
+/// follow it. Returns 0 if the job is gone or has ended.
+const PROMOTE: &str = r#"
+local state = redis.call('HGET', KEYS[1], 'state')
+if state ~= 'queued' and state ~= 'running' then return 0 end
+redis.call('HDEL', KEYS[1], 'leader')
+redis.call('HSET', KEYS[1], 'chunks', ARGV[2])
+redis.call('SET', KEYS[2], ARGV[1])
+for chunk = 0, tonumber(ARGV[2]) - 1 do
+  local i = 4 + 2 * chunk
+  redis.call('XADD', KEYS[3], '*', 'job', ARGV[1], 'chunk', chunk, 'start', ARGV[i], 'end', ARGV[i + 1])
+end
+for _, other in ipairs(redis.call('SMEMBERS', KEYS[4])) do
+  if other ~= ARGV[1] then
+    redis.call('HSET', ARGV[3] .. other, 'leader', ARGV[1])
+    redis.call('SADD', KEYS[1] .. ':followers', other)
+  end
+end
+return 1
 "#;
 
 /// Moves a job to a new state if it is in one of the states given (comma-separated in
 /// ARGV[1]): the new state and record; a final state also leaves `jobs:active` for
-/// `jobs:finished`. Returns 1 if it moved, 0 if not (missing, or in another state).
+/// `jobs:finished`, and the study's `leader` key (KEYS[4]) if it named this job. Returns 1 if
+/// it moved, 0 if not (missing, or in another state).
 const TRANSITION: &str = r#"
 local state = redis.call('HGET', KEYS[1], 'state')
 if not state then return 0 end
@@ -64,6 +99,7 @@ redis.call('HSET', KEYS[1], 'state', ARGV[2], 'record', ARGV[3])
 if ARGV[4] ~= '' then
   redis.call('SREM', KEYS[2], ARGV[5])
   redis.call('HSET', KEYS[3], ARGV[5], ARGV[4])
+  if redis.call('GET', KEYS[4]) == ARGV[5] then redis.call('DEL', KEYS[4]) end
 end
 return 1
 "#;
@@ -166,6 +202,7 @@ impl RedisJobs {
         invocation
             .key(self.shared.key(&["jobs", "active"]))
             .key(self.shared.key(&["jobs", "finished"]))
+            .key(self.leader_key(&record.study_id))
             .arg(from)
             .arg(state_name(record.state))
             .arg(serde_json::to_string(record).expect("a record serialises"))
@@ -175,17 +212,38 @@ impl RedisJobs {
         Ok(moved == 1)
     }
 
-    /// The record of job `id` and the events done over its chunks.
-    pub(super) async fn record(&self, id: &str) -> Result<Option<(JobRecord, usize)>, ApiError> {
+    /// The key naming the job that computes study `study_id` for every job of that study.
+    fn leader_key(&self, study_id: &str) -> String {
+        self.shared.key(&["study", study_id, "leader"])
+    }
+
+    /// The record of job `id`, the events done over its chunks, and the job it follows (if it
+    /// is a follower).
+    async fn stored(&self, id: &str) -> Result<Option<(JobRecord, usize, Option<String>)>, ApiError> {
         let [progress, ..] = self.keys_of(id);
         let mut pipe = redis::pipe();
-        pipe.cmd("HGET").arg(self.job_key(id)).arg("record").cmd("HVALS").arg(progress);
-        let (record, done): (Option<String>, Vec<u64>) =
+        pipe.cmd("HMGET").arg(self.job_key(id)).arg("record").arg("leader").cmd("HVALS").arg(progress);
+        let ((record, leader), done): ((Option<String>, Option<String>), Vec<u64>) =
             self.shared.run("jobs", &pipe).await.map_err(|_| self.unavailable())?;
         let Some(record) = record else { return Ok(None) };
         let record: JobRecord = serde_json::from_str(&record)
             .map_err(|e| ApiError::internal(format!("job {id}: its stored record does not parse: {e}")))?;
-        Ok(Some((record, done.iter().sum::<u64>() as usize)))
+        Ok(Some((record, done.iter().sum::<u64>() as usize, leader)))
+    }
+
+    /// The record of job `id` as clients see it, and the events done: a follower's are its
+    /// leader's, and it runs while its leader runs.
+    pub(super) async fn record(&self, id: &str) -> Result<Option<(JobRecord, usize)>, ApiError> {
+        let Some((mut record, done, leader)) = self.stored(id).await? else { return Ok(None) };
+        let Some(leader) = leader.filter(|_| !record.state.is_final()) else {
+            return Ok(Some((record, done)));
+        };
+        let Some((lead, lead_done, _)) = self.stored(&leader).await? else { return Ok(Some((record, done))) };
+        if lead.state == JobState::Running {
+            record.state = JobState::Running;
+            record.started_unix_s = lead.started_unix_s;
+        }
+        Ok(Some((record, lead_done)))
     }
 
     /// Removes job `id` and everything it holds.
@@ -235,9 +293,95 @@ impl RedisJobs {
         if moved {
             let outcome = if record.state == JobState::Succeeded { "ok" } else { "failed" };
             self.metrics.studies.get_or_create(&StudyLabels { kind: record.kind.name(), outcome }).inc();
+            self.settle_followers(record).await?;
         }
         let _ = self.prune().await;
         Ok(moved)
+    }
+
+    /// The jobs following `leader`, which has just ended: they succeed with its result or
+    /// fail with its error; if it was cancelled (deleted), the first of them that is still
+    /// waiting takes over and computes the study, the others follow it.
+    pub(super) async fn settle_followers(&self, leader: &JobRecord) -> Result<(), ApiError> {
+        let followers_key = format!("{}:followers", self.job_key(&leader.id));
+        let followers: Vec<String> = self
+            .shared
+            .run("jobs", &redis::cmd("SMEMBERS").arg(&followers_key).to_owned())
+            .await
+            .map_err(|_| self.unavailable())?;
+        if followers.is_empty() {
+            return Ok(());
+        }
+        let result: Option<Vec<u8>> = if leader.state == JobState::Succeeded {
+            let [_, _, result, _] = self.keys_of(&leader.id);
+            self.shared
+                .run("jobs", &redis::cmd("GET").arg(result).to_owned())
+                .await
+                .map_err(|_| self.unavailable())?
+        } else {
+            None
+        };
+        for (i, id) in followers.iter().enumerate() {
+            let Some((mut record, _, _)) = self.stored(id).await? else { continue };
+            if record.state.is_final() {
+                continue;
+            }
+            match (leader.state, &result) {
+                (JobState::Succeeded, Some(json)) => {
+                    let [_, _, result_key, _] = self.keys_of(id);
+                    let _: () = self
+                        .shared
+                        .run("jobs", &redis::cmd("SET").arg(result_key).arg(json.as_slice()).to_owned())
+                        .await
+                        .map_err(|_| self.unavailable())?;
+                    record.events_done = leader.events_done;
+                    record.started_unix_s = leader.started_unix_s;
+                    record.elapsed_s = leader.elapsed_s;
+                    record.result_bytes = Some(json.len() as u64);
+                    record.finish(JobState::Succeeded, None);
+                }
+                (JobState::Failed, _) => {
+                    record.events_done = leader.events_done;
+                    record.finish(JobState::Failed, leader.error.clone());
+                }
+                _ => {
+                    // The leader was deleted (or its result is gone): this follower leads now.
+                    self.promote(id, &followers_key, &followers[i..]).await?;
+                    break;
+                }
+            }
+            self.transition(&[JobState::Queued, JobState::Running], &record).await?;
+        }
+        let _: Result<(), _> =
+            self.shared.run("jobs", &redis::cmd("DEL").arg(&followers_key).to_owned()).await;
+        Ok(())
+    }
+
+    /// Makes follower `id` compute its study (see [`PROMOTE`]); `others` follow it.
+    async fn promote(&self, id: &str, followers_key: &str, others: &[String]) -> Result<(), ApiError> {
+        let Some((record, _, _)) = self.stored(id).await? else { return Ok(()) };
+        let (_, spec, _): (Option<String>, Option<String>, Option<String>) = self
+            .shared
+            .run(
+                "jobs",
+                &redis::cmd("HMGET").arg(self.job_key(id)).arg("record").arg("spec").arg("chunks").to_owned(),
+            )
+            .await
+            .map_err(|_| self.unavailable())?;
+        let request: StudyRequest = serde_json::from_str(spec.as_deref().unwrap_or(""))
+            .map_err(|e| ApiError::internal(format!("job {id}: its stored study does not parse: {e}")))?;
+        let plan = request.normalise(&self.study_limits).map_err(ApiError::invalid_case)?;
+        let ranges = chunks(&plan.unit_costs(), self.shared.settings.chunk_events);
+        let script = redis::Script::new(PROMOTE);
+        let mut invocation = script.key(self.job_key(id));
+        invocation.key(self.leader_key(&record.study_id)).key(self.stream.clone()).key(followers_key);
+        invocation.arg(id).arg(ranges.len()).arg(self.job_key(""));
+        for range in &ranges {
+            invocation.arg(range.start).arg(range.end);
+        }
+        let _: i64 = self.shared.run("jobs", &invocation).await.map_err(|_| self.unavailable())?;
+        tracing::info!(job = %id, followers = others.len() - 1, chunks = ranges.len(), "job takes over the study of a deleted job");
+        Ok(())
     }
 }
 
@@ -270,20 +414,27 @@ impl Jobs for RedisJobs {
             invocation
                 .key(self.job_key(&record.id))
                 .key(self.stream.clone())
+                .key(self.leader_key(&record.study_id))
                 .arg(self.settings.max_active)
                 .arg(&record.id)
                 .arg(state_name(record.state))
                 .arg(serde_json::to_string(&record).expect("a record serialises"))
                 .arg(serde_json::to_string(&spec.request).expect("a request serialises"))
-                .arg(ranges.len());
+                .arg(ranges.len())
+                .arg(self.job_key(""));
             for range in &ranges {
                 invocation.arg(range.start).arg(range.end);
             }
-            let active: i64 = self.shared.run("jobs", &invocation).await.map_err(|_| self.unavailable())?;
+            let (active, leader): (i64, String) =
+                self.shared.run("jobs", &invocation).await.map_err(|_| self.unavailable())?;
             if active < 0 {
                 return Err(too_many_jobs((-active) as usize, self.settings.retry_after_s));
             }
-            tracing::info!(job = %record.id, study = %record.study_id, chunks = ranges.len(), "job queued");
+            if leader.is_empty() {
+                tracing::info!(job = %record.id, study = %record.study_id, chunks = ranges.len(), "job queued");
+            } else {
+                tracing::info!(job = %record.id, study = %record.study_id, %leader, "job follows the job computing its study");
+            }
             Ok(record.status(None))
         })
     }
@@ -327,7 +478,18 @@ impl Jobs for RedisJobs {
                 record.events_done = done;
                 record.elapsed_s = elapsed_of(&record);
                 record.finish(JobState::Cancelled, None);
-                self.transition(&[JobState::Queued, JobState::Running], &record).await?;
+                if self.transition(&[JobState::Queued, JobState::Running], &record).await? {
+                    // Its followers are not cancelled with it: one of them computes the study.
+                    self.settle_followers(&record).await?;
+                }
+            }
+            if let Some((_, _, Some(leader))) = self.stored(id).await? {
+                let followers = format!("{}:followers", self.job_key(&leader));
+                let _: () = self
+                    .shared
+                    .run("jobs", &redis::cmd("SREM").arg(followers).arg(id).to_owned())
+                    .await
+                    .map_err(|_| self.unavailable())?;
             }
             self.remove(&[id.to_string()]).await?;
             Ok(Some(record.status(None)))
