@@ -65,10 +65,12 @@ return {active + 1, ''}
 
 /// Makes follower `ARGV[1]` the leader of its study (its leader was deleted): its `ARGV[2]`
 /// chunks (ranges from ARGV[4]; ARGV[3] is the prefix of job keys) go on the stream, the study's key names it, the other followers (KEYS[4])
-/// follow it. Returns 0 if the job is gone or has ended.
+/// follow it. Returns 0 if the job is gone, has ended, or leads already.
 const PROMOTE: &str = r#"
 local state = redis.call('HGET', KEYS[1], 'state')
 if state ~= 'queued' and state ~= 'running' then return 0 end
+-- Promoted already (two replicas settling the same deleted leader): nothing to do.
+if not redis.call('HGET', KEYS[1], 'leader') then return 0 end
 redis.call('HDEL', KEYS[1], 'leader')
 redis.call('HSET', KEYS[1], 'chunks', ARGV[2])
 redis.call('SET', KEYS[2], ARGV[1])
@@ -239,6 +241,12 @@ impl RedisJobs {
             return Ok(Some((record, done)));
         };
         let Some((lead, lead_done, _)) = self.stored(&leader).await? else { return Ok(Some((record, done))) };
+        if lead.state.is_final() {
+            // The leader ended but its followers were not settled (its replica died between
+            // the two steps): settle them now, and read this one again.
+            self.settle_followers(&lead).await?;
+            return Ok(self.stored(id).await?.map(|(record, done, _)| (record, done)));
+        }
         if lead.state == JobState::Running {
             record.state = JobState::Running;
             record.started_unix_s = lead.started_unix_s;
