@@ -386,7 +386,9 @@ async fn harness_redis_restarts_with_its_aof_and_nginx_proxies_past_a_dead_backe
         let res = c.post(nginx.url("/v1/simulations")).json(&datum_case()).send().await.unwrap();
         assert_eq!(res.status(), 200, "{}", nginx.log());
     }
-    assert!(nginx.access_log().lines().count() >= 8, "{}", nginx.access_log());
+    // A worker writes a request's access-log line after it has sent the answer, so the
+    // client may read the answer first: the log is complete once the workers have exited.
     assert!(nginx.stop().is_some());
     assert!(!accepts(nginx.addr()));
+    assert!(nginx.access_log().lines().count() >= 8, "{}", nginx.access_log());
 }
