@@ -164,6 +164,7 @@ pub fn router(state: AppState) -> Router {
         .route("/metrics", get(routes::meta::metrics))
         .route("/openapi.json", get(routes::meta::openapi))
         .merge(docs::router())
+        .merge(routes::frontend::router())
         .route_layer(axum::middleware::from_fn(metrics::tag_route))
         .fallback(not_found)
         .layer(DefaultBodyLimit::disable())

@@ -1,6 +1,7 @@
 //! HTTP handlers, one module per resource.
 
 pub mod force_deflection;
+pub mod frontend;
 pub mod health;
 pub mod jobs;
 pub mod meta;

@@ -1,0 +1,92 @@
+// Plots with uPlot (canvas; drag to zoom, double-click to reset, the legend reads the values
+// under the cursor). Each plot is a <figure> with a caption, sized to its container.
+
+import uPlot from "uplot";
+
+export interface Series {
+  label: string;
+  values: (number | null)[];
+  dash?: boolean;
+}
+
+const COLOURS = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d68910", "#117a8b", "#7f8c8d", "#a04000", "#273746", "#b03a2e"];
+
+const live = new Set<uPlot>();
+
+/** Destroys the plots under `parent` and empties it. */
+export function clearPlots(parent: HTMLElement): void {
+  for (const u of [...live]) {
+    if (parent.contains(u.root)) {
+      u.destroy();
+      live.delete(u);
+    }
+  }
+  parent.replaceChildren();
+}
+
+function widthOf(el: HTMLElement): number {
+  return Math.max(260, Math.floor(el.clientWidth || el.parentElement?.clientWidth || 600));
+}
+
+/** One plot of `series` against `x` in a captioned figure appended to `parent`. */
+export function plot(parent: HTMLElement, title: string, xLabel: string, yLabel: string, x: number[], series: Series[]): uPlot {
+  const figure = document.createElement("figure");
+  figure.className = "plot";
+  const caption = document.createElement("figcaption");
+  caption.textContent = title;
+  figure.append(caption);
+  parent.append(figure);
+  const fmt = (v: number | null) => (v === null || v === undefined ? "–" : format(v));
+  const opts: uPlot.Options = {
+    width: widthOf(figure),
+    height: 240,
+    scales: { x: { time: false } },
+    cursor: { drag: { x: true, y: false } },
+    axes: [
+      { label: xLabel, size: 44 },
+      { label: yLabel, size: 64, values: (_u, ticks) => ticks.map((t) => format(t)) },
+    ],
+    series: [
+      { label: xLabel, value: (_u, v) => fmt(v) },
+      ...series.map((s, i) => ({
+        label: s.label,
+        stroke: COLOURS[i % COLOURS.length],
+        width: 1.5,
+        dash: s.dash ? [6, 4] : undefined,
+        value: (_u: uPlot, v: number | null) => fmt(v),
+        spanGaps: false,
+      })),
+    ],
+  };
+  const data = [x, ...series.map((s) => s.values)] as uPlot.AlignedData;
+  const u = new uPlot(opts, data, figure);
+  u.root.setAttribute("role", "img");
+  u.root.setAttribute("aria-label", `${title}: ${series.map((s) => s.label).join(", ")} against ${xLabel}`);
+  live.add(u);
+  return u;
+}
+
+/** Keeps the plots as wide as their figures. */
+export function watchSizes(): void {
+  let pending = false;
+  window.addEventListener("resize", () => {
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => {
+      pending = false;
+      for (const u of live) {
+        const fig = u.root.parentElement;
+        if (fig) u.setSize({ width: widthOf(fig), height: 240 });
+      }
+    });
+  });
+}
+
+/** A number in at most six significant digits, exponent form far from 1. */
+export function format(v: number): string {
+  if (!Number.isFinite(v)) return String(v);
+  if (v === 0) return "0";
+  const a = Math.abs(v);
+  if (a >= 1e-3 && a < 1e6) return String(Number(v.toPrecision(6)));
+  return v.toExponential(5).replace(/\.?0+e/, "e");
+}

@@ -1,0 +1,355 @@
+// Drives the front-end in Debian's Chromium with playwright-core (no browser download: the
+// system's /usr/bin/chromium). Started by tests/frontend_browser.rs against a real server on
+// 127.0.0.1:<port>:
+//   node frontend/tests/browser.mjs --base http://127.0.0.1:PORT --out target/frontend-browser
+// Every step waits for a condition with a time limit (never a bare sleep); a failed step
+// saves a screenshot (fail-<step>.png) in --out and the script exits 1. Requests to any host
+// but the server are aborted and fail the run (the page must load nothing from elsewhere).
+// Prints one `ok <step>` or `SKIP <step>: why` line per step and `figures: {...}` (JSON).
+
+import { chromium } from "playwright-core";
+import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { dirname, join } from "node:path";
+import { fileURLToPath } from "node:url";
+
+const args = Object.fromEntries(
+  process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith("--") ? [...acc, [a.slice(2), all[i + 1]]] : acc), []),
+);
+const base = args.base;
+const out = args.out ?? "target/frontend-browser";
+const executablePath = args.chromium ?? process.env.SHAFTSLAM_CHROMIUM ?? "/usr/bin/chromium";
+if (!base) throw new Error("--base http://127.0.0.1:PORT is required");
+mkdirSync(out, { recursive: true });
+const repo = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+const datum = JSON.parse(readFileSync(join(repo, "cases", "datum-shaft.json"), "utf8"));
+
+const T = 20_000; // every wait's limit, ms
+const figures = {};
+const foreign = [];
+const profile = mkdtempSync(join(tmpdir(), "shaftslam-chromium-"));
+let context;
+let page;
+let failed = false;
+
+/** Runs one step; on failure a screenshot of the page, and the run fails. */
+async function step(name, fn) {
+  try {
+    const skipped = await fn();
+    if (typeof skipped === "string") console.log(`SKIP ${name}: ${skipped}`);
+    else console.log(`ok ${name}`);
+  } catch (e) {
+    failed = true;
+    console.log(`FAILED ${name}: ${e?.stack ?? e}`);
+    if (page) {
+      await page.screenshot({ path: join(out, `fail-${name}.png`), fullPage: true }).catch(() => undefined);
+      const said = await page
+        .evaluate(() => ["run-status", "form-errors", "study-status", "study-errors", "job-text"].map((id) => `${id}: ${document.getElementById(id)?.textContent ?? ""}`).join("\n"))
+        .catch(() => "");
+      console.log(`the page said:\n${said}`);
+    }
+    throw e;
+  }
+}
+
+function assert(cond, message) {
+  if (!cond) throw new Error(message);
+}
+
+function close(a, b, rel) {
+  return Math.abs(a - b) <= rel * Math.max(Math.abs(a), Math.abs(b), 1e-300);
+}
+
+async function api(path, body, accept = "application/json") {
+  const res = await fetch(base + path, {
+    method: body === undefined ? "GET" : "POST",
+    headers: { "content-type": "application/json", accept },
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  return { status: res.status, json: res.headers.get("content-type")?.includes("json") ? await res.json() : await res.text() };
+}
+
+/** Whether every canvas under `selector` has pixels of a series colour (the plots drew). */
+async function plotsDrew(selector) {
+  return page.evaluate((sel) => {
+    const canvases = [...document.querySelectorAll(`${sel} canvas`)];
+    return canvases.map((c) => {
+      const ctx = c.getContext("2d");
+      if (!ctx || c.width === 0 || c.height === 0) return 0;
+      const d = ctx.getImageData(0, 0, c.width, c.height).data;
+      let coloured = 0;
+      for (let i = 0; i < d.length; i += 4) {
+        const [r, g, b, a] = [d[i], d[i + 1], d[i + 2], d[i + 3]];
+        // A saturated pixel: a series stroke (axes and grid are grey).
+        if (a > 100 && Math.max(r, g, b) - Math.min(r, g, b) > 60) coloured++;
+      }
+      return coloured;
+    });
+  }, selector);
+}
+
+/** The field-error messages `aria-describedby` links to the control `sel`. */
+async function messagesAt(sel) {
+  return page.evaluate((sel) => {
+    const el = document.querySelector(sel);
+    const ids = (el.getAttribute("aria-describedby") ?? "").split(/\s+/);
+    const messages = ids.map((id) => document.getElementById(id)).filter((m) => m?.classList.contains("field-error"));
+    return { messages: messages.map((m) => m.textContent), sameRow: messages.every((m) => m.closest(".row") === el.closest(".row")), focused: document.activeElement?.id };
+  }, sel);
+}
+
+try {
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath,
+    headless: true,
+    // No connection anywhere but the server: the flags keep Chromium's own services quiet.
+    args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+    viewport: { width: 1280, height: 900 },
+    acceptDownloads: true,
+  });
+  const host = new URL(base).host;
+  await context.route("**/*", (route) => {
+    const url = new URL(route.request().url());
+    if (url.protocol === "blob:" || url.protocol === "data:" || url.host === host) return route.continue();
+    foreign.push(url.href);
+    return route.abort();
+  });
+  page = context.pages()[0] ?? (await context.newPage());
+  const consoleErrors = [];
+  page.on("pageerror", (e) => consoleErrors.push(String(e)));
+
+  await step("first-load", async () => {
+    const cdp = await context.newCDPSession(page);
+    await cdp.send("Network.enable");
+    await cdp.send("Network.setCacheDisabled", { cacheDisabled: true });
+    let bytes = 0;
+    const requests = [];
+    cdp.on("Network.requestWillBeSent", (e) => requests.push(e.request.url));
+    cdp.on("Network.loadingFinished", (e) => (bytes += e.encodedDataLength));
+    await page.goto(base + "/", { waitUntil: "load" });
+    await page.waitForFunction(() => window.shaftslam?.ready === true, null, { timeout: T });
+    await page.waitForFunction(() => document.getElementById("engine-version").textContent !== "…", null, { timeout: T });
+    await cdp.send("Network.setCacheDisabled", { cacheDisabled: false });
+    await cdp.detach();
+    figures.first_load_bytes = bytes;
+    figures.first_load_requests = requests.length;
+    assert(bytes <= 150 * 1024, `first load transferred ${bytes} bytes (> 150 KB)`);
+    assert(requests.every((u) => u.startsWith(base)), `first load asked another host: ${requests.join(", ")}`);
+  });
+
+  let pageSummary;
+  await step("datum-shaft-by-keyboard", async () => {
+    await page.selectOption("#preset", "datum");
+    // Tab from the preset to the run button, then Enter: the form works without a mouse.
+    await page.focus("#preset");
+    for (let i = 0; i < 80; i++) {
+      if (await page.evaluate(() => document.activeElement?.id === "run")) break;
+      await page.keyboard.press("Tab");
+    }
+    assert(await page.evaluate(() => document.activeElement?.id === "run"), "Tab never reached the run button");
+    await page.keyboard.press("Enter");
+    await page.waitForFunction(() => !document.getElementById("result").hidden && document.querySelector("#summary tbody tr"), null, { timeout: T });
+    pageSummary = await page.evaluate(() => {
+      const read = (prefix) => Object.fromEntries([...document.querySelectorAll(`[data-testid^="${prefix}"]`)].map((el) => [el.dataset.testid.slice(prefix.length), el.textContent]));
+      return { id: document.getElementById("result-id").textContent, si: read("si-"), nd: read("nd-") };
+    });
+  });
+
+  await step("summary-matches-api", async () => {
+    const { status, json } = await api("/v1/simulations", datum);
+    assert(status === 200, `API answered ${status}`);
+    assert(pageSummary.id === json.id, `page shows id ${pageSummary.id}, the API ${json.id}`);
+    const scale = { max_skip_force: 1e-3, max_bunton_force: 1e-3, max_bending_moment: 1e-3, max_axial_tension: 1e-3 };
+    const siKey = { rebound_position: "rebound_position_m", contact_time: "contact_time_s", rebound_velocity: "rebound_velocity_m_s", max_displacement: "max_displacement_m", max_skip_force: "max_skip_force_n", max_bunton_force: "max_bunton_force_n", max_bending_moment: "max_bending_moment_n_m", max_axial_tension: "max_axial_tension_n" };
+    let n = 0;
+    for (const [key, text] of Object.entries(pageSummary.nd)) {
+      // Six significant digits on the page: within 5e-6 relative of the API's number.
+      assert(close(parseFloat(text), json.summary[key], 6e-6), `${key}: page ${text}, API ${json.summary[key]}`);
+      n++;
+    }
+    for (const [key, text] of Object.entries(pageSummary.si)) {
+      const want = json.summary_si[siKey[key]] * (scale[key] ?? 1);
+      assert(close(parseFloat(text), want, 6e-6), `${key} (SI): page ${text}, API ${want}`);
+      n++;
+    }
+    assert(n >= 16, `only ${n} summary numbers on the page`);
+    figures.summary_numbers_compared = n;
+  });
+
+  await step("plots-drew", async () => {
+    await page.waitForFunction(() => document.querySelectorAll("#plots canvas").length >= 5 && document.querySelectorAll("#fd-plot canvas").length >= 1, null, { timeout: T });
+    const histories = await plotsDrew("#plots");
+    assert(histories.length >= 5 && histories.every((n) => n > 50), `history plots: coloured pixels ${histories}`);
+    const fd = await plotsDrew("#fd-plot");
+    assert(fd.length >= 1 && fd.every((n) => n > 50), `force–deflection plot: coloured pixels ${fd}`);
+    // Against time as well.
+    await page.check('input[name="plot-x"][value="time"]');
+    await page.waitForFunction(() => document.querySelector("#plots .u-legend th")?.textContent?.includes("time"), null, { timeout: T });
+    const again = await plotsDrew("#plots");
+    assert(again.every((n) => n > 50), `history plots against time: ${again}`);
+    await page.check('input[name="plot-x"][value="position"]');
+  });
+
+  await step("screenshots", async () => {
+    await page.screenshot({ path: join(out, "desktop.png"), fullPage: false });
+    await page.setViewportSize({ width: 390, height: 844 });
+    await page.waitForFunction(() => document.documentElement.scrollWidth <= 400, null, { timeout: T }).catch(() => undefined);
+    const overflow = await page.evaluate(() => document.documentElement.scrollWidth);
+    await page.screenshot({ path: join(out, "phone.png"), fullPage: true });
+    assert(overflow <= 392, `at 390 px the page is ${overflow} px wide (scrolls sideways)`);
+    await page.setViewportSize({ width: 1280, height: 900 });
+  });
+
+  await step("report-link", async () => {
+    const href = await page.getAttribute("#report-link", "href");
+    assert(href && href.includes(`/v1/simulations/${pageSummary.id}/report`), `report link ${href}`);
+    const res = await fetch(new URL(href, base));
+    if (res.status === 404) return "GET /v1/simulations/{id}/report answers 404 on this branch (another engineer's route)";
+    assert(res.status === 200 && res.headers.get("content-type")?.startsWith("text/html"), `report answered ${res.status} ${res.headers.get("content-type")}`);
+    await page.click("#report-link");
+    await page.waitForURL(/\/report$/, { timeout: T });
+    await page.goBack();
+    await page.waitForFunction(() => window.shaftslam?.ready === true && !document.getElementById("result").hidden, null, { timeout: T });
+  });
+
+  await step("shared-link-reopens", async () => {
+    const link = await page.inputValue("#share-link");
+    const other = await context.newPage();
+    try {
+      await other.goto(link);
+      await other.waitForFunction((id) => document.getElementById("result-id")?.textContent === id, pageSummary.id, { timeout: T });
+      // An evicted (here: never stored) id is recomputed from the case the link carries.
+      const evicted = link.replace(/result=[^&]+/, `result=${"0".repeat(32)}`);
+      await other.goto("about:blank");
+      await other.goto(evicted);
+      await other.waitForFunction((id) => document.getElementById("result-id")?.textContent === id, pageSummary.id, { timeout: T });
+    } finally {
+      await other.close();
+    }
+  });
+
+  await step("field-error-at-the-field", async () => {
+    // A value out of range: the service's problem names /physical/axial_load_ratio.
+    await page.fill("#f-physical-axial_load_ratio", "1.5");
+    await page.click("#run");
+    const field = "#f-physical-axial_load_ratio";
+    await page.waitForSelector(`${field}[aria-invalid="true"]`, { timeout: T });
+    const info = await messagesAt(field);
+    assert(info.messages.length === 1 && info.sameRow && info.focused === "f-physical-axial_load_ratio", `message at the field: ${JSON.stringify(info)}`);
+    const p = await api("/v1/simulations", { ...datum, physical: { ...datum.physical, axial_load_ratio: 1.5 } });
+    assert(p.status === 422 && p.json.errors.some((e) => e.pointer === "/physical/axial_load_ratio"), `API: ${JSON.stringify(p.json)}`);
+    const apiMessage = p.json.errors.find((e) => e.pointer === "/physical/axial_load_ratio").message;
+    assert(info.messages[0].includes(apiMessage), `field shows "${info.messages[0]}", the API says "${apiMessage}"`);
+    figures.field_error = info.messages[0];
+    // A type error (text where a number belongs) at its own field; the earlier one is gone.
+    await page.fill("#f-physical-axial_load_ratio", "0.5");
+    await page.fill("#f-physical-span_m", "six");
+    await page.click("#run");
+    await page.waitForSelector(`#f-physical-span_m[aria-invalid="true"]`, { timeout: T });
+    const span = await messagesAt("#f-physical-span_m");
+    assert(span.messages.length === 1 && span.sameRow, `type error at the field: ${JSON.stringify(span)}`);
+    assert((await page.getAttribute(field, "aria-invalid")) === null, "the corrected field is no longer invalid");
+    await page.selectOption("#preset", "datum");
+  });
+
+  await step("impact-sweep", async () => {
+    await page.selectOption("#preset", "table-3-1");
+    await page.selectOption("#preset", "datum");
+    await page.selectOption("#study-kind", "impact-sweep");
+    await page.uncheck("#s-async");
+    await page.click("#run-study");
+    await page.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelectorAll("#study-plots canvas").length >= 1, null, { timeout: T });
+    const drew = await plotsDrew("#study-plots");
+    assert(drew.every((n) => n > 50), `sweep plot: ${drew}`);
+    const curves = await page.evaluate(() => document.querySelectorAll("#study-plots .u-legend .u-series").length - 1);
+    assert(curves >= 8, `sweep plot has ${curves} curves (4 p and their linear comparison)`);
+    const tables = await page.locator("#study-tables table").count();
+    assert(tables >= 3, `sweep tables: ${tables}`);
+  });
+
+  await step("job-progress-to-100", async () => {
+    await page.selectOption("#study-kind", "parametric");
+    // Large enough to be seen running here (~1 s), small enough for a loaded CI machine; a
+    // start of its own, so that no earlier run's result is in the cache (answered at once).
+    await page.fill("#s-values-start", String(3000 + (Date.now() % 997)));
+    await page.fill("#s-values-points", "30");
+    await page.fill("#s-search-scan_points", "40");
+    await page.check("#s-async");
+    await page.click("#run-study");
+    await page.waitForSelector("#job:not([hidden])", { timeout: T });
+    const seen = new Set();
+    const until = Date.now() + 120_000;
+    for (;;) {
+      const now = await page.evaluate(() => ({ v: document.getElementById("job-progress").getAttribute("aria-valuenow"), state: document.getElementById("job-state").textContent }));
+      seen.add(now.v);
+      if (now.v === "100" && now.state === "succeeded") break;
+      assert(!["failed", "cancelled", "interrupted"].includes(now.state), `job ended ${now.state}`);
+      assert(Date.now() < until, `progress stayed at ${now.v} (${now.state})`);
+      await page.waitForFunction((v) => document.getElementById("job-progress").getAttribute("aria-valuenow") !== v || document.getElementById("job-state").textContent === "succeeded", now.v, { timeout: T, polling: "raf" }).catch(() => undefined);
+    }
+    await page.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelectorAll("#study-plots canvas").length >= 1, null, { timeout: T });
+    figures.job_progress_values_seen = [...seen];
+    const href = await page.getAttribute("#study-report", "href");
+    const res = await fetch(new URL(href, base));
+    figures.job_report_status = res.status;
+  });
+
+  await step("job-cancel", async () => {
+    // A large job (a fine scan at many points), cancelled from the page while it runs.
+    await page.fill("#s-values-points", "60");
+    await page.fill("#s-search-scan_points", "400");
+    await page.check("#s-async");
+    await page.click("#run-study");
+    await page.waitForSelector("#job-cancel:not([hidden])", { timeout: T });
+    await page.click("#job-cancel");
+    await page.waitForFunction(() => document.getElementById("job-state").textContent.includes("deleted"), null, { timeout: T });
+    const id = await page.textContent("#job-id");
+    const res = await fetch(`${base}/v1/jobs/${id}`);
+    assert(res.status === 410, `a deleted job answers ${res.status}`);
+    await page.fill("#s-search-scan_points", "");
+  });
+
+  await step("ten-thousand-points", async () => {
+    await page.selectOption("#preset", "table-3-1");
+    await page.selectOption("#preset", "datum");
+    if (!(await page.evaluate(() => document.getElementById("options").open))) await page.click("#options > summary");
+    await page.fill("#f-history-points", "10000");
+    const runs = [];
+    for (let i = 0; i < 3; i++) {
+      // A different case each time (ξ0), so each answer is computed and plotted anew.
+      await page.fill("#f-physical-impact_position", String(0.4 + i * 0.05));
+      await page.evaluate(() => { window.shaftslam.timings = undefined; });
+      await page.click("#run");
+      await page.waitForFunction(() => window.shaftslam.timings?.points === 10000, null, { timeout: T });
+      runs.push(await page.evaluate(() => window.shaftslam.timings));
+    }
+    // Interactive: the cursor reads values out, a drag zooms.
+    const box = await page.locator("#plots .u-over").first().boundingBox();
+    await page.mouse.move(box.x + box.width * 0.5, box.y + box.height * 0.5);
+    const readout = await page.evaluate(() => document.querySelector("#plots .u-legend .u-series:nth-child(2) .u-value")?.textContent);
+    assert(readout && readout !== "–" && readout !== "--", `cursor read-out: ${readout}`);
+    const before = await page.evaluate(() => document.querySelector("#plots .u-legend .u-series .u-value")?.textContent);
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width * 0.7, box.y + box.height * 0.5, { steps: 5 });
+    await page.mouse.up();
+    figures.ten_thousand_points = runs;
+    figures.cursor_readout = readout;
+    figures.cursor_x = before;
+    const worst = Math.max(...runs.map((r) => r.plotMs));
+    figures.ten_thousand_points_worst_ms = worst;
+    // The goal is 100 ms (BENCHMARKS.md); the assertion leaves room for a loaded CI machine.
+    assert(worst < 1000, `10 000 points plotted ${worst} ms after the answer`);
+  });
+
+  await step("no-foreign-requests", async () => {
+    assert(foreign.length === 0, `requests to other hosts: ${foreign.join(", ")}`);
+    assert(consoleErrors.length === 0, `page errors: ${consoleErrors.join("; ")}`);
+  });
+} catch {
+  failed = true;
+} finally {
+  await context?.close().catch(() => undefined);
+  rmSync(profile, { recursive: true, force: true });
+  console.log(`figures: ${JSON.stringify(figures)}`);
+}
+process.exit(failed ? 1 : 0);
