@@ -105,6 +105,8 @@ async function runCase(doc: CaseDoc): Promise<void> {
       const result = JSON.parse(data) as SimulationResult;
       status.textContent = `Computed (${response.headers.get("x-cache") === "hit" ? "from the cache" : "new"}).`;
       await showResult(result, doc, response.headers.get("x-cache") ?? "");
+      // On a phone the results are below the form: bring them into view.
+      if (window.matchMedia("(max-width: 900px)").matches) $("results").scrollIntoView({ block: "start" });
       return;
     }
     reportProblem(parseProblem(error), response, form, $("form-errors"), status);
