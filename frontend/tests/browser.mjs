@@ -190,6 +190,17 @@ try {
     await page.check('input[name="plot-x"][value="position"]');
   });
 
+  await step("downloads", async () => {
+    for (const [button, check] of [
+      ["#download-json", (text) => JSON.parse(text).id === pageSummary.id],
+      ["#download-csv", (text) => text.split("\n")[0].includes("skip_force") && text.split("\n").length > 100],
+    ]) {
+      const [download] = await Promise.all([page.waitForEvent("download", { timeout: T }), page.click(button)]);
+      const text = readFileSync(await download.path(), "utf8");
+      assert(check(text), `${button} saved ${download.suggestedFilename()}: ${text.slice(0, 120)}`);
+    }
+  });
+
   await step("screenshots", async () => {
     await page.screenshot({ path: join(out, "desktop.png"), fullPage: false });
     await page.setViewportSize({ width: 390, height: 844 });
@@ -287,11 +298,19 @@ try {
       assert(Date.now() < until, `progress stayed at ${now.v} (${now.state})`);
       await page.waitForFunction((v) => document.getElementById("job-progress").getAttribute("aria-valuenow") !== v || document.getElementById("job-state").textContent === "succeeded", now.v, { timeout: T, polling: "raf" }).catch(() => undefined);
     }
-    await page.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelectorAll("#study-plots canvas").length >= 1, null, { timeout: T });
+    // The job's result replaces the sweep's: its report link appears (a job's report).
+    await page.waitForSelector("#study-report:not([hidden])", { timeout: T });
+    await page.waitForFunction(() => document.querySelectorAll("#study-plots canvas").length >= 1, null, { timeout: T });
     figures.job_progress_values_seen = [...seen];
+  });
+
+  await step("job-report-link", async () => {
     const href = await page.getAttribute("#study-report", "href");
+    const id = await page.textContent("#job-id");
+    assert(href.endsWith(`/v1/jobs/${id}/report`), `job report link ${href}`);
     const res = await fetch(new URL(href, base));
-    figures.job_report_status = res.status;
+    if (res.status === 404) return "GET /v1/jobs/{id}/report answers 404 on this branch (another engineer's route)";
+    assert(res.status === 200 && res.headers.get("content-type")?.startsWith("text/html"), `job report answered ${res.status}`);
   });
 
   await step("job-cancel", async () => {
