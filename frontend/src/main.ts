@@ -660,9 +660,9 @@ function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
     }
     const cmp = r.comparison;
     if (cmp) {
-      for (const p of r.p_values) {
+      for (const [k, p] of r.p_values.entries()) {
         const rows = rowsOf(p);
-        series.push({ label: `linear × ${format(cmp.model.continuity_factor)}, p = ${format(p)}`, dash: true, values: r.xi0_values.map((xi) => { const i = rows.find((j) => r.xi0[j] === xi); return i === undefined ? null : value(cmp.summary, cmp.summary_si, i); }) });
+        series.push({ label: `linear × ${format(cmp.model.continuity_factor)}, p = ${format(p)}`, dash: true, colour: k, values: r.xi0_values.map((xi) => { const i = rows.find((j) => r.xi0[j] === xi); return i === undefined ? null : value(cmp.summary, cmp.summary_si, i); }) });
       }
     }
     const unit = si ? q.unit ?? "" : "–";
@@ -691,7 +691,7 @@ function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
     const series: Series[] = [{ label: "worst ξ0", values: pick(r.xi0) }];
     plot(plots, `Worst impact position for ${which.replace(/_/g, " ")} against p`, "p", "ξ0", x, series);
     const valueSeries: Series[] = [{ label: "secondary stiffening", values: pick(r.value) }];
-    if (r.comparison) valueSeries.push({ label: `linear × ${format(r.comparison.model.continuity_factor)}`, dash: true, values: pick(r.comparison.value) });
+    if (r.comparison) valueSeries.push({ label: `linear × ${format(r.comparison.model.continuity_factor)}`, dash: true, colour: 0, values: pick(r.comparison.value) });
     plot(plots, `Worst ${which.replace(/_/g, " ")} (dimensionless) against p`, "p", "–", x, valueSeries);
     tables.append(table(`Worst case: ${which.replace(/_/g, " ")}`, ["p", "worst ξ0", "value", "value (SI)", "converged", "amplification", "over linear"], rows));
   } else {

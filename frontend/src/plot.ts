@@ -7,6 +7,8 @@ export interface Series {
   label: string;
   values: (number | null)[];
   dash?: boolean;
+  /** Index into the palette (default: the series' own index), so a comparison can share it. */
+  colour?: number;
 }
 
 const COLOURS = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d68910", "#117a8b", "#7f8c8d", "#a04000", "#273746", "#b03a2e"];
@@ -50,7 +52,7 @@ export function plot(parent: HTMLElement, title: string, xLabel: string, yLabel:
       { label: xLabel, value: (_u, v) => fmt(v) },
       ...series.map((s, i) => ({
         label: s.label,
-        stroke: COLOURS[i % COLOURS.length],
+        stroke: COLOURS[(s.colour ?? i) % COLOURS.length],
         width: 1.5,
         dash: s.dash ? [6, 4] : undefined,
         value: (_u: uPlot, v: number | null) => fmt(v),
