@@ -19,7 +19,7 @@ import {
   type FieldDef,
   type FieldProblem,
 } from "./form";
-import { clearPlots, format, plot, watchSizes, type Series } from "./plot";
+import { clearPlots, format, plots as drawPlots, watchSizes, type PlotSpec, type Series } from "./plot";
 import { PRESETS, type CaseDoc } from "./presets";
 
 type Schemas = components["schemas"];
@@ -194,7 +194,7 @@ function renderHistories(r: SimulationResult): number {
     xLabel = against === "position" ? "ξ [spans]" : "τ";
   }
   const kN = (a: number[]) => a.map((v) => v / 1e3);
-  const plots: [string, string, Series[]][] =
+  const specs: [string, string, Series[]][] =
     si && hs
       ? [
           ["Corner displacement", "m", [{ label: "displacement", values: hs.displacement_m }, { label: "guide part", values: hs.guide_displacement_m, dash: true }, { label: "bunton part", values: hs.bunton_displacement_m, dash: true }]],
@@ -211,7 +211,7 @@ function renderHistories(r: SimulationResult): number {
           ["Induced axial tension ratio q", "–", [{ label: "q", values: h.axial_tension }]],
         ];
   const t0 = performance.now();
-  for (const [title, unit, series] of plots) plot(parent, title, xLabel, unit, x, series);
+  drawPlots(parent, specs.map(([title, yLabel, series]) => ({ title, xLabel, yLabel, x, series })));
   return performance.now() - t0;
 }
 
@@ -243,7 +243,7 @@ async function renderForceDeflection(doc: CaseDoc): Promise<void> {
     label: `${names[c.model] ?? c.model}${c.model === "linear_continuity" ? ` ${format(c.continuity_factor)}` : ""}`,
     values: si ? c.force_n!.map((v) => v / 1e3) : c.force,
   }));
-  plot(parent, `Static force–deflection at ξ = ${format(curve.xi)}, p = ${format(curve.p)}`, si ? "displacement [m]" : "displacement Y", si ? "kN" : "T̄", x, series);
+  drawPlots(parent, [{ title: `Static force–deflection at ξ = ${format(curve.xi)}, p = ${format(curve.p)}`, xLabel: si ? "displacement [m]" : "displacement Y", yLabel: si ? "kN" : "T̄", x, series }]);
 }
 
 async function showResult(r: SimulationResult, doc: CaseDoc, cache: string): Promise<void> {
@@ -381,6 +381,9 @@ async function downloadStudyCsv(): Promise<void> {
 }
 
 // ---------------------------------------------------------------- studies
+
+/** The SI unit of each target's `value_si`. */
+const TARGET_UNITS: Record<Schemas["Target"], string> = { bunton_force: "N", skip_force: "N", bending_moment: "N·m", displacement: "m", rebound_velocity: "m/s" };
 
 const TARGETS: Schemas["Target"][] = ["bunton_force", "rebound_velocity", "skip_force", "bending_moment", "displacement"];
 const PARAMETERS: Schemas["ParametricParameter"][] = ["effective_mass_kg", "midspan_stiffness_n_per_m", "bunton_stiffness_n_per_m", "span_m", "hoisting_speed_m_s", "axial_spring_stiffness_n_per_m"];
@@ -641,10 +644,13 @@ function showStudy(s: StudyResult, kind: StudyKind): void {
 }
 
 function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
-  const plots = $("study-plots");
+  const parent = $("study-plots");
   const tables = $("study-tables");
-  clearPlots(plots);
+  clearPlots(parent);
   tables.replaceChildren();
+  const specs: PlotSpec[] = [];
+  // Collected, then drawn together (each plot sized with every figure in the layout).
+  const plot = (title: string, xLabel: string, yLabel: string, x: number[], series: Series[]) => specs.push({ title, xLabel, yLabel, x, series });
   if (kind === "impact-sweep") {
     const r = s as Schemas["ImpactSweepResult"];
     const q = QUANTITIES.find((x) => x.key === which) ?? QUANTITIES[0];
@@ -666,7 +672,7 @@ function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
       }
     }
     const unit = si ? q.unit ?? "" : "–";
-    plot(plots, `${q.label} against the impact position, one curve per p${cmp ? " (dashed: linear guide)" : ""}`, "ξ0 [spans]", unit, r.xi0_values, series);
+    plot(`${q.label} against the impact position, one curve per p${cmp ? " (dashed: linear guide)" : ""}`, "ξ0 [spans]", unit, r.xi0_values, series);
     const ratioKey = q.key as keyof Schemas["RatioTable"];
     if (r.amplification && ratioKey in r.amplification) {
       const amp = r.amplification;
@@ -689,11 +695,11 @@ function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
     const x = r.p_values;
     const pick = (arr: number[]) => x.map((p) => { const i = r.p.findIndex((pv, j) => pv === p && r.target[j] === which); return i < 0 ? null : arr[i]; });
     const series: Series[] = [{ label: "worst ξ0", values: pick(r.xi0) }];
-    plot(plots, `Worst impact position for ${which.replace(/_/g, " ")} against p`, "p", "ξ0", x, series);
+    plot(`Worst impact position for ${which.replace(/_/g, " ")} against p`, "p", "ξ0", x, series);
     const valueSeries: Series[] = [{ label: "secondary stiffening", values: pick(r.value) }];
     if (r.comparison) valueSeries.push({ label: `linear × ${format(r.comparison.model.continuity_factor)}`, dash: true, colour: 0, values: pick(r.comparison.value) });
-    plot(plots, `Worst ${which.replace(/_/g, " ")} (dimensionless) against p`, "p", "–", x, valueSeries);
-    tables.append(table(`Worst case: ${which.replace(/_/g, " ")}`, ["p", "worst ξ0", "value", "value (SI)", "converged", "amplification", "over linear"], rows));
+    plot(`Worst ${which.replace(/_/g, " ")} (dimensionless) against p`, "p", "–", x, valueSeries);
+    tables.append(table(`Worst case: ${which.replace(/_/g, " ")}`, ["p", "worst ξ0", "value", `value [${TARGET_UNITS[which as Schemas["Target"]] ?? "SI"}]`, "converged", "amplification", "over linear"], rows));
   } else {
     const r = s as Schemas["ParametricResult"];
     const x = r.parameter_values;
@@ -701,14 +707,16 @@ function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
       label: `p = ${format(p)}`,
       values: x.map((v) => { const i = r.p.findIndex((pv, j) => pv === p && r.parameter_value[j] === v && r.target[j] === which); return i < 0 ? null : r.value_si[i]; }),
     }));
-    plot(plots, `Worst ${which.replace(/_/g, " ")} (SI) against ${r.parameter}, one curve per p`, r.parameter, "SI", x, series);
+    const unit = TARGET_UNITS[which as Schemas["Target"]] ?? "SI";
+    plot(`Worst ${which.replace(/_/g, " ")} against ${r.parameter.replace(/_/g, " ")}, one curve per p`, r.parameter, unit, x, series);
     const rows: (string | number)[][] = [];
     for (let i = 0; i < r.p.length; i++) {
       if (r.target[i] !== which) continue;
       rows.push([format(r.parameter_value[i]), r.p[i], r.xi0[i], r.value_si[i], r.converged[i] ? "yes" : "no", r.amplification ? r.amplification[i] : "–", r.comparison ? r.comparison.ratio[i] : "–"]);
     }
-    tables.append(table(`Parametric: ${which.replace(/_/g, " ")}`, [r.parameter, "p", "worst ξ0", "value (SI)", "converged", "amplification", "over linear"], rows));
+    tables.append(table(`Parametric: ${which.replace(/_/g, " ")}`, [r.parameter, "p", "worst ξ0", `value [${unit}]`, "converged", "amplification", "over linear"], rows));
   }
+  drawPlots(parent, specs);
 }
 
 // ---------------------------------------------------------------- start

@@ -30,14 +30,33 @@ function widthOf(el: HTMLElement): number {
   return Math.max(260, Math.floor(el.clientWidth || el.parentElement?.clientWidth || 600));
 }
 
-/** One plot of `series` against `x` in a captioned figure appended to `parent`. */
-export function plot(parent: HTMLElement, title: string, xLabel: string, yLabel: string, x: number[], series: Series[]): uPlot {
-  const figure = document.createElement("figure");
-  figure.className = "plot";
-  const caption = document.createElement("figcaption");
-  caption.textContent = title;
-  figure.append(caption);
-  parent.append(figure);
+export interface PlotSpec {
+  title: string;
+  xLabel: string;
+  yLabel: string;
+  x: number[];
+  series: Series[];
+}
+
+/**
+ * Plots, each in a captioned figure appended to `parent`. Every figure is in the layout before
+ * the first plot is sized, so each takes its final width (the grid shares the row among them).
+ */
+export function plots(parent: HTMLElement, specs: PlotSpec[]): uPlot[] {
+  const figures = specs.map((spec) => {
+    const figure = document.createElement("figure");
+    figure.className = "plot";
+    const caption = document.createElement("figcaption");
+    caption.textContent = spec.title;
+    figure.append(caption);
+    parent.append(figure);
+    return figure;
+  });
+  return specs.map((spec, i) => plotInto(figures[i], spec));
+}
+
+/** One plot in `figure`. */
+function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: PlotSpec): uPlot {
   const fmt = (v: number | null) => (v === null || v === undefined ? "–" : format(v));
   const opts: uPlot.Options = {
     width: widthOf(figure),
