@@ -94,15 +94,10 @@ fn run_bounded(mut command: Command, limit: Duration) -> (bool, String) {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_front_end_works_in_chromium() {
-    let chromium = chromium();
-    check_node_modules();
-    let mut settings = api_support::settings();
-    settings.jobs.data_dir = api_support::temp_dir("frontend-browser");
-    let server = api_support::start(settings).await;
-
-    // The page and its assets: content types, validators, compression.
+/// The page and its assets without a browser: content types, validators, compression.
+#[tokio::test]
+async fn the_front_end_is_served_compiled_in() {
+    let server = api_support::start(api_support::settings()).await;
     let res = server.client.get(server.url("/")).header("accept-encoding", "br, gzip").send().await.unwrap();
     assert_eq!(res.status(), 200);
     assert_eq!(res.headers()["content-type"], "text/html; charset=utf-8");
@@ -120,6 +115,30 @@ async fn the_front_end_works_in_chromium() {
         assert_eq!(res.headers()["content-type"], kind, "{path}");
         assert_eq!(res.headers()["cache-control"], "no-cache", "{path}");
     }
+
+    let res = server.client.get(server.url("/")).send().await.unwrap();
+    let page = res.text().await.unwrap();
+    assert!(page.contains(r#"src="assets/app.js""#) && page.contains(r#"href="assets/app.css""#), "{page}");
+    // What the page loads (scripts, stylesheets, icons) is its own: no address with a host.
+    for tag in
+        page.split('<').filter(|t| t.starts_with("script") || t.starts_with("link") || t.starts_with("img"))
+    {
+        let tag = &tag[..tag.find('>').unwrap_or(tag.len())];
+        assert!(
+            !tag.contains("=\"http") && !tag.contains("=\"//"),
+            "the page loads from another host: <{tag}>"
+        );
+    }
+    server.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_front_end_works_in_chromium() {
+    let chromium = chromium();
+    check_node_modules();
+    let mut settings = api_support::settings();
+    settings.jobs.data_dir = api_support::temp_dir("frontend-browser");
+    let server = api_support::start(settings).await;
 
     let out = repo().join("target/frontend-browser");
     let _ = std::fs::remove_dir_all(&out);

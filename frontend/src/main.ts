@@ -149,6 +149,8 @@ function cell(tr: HTMLTableRowElement, text: string, attrs: Record<string, strin
 }
 
 function renderSummary(r: SimulationResult): void {
+  // The SI columns only for a physical case.
+  $("summary").classList.toggle("no-si", !r.summary_si);
   const body = $("summary").querySelector("tbody")!;
   body.replaceChildren();
   const s = r.summary as unknown as Record<string, number>;
@@ -181,6 +183,12 @@ function renderHistories(r: SimulationResult): number {
     parent.textContent = "No histories (history points 0).";
     return 0;
   }
+  // A dimensionless case has no SI histories: its plots are dimensionless, and say so.
+  const siRadio = document.querySelector<HTMLInputElement>('input[name="plot-units"][value="si"]')!;
+  // SI again for a physical case after a dimensionless one (the person did not choose otherwise).
+  if (siRadio.disabled && r.history_si) siRadio.checked = true;
+  siRadio.disabled = !r.history_si;
+  if (!r.history_si) document.querySelector<HTMLInputElement>('input[name="plot-units"][value="dimensionless"]')!.checked = true;
   const against = (document.querySelector<HTMLInputElement>('input[name="plot-x"]:checked')?.value ?? "position") as "position" | "time";
   const si = (document.querySelector<HTMLInputElement>('input[name="plot-units"]:checked')?.value ?? "si") === "si" && !!r.history_si;
   const hs = r.history_si;
