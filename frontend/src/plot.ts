@@ -63,6 +63,16 @@ function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: Plo
     height: 240,
     scales: { x: { time: false } },
     cursor: { drag: { x: true, y: false } },
+    // The x range shown, on the figure: what a zoom changed, readable without the canvas.
+    hooks: {
+      setScale: [
+        (u: uPlot, key: string) => {
+          if (key !== "x") return;
+          figure.dataset.xMin = String(u.scales.x.min);
+          figure.dataset.xMax = String(u.scales.x.max);
+        },
+      ],
+    },
     axes: [
       { label: xLabel, size: 44 },
       { label: yLabel, size: 64, values: (_u, ticks) => ticks.map((t) => format(t)) },

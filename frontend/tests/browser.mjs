@@ -348,9 +348,15 @@ try {
     const readout = await page.evaluate(() => document.querySelector("#plots .u-legend .u-series:nth-child(2) .u-value")?.textContent);
     assert(readout && readout !== "–" && readout !== "--", `cursor read-out: ${readout}`);
     const before = await page.evaluate(() => document.querySelector("#plots .u-legend .u-series .u-value")?.textContent);
+    const range = () => page.evaluate(() => { const f = document.querySelector("#plots figure"); return [Number(f.dataset.xMin), Number(f.dataset.xMax)]; });
+    const [min0, max0] = await range();
     await page.mouse.down();
     await page.mouse.move(box.x + box.width * 0.7, box.y + box.height * 0.5, { steps: 5 });
     await page.mouse.up();
+    await page.waitForFunction((max0) => Number(document.querySelector("#plots figure").dataset.xMax) < max0, max0, { timeout: T });
+    const [min1, max1] = await range();
+    assert(min1 > min0 && max1 < max0, `the drag zoomed the x range [${min0}, ${max0}] to [${min1}, ${max1}]`);
+    figures.zoomed = [min1, max1];
     figures.ten_thousand_points = runs;
     figures.cursor_readout = readout;
     figures.cursor_x = before;
