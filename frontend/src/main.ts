@@ -310,6 +310,20 @@ async function openFromHash(): Promise<void> {
     await followJob(job, kind);
     return;
   }
+  const study = params.get("study") as StudyKind | null;
+  const studyBody = params.get("body");
+  if (study && studyBody && study in STUDY_PATHS) {
+    try {
+      const body = JSON.parse(unb64url(studyBody)) as Record<string, unknown>;
+      if (body.base) writeCase(body.base as CaseDoc);
+      ($("study-kind") as HTMLSelectElement).value = study;
+      $("study-kind").dispatchEvent(new Event("change"));
+      await runStudyBody(study, body);
+    } catch (e) {
+      $("study-status").textContent = `The shared study could not be read: ${String(e)}`;
+    }
+    return;
+  }
   const id = params.get("result");
   if (!id) return;
   let doc: CaseDoc | undefined;
@@ -478,8 +492,12 @@ function studyPointer(p: string): string[] {
 }
 
 async function runStudy(): Promise<void> {
-  const status = $("study-status");
   const { kind, body } = readStudy();
+  await runStudyBody(kind, body);
+}
+
+async function runStudyBody(kind: StudyKind, body: Record<string, unknown>): Promise<void> {
+  const status = $("study-status");
   const studyForm = $("study-form");
   clearErrors(studyForm, $("study-errors"));
   clearErrors($("case-form"), $("form-errors"));
@@ -499,6 +517,10 @@ async function runStudy(): Promise<void> {
       current.studyBody = body;
       current.studyKind = kind;
       status.textContent = `Done (${response.headers.get("x-cache") === "hit" ? "from the cache" : "computed now"}).`;
+      // A link that runs the same study again (a cache hit while the service keeps it).
+      const url = new URL(location.href);
+      url.hash = `study=${kind}&body=${b64url(JSON.stringify(body))}`;
+      history.replaceState(null, "", url.href);
       // JSON was asked for; today's type is `result | string` (JSON or CSV).
       showStudy(data as StudyResult, kind);
       return;

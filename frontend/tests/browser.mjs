@@ -276,6 +276,17 @@ try {
     assert(curves >= 8, `sweep plot has ${curves} curves (4 p and their linear comparison)`);
     const tables = await page.locator("#study-tables table").count();
     assert(tables >= 3, `sweep tables: ${tables}`);
+    // The page's address now reopens the study.
+    const link = page.url();
+    const id = await page.textContent("#study-id");
+    assert(link.includes("#study=impact-sweep"), `study link ${link}`);
+    const other = await context.newPage();
+    try {
+      await other.goto(link);
+      await other.waitForFunction((id) => document.getElementById("study-id")?.textContent === id, id, { timeout: T });
+    } finally {
+      await other.close();
+    }
   });
 
   await step("job-progress-to-100", async () => {
