@@ -8,6 +8,7 @@ pub mod case;
 pub mod cli;
 pub mod engine;
 pub mod force_deflection;
+pub mod report;
 pub mod result;
 pub mod service;
 pub mod studies;

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::case::{
-    DimensionlessParameters, NormalisedCase, NormalisedSettings, SamplingInput, Scales, ENGINE_VERSION,
+    Case, DimensionlessParameters, NormalisedCase, NormalisedSettings, SamplingInput, Scales, ENGINE_VERSION,
 };
 use crate::engine::{self, Event, EventError, Peak, Sample};
 
@@ -263,6 +263,14 @@ pub struct SimulationResult {
     pub accuracy: Accuracy,
     /// Notes about valid but questionable inputs.
     pub warnings: Vec<String>,
+    /// The case as given by the request that computed this result (the service fills it in;
+    /// the library's [`simulate`] leaves it out), so that a report or a client can show the
+    /// physical inputs, which `parameters` and `scales` do not all keep (E and A apart, the
+    /// axial spring, the skip as a rigid body). Cases with the same `id` are equivalent —
+    /// the same dimensionless parameters, settings and scales, so the same result — but may
+    /// state their inputs differently; the cached result echoes the first request's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<Case>,
 }
 
 /// Why a valid case produced no result.
@@ -468,6 +476,7 @@ pub fn simulate(case: &NormalisedCase) -> Result<SimulationResult, SimulationErr
         history,
         accuracy: accuracy_of(&event),
         warnings: case.warnings.clone(),
+        inputs: None,
     };
     match first_non_finite(&result) {
         Some(what) => Err(SimulationError::NonFinite(what)),

@@ -30,12 +30,19 @@ use crate::studies;
     paths(
         routes::simulations::create,
         routes::simulations::get,
+        routes::simulations::get_csv,
+        routes::simulations::report,
         routes::studies::impact_sweep,
         routes::studies::worst_case,
         routes::studies::parametric,
+        routes::studies::get,
+        routes::studies::get_csv,
+        routes::studies::report,
         routes::jobs::get,
         routes::jobs::delete,
         routes::jobs::result,
+        routes::jobs::result_csv,
+        routes::jobs::report,
         routes::force_deflection::create,
         routes::health::healthz,
         routes::health::readyz,
@@ -64,6 +71,8 @@ use crate::studies;
         (name = "simulations", description = "Slamming simulations, cached by case id."),
         (name = "studies", description = "Many events of one base case: impact-position sweeps, \
                  worst cases, parametric studies, amplification factors; large ones run as jobs."),
+        (name = "reports", description = "Printable reports (HTML for A4, self-contained, inline \
+                 SVG plots) of results computed earlier."),
         (name = "guide", description = "Static behaviour of the guide."),
         (name = "operations", description = "Health, readiness, metrics and this document."),
     )

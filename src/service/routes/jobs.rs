@@ -1,15 +1,16 @@
-//! `GET /v1/jobs/{id}`, `DELETE /v1/jobs/{id}`, `GET /v1/jobs/{id}/result`.
+//! `GET /v1/jobs/{id}`, `DELETE /v1/jobs/{id}`, `GET /v1/jobs/{id}/result` (and its `/csv`),
+//! `GET /v1/jobs/{id}/report`.
 
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
 
-use crate::service::jobs::{is_job_id, JobStatus};
+use crate::service::jobs::{is_job_id, JobResult, JobStatus};
 use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
 
-use super::{etag, not_modified, represent};
+use super::{csv_answer, etag, not_modified, report_answer, represent};
 
 /// 410 for an id of the form this service issues whose job is no longer held (pruned by the
 /// retention bounds, or forgotten by a server without a data directory), else 404.
@@ -115,7 +116,11 @@ pub enum StudyResultDocument {
     Parametric(crate::studies::ParametricResult),
 }
 
-/// The result of a succeeded job: the study's result document (`Accept: text/csv` for CSV).
+/// The result of a succeeded job: the study's result document.
+///
+/// CSV: `GET /v1/jobs/{id}/result/csv`; a printable report: `GET /v1/jobs/{id}/report`.
+/// `Accept: text/csv` here still answers the CSV (for curl users), but this operation
+/// documents its JSON answer only, so that a generated client types it as the document.
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}/result",
@@ -128,10 +133,7 @@ pub enum StudyResultDocument {
     responses(
         (status = 200, description = "The result: an impact sweep, worst-case or parametric result as the job's `kind` says.",
          headers(("etag" = String, description = "`\"<study id>\"` (`\"<study id>.csv\"` for CSV).")),
-         content(
-             (StudyResultDocument = "application/json"),
-             (String = "text/csv"),
-         )),
+         body = StudyResultDocument, content_type = "application/json"),
         (status = 304, description = "Not modified."),
         (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
         (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held: finished jobs are removed after `jobs.keep_finished_s` seconds or beyond `jobs.keep_finished` jobs (see the API description).", body = Problem, content_type = "application/problem+json"),
@@ -146,22 +148,8 @@ pub async fn result(
     headers: HeaderMap,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let job = state.jobs.result(&id).await?.ok_or_else(|| unknown(&state, &id))?;
-    let (kind, job_state) = (job.kind, job.state);
-    let Some(json) = job.json else {
-        return Err(ApiError::new(
-            StatusCode::CONFLICT,
-            "job-has-no-result",
-            "The job has no result",
-            format!(
-                "job {id} is {}; only a succeeded job has a result (see /v1/jobs/{id})",
-                serde_json::to_value(job_state)
-                    .ok()
-                    .and_then(|v| v.as_str().map(String::from))
-                    .unwrap_or_default()
-            ),
-        ));
-    };
+    let (job, json) = finished(&state, &id).await?;
+    let kind = job.kind;
     let tag = etag(&job.study_id, format);
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
@@ -171,4 +159,103 @@ pub async fn result(
         res.headers_mut().insert(header::ETAG, v);
     }
     Ok(res)
+}
+
+/// The job `id` with its result JSON: 404/410 when no such job is held, 409 while it has no
+/// result (queued, running, failed, cancelled, interrupted).
+async fn finished(state: &AppState, id: &str) -> Result<(JobResult, bytes::Bytes), ApiError> {
+    let mut job = state.jobs.result(id).await?.ok_or_else(|| unknown(state, id))?;
+    let Some(json) = job.json.take() else {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "job-has-no-result",
+            "The job has no result",
+            format!(
+                "job {id} is {}; only a succeeded job has a result (and a report): poll /v1/jobs/{id} \
+                 until its state is succeeded",
+                serde_json::to_value(job.state)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default()
+            ),
+        ));
+    };
+    Ok((job, json))
+}
+
+/// The result of a succeeded job as CSV.
+///
+/// The study's table as CSV, one row per table row (`p` major), SI columns too for a physical
+/// base. The same as `Accept: text/csv` on `GET /v1/jobs/{id}/result`, as an operation of its
+/// own so that every operation has one representation.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}/result/csv",
+    tag = "studies",
+    operation_id = "getJobResultCsv",
+    params(
+        ("id" = String, Path, description = "The job id."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`\"<study id>.csv\"`); when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The result as CSV (`header=present`).",
+         headers(("etag" = String, description = "`\"<study id>.csv\"`.")),
+         body = String, content_type = "text/csv"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no result (yet): it is queued, running, failed, cancelled or interrupted.", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The shared store is unreachable, or the server is busy; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+    )
+)]
+pub async fn result_csv(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let (job, json) = finished(&state, &id).await?;
+    let tag = etag(&job.study_id, negotiate::Format::Csv);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    csv_answer(&state, json, job.kind.csv(), &tag).await
+}
+
+/// A printable report of a finished job.
+///
+/// For a study: one self-contained HTML document laid out for A4 — the shared parameters
+/// and settings, families of curves per axial load ratio `p` (inline SVG), the tables, the
+/// model's assumptions, engine version, ids and date. 409 while the job has no result.
+/// (Every kind of job a report: as kinds of jobs are added, so are their reports.)
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}/report",
+    tag = "reports",
+    operation_id = "getJobReport",
+    params(
+        ("id" = String, Path, description = "The job id."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`W/\"<study id>.html\"`); when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The report, HTML.",
+         headers(("etag" = String, description = "`W/\"<study id>.html\"` (weak: the report prints the date it was made).")),
+         body = String, content_type = "text/html"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No such job.", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has no result (yet): it is queued, running, failed, cancelled or interrupted; poll `/v1/jobs/{id}`.", body = Problem, content_type = "application/problem+json"),
+        (status = 410, description = "The id has the form of a job id this service issues, but the job is no longer held.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The shared store is unreachable, or the server is busy; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+    )
+)]
+pub async fn report(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let (job, json) = finished(&state, &id).await?;
+    // Every job kind today is a study; a new kind (sustained runs) matches here on
+    // `job.kind` and renders with its own `crate::report` function.
+    report_answer(&state, &headers, &job.study_id, json, super::studies::render_report).await
 }

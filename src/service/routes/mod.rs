@@ -56,6 +56,66 @@ pub(crate) async fn represent(
     Ok(res)
 }
 
+/// A CSV answer made from a result's JSON bytes on the blocking pool: the `…/csv` routes,
+/// which answer CSV whatever `Accept` says (they exist so that a generated client has one
+/// media type per operation; see `openapi.rs`).
+pub(crate) async fn csv_answer(
+    state: &AppState,
+    json: Bytes,
+    to_csv: fn(&[u8]) -> Result<String, String>,
+    tag: &str,
+) -> Result<Response<Body>, ApiError> {
+    let mut res = represent(state, Format::Csv, json, to_csv).await?;
+    res.headers_mut().remove(header::VARY);
+    if let Ok(v) = HeaderValue::from_str(tag) {
+        res.headers_mut().insert(header::ETAG, v);
+    }
+    Ok(res)
+}
+
+/// The media type of reports.
+pub const TEXT_HTML: &str = "text/html; charset=utf-8";
+
+/// The weak entity tag of the report of result `id`: weak, because the report prints the
+/// date it was made, so two reports of one result are equivalent but not byte-identical.
+pub(crate) fn report_etag(id: &str) -> String {
+    format!("W/\"{id}.html\"")
+}
+
+/// A report answer: the HTML that `render` makes from the result's JSON bytes, on the
+/// blocking pool (rendering takes milliseconds; the async workers never wait on it), dated
+/// now, with its weak `ETag`; `If-None-Match` → 304 without rendering.
+pub(crate) async fn report_answer(
+    state: &AppState,
+    headers: &axum::http::HeaderMap,
+    id: &str,
+    json: Bytes,
+    render: fn(&[u8], &str) -> Result<String, String>,
+) -> Result<Response<Body>, ApiError> {
+    let tag = report_etag(id);
+    if super::negotiate::if_none_match(headers, tag.trim_start_matches("W/")) {
+        return Ok(not_modified(&tag));
+    }
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or_default();
+    let generated = crate::report::utc_date(secs);
+    let html = state
+        .pool
+        .run(move || render(&json, &generated))
+        .await
+        .map_err(|e| pool_error(state, e))?
+        .map_err(ApiError::internal)?;
+    let mut res = Response::new(Body::from(html));
+    res.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(TEXT_HTML));
+    res.headers_mut().insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    if let Ok(v) = HeaderValue::from_str(&tag) {
+        res.headers_mut().insert(header::ETAG, v);
+    }
+    Ok(res)
+}
+
 /// Name of the header that tells whether the answer came from the cache.
 pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
 

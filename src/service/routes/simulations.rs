@@ -1,4 +1,4 @@
-//! `POST /v1/simulations` and `GET /v1/simulations/{id}`.
+//! `POST /v1/simulations`, `GET /v1/simulations/{id}` and its `/csv` and `/report`.
 
 use std::time::Instant;
 
@@ -16,7 +16,7 @@ use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
 
-use super::{decorate, etag, not_modified, pool_error, represent};
+use super::{csv_answer, decorate, etag, not_modified, pool_error, report_answer, represent};
 
 /// Run one slamming simulation (or answer it from the cache).
 ///
@@ -26,8 +26,12 @@ use super::{decorate, etag, not_modified, pool_error, represent};
 /// cached under it (`x-cache: hit|miss`, `ETag` = `"<id>"`). Identical requests that arrive
 /// while the first is computing wait for it and share its answer.
 ///
-/// `Accept: text/csv` answers the history as CSV (one row per point; SI columns too for
-/// physical cases; a summary-only case gives one summary row).
+/// CSV: `GET /v1/simulations/{id}/csv` (the `Location` of this answer + `/csv`) answers the
+/// history as CSV (one row per point; SI columns too for physical cases; a summary-only case
+/// gives one summary row); a printable HTML report is at `…/{id}/report`. `Accept: text/csv`
+/// on this request still answers CSV at once (for curl users; `ETag` `"<id>.csv"`), but this
+/// operation documents its JSON answer only, so that a generated client types its 200 as the
+/// result document.
 #[utoipa::path(
     post,
     path = "/v1/simulations",
@@ -65,13 +69,10 @@ use super::{decorate, etag, not_modified, pool_error, represent};
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
              ("location" = String, description = "`/v1/simulations/<id>`, where the cached result can be fetched again."),
          ),
-         content(
-             (SimulationResult = "application/json"),
-             (String = "text/csv"),
-         )),
+         body = SimulationResult, content_type = "application/json"),
         (status = 304, description = "Not modified: `If-None-Match` matched the result's entity tag."),
         (status = 400, description = "The body is not JSON.", body = Problem, content_type = "application/problem+json"),
-        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` allows neither JSON nor CSV (`Accept: text/csv` answers the CSV of `GET /v1/simulations/{id}/csv`).", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the server's limit.", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "The case is invalid (each offending field named in `errors` by JSON pointer, with its value and allowed range), or the simulation could not complete.", body = Problem, content_type = "application/problem+json"),
@@ -93,7 +94,7 @@ pub async fn create(
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
     }
-    let (json, hit) = result(&state, id.clone(), normalised).await?;
+    let (json, hit) = result(&state, id.clone(), normalised, case).await?;
     let mut res = represent(&state, format, json, csv::simulation).await?;
     decorate(&mut res, &tag, hit);
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/simulations/{id}")) {
@@ -106,7 +107,8 @@ pub async fn create(
 ///
 /// Results live in a bounded in-memory cache: an id that was never computed by this server, or
 /// whose result was evicted (or lost in a restart), answers 404; POST the case again to
-/// recompute it (same case, same id).
+/// recompute it (same case, same id). `Accept: text/csv` answers the CSV of
+/// `GET /v1/simulations/{id}/csv` (for curl users; documented there).
 #[utoipa::path(
     get,
     path = "/v1/simulations/{id}",
@@ -122,10 +124,7 @@ pub async fn create(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "Always `hit`."),
          ),
-         content(
-             (SimulationResult = "application/json"),
-             (String = "text/csv"),
-         )),
+         body = SimulationResult, content_type = "application/json"),
         (status = 304, description = "Not modified."),
         (status = 404, description = "No result with this id is held (never computed here, or evicted).", body = Problem, content_type = "application/problem+json"),
         (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
@@ -141,10 +140,20 @@ pub async fn get(
     if negotiate::if_none_match(&headers, &tag) {
         return Ok(not_modified(&tag));
     }
+    let json = cached(&state, &id).await?;
+    let mut res = represent(&state, format, json, csv::simulation).await?;
+    decorate(&mut res, &tag, true);
+    res.headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("public, max-age=86400, immutable"));
+    Ok(res)
+}
+
+/// The cached result JSON of simulation `id`, or the 404 problem saying how to recompute it.
+async fn cached(state: &AppState, id: &str) -> Result<Bytes, ApiError> {
     // The cache is shared with studies (their ids are hashes too): only a simulation result
     // is one here, anything else under this id is unknown to this resource.
-    let Some(json) = state.results.cache().get(&id).await.filter(|json| is_simulation_result(json)) else {
-        return Err(ApiError::new(
+    state.results.cache().get(id).await.filter(|json| is_simulation_result(json)).ok_or_else(|| {
+        ApiError::new(
             StatusCode::NOT_FOUND,
             "unknown-result",
             "Unknown result",
@@ -153,13 +162,90 @@ pub async fn get(
                  was evicted from the bounded in-memory cache (or lost in a restart). POST the \
                  case to /v1/simulations to compute it again; it gets the same id."
             ),
-        ));
-    };
-    let mut res = represent(&state, format, json, csv::simulation).await?;
-    decorate(&mut res, &tag, true);
+        )
+    })
+}
+
+/// A result computed earlier, as CSV.
+///
+/// The histories as CSV: one row per history point, a column per quantity (dimensionless
+/// `tau`, `xi`, …, and for physical cases the SI columns `time_s`, `position_m`, …); a
+/// summary-only result gives one summary row. The same as `Accept: text/csv` on
+/// `GET /v1/simulations/{id}` or `POST /v1/simulations` (kept for curl users), as an
+/// operation of its own so that every operation has one representation.
+#[utoipa::path(
+    get,
+    path = "/v1/simulations/{id}/csv",
+    tag = "simulations",
+    operation_id = "getSimulationCsv",
+    params(
+        ("id" = String, Path, description = "The result id returned by `POST /v1/simulations`."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`\"<id>.csv\"`); when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The result as CSV (`header=present`).",
+         headers(("etag" = String, description = "`\"<id>.csv\"`.")),
+         body = String, content_type = "text/csv"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No result with this id is held (never computed here, or evicted): POST the case again.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_csv(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let tag = etag(&id, negotiate::Format::Csv);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let json = cached(&state, &id).await?;
+    let mut res = csv_answer(&state, json, csv::simulation, &tag).await?;
     res.headers_mut()
         .insert(header::CACHE_CONTROL, HeaderValue::from_static("public, max-age=86400, immutable"));
     Ok(res)
+}
+
+/// A printable report of a result computed earlier.
+///
+/// One self-contained HTML document (inline style and SVG plots; it references nothing
+/// outside itself), laid out for A4: the inputs with their units, the derived dimensionless
+/// parameters and scales, the summary (dimensionless and SI, where each maximum occurs), the
+/// accuracy achieved, the model's assumptions, and plots of displacement, skip force, bunton
+/// forces, bending moment and axial tension against position and time (thesis figs 3.3–3.6).
+/// Print it, or save it as PDF from the browser's print dialogue. 404 when the result is not
+/// held (POST the case again: same case, same id).
+#[utoipa::path(
+    get,
+    path = "/v1/simulations/{id}/report",
+    tag = "reports",
+    operation_id = "getSimulationReport",
+    params(
+        ("id" = String, Path, description = "The result id returned by `POST /v1/simulations`."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`W/\"<id>.html\"`); when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The report, HTML.",
+         headers(("etag" = String, description = "`W/\"<id>.html\"` (weak: the report prints the date it was made).")),
+         body = String, content_type = "text/html"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No result with this id is held (never computed here, or evicted): POST the case again to recompute it, then ask for the report.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy: all simulation threads and the wait queue are full; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+    )
+)]
+pub async fn report(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let json = cached(&state, &id).await?;
+    report_answer(&state, &headers, &id, json, |json, generated| {
+        let result: SimulationResult =
+            serde_json::from_slice(json).map_err(|e| format!("a stored result does not parse: {e}"))?;
+        Ok(crate::report::simulation(&result, generated))
+    })
+    .await
 }
 
 /// Whether cached JSON is a [`SimulationResult`] rather than a study's result: only a
@@ -178,26 +264,36 @@ fn is_simulation_result(json: &[u8]) -> bool {
 
 /// The result JSON for a case: from the cache, or computed once however many ask at once.
 /// Returns the JSON and whether it was a cache hit.
-async fn result(state: &AppState, id: String, case: NormalisedCase) -> Result<(Bytes, bool), ApiError> {
+async fn result(
+    state: &AppState,
+    id: String,
+    case: NormalisedCase,
+    inputs: Case,
+) -> Result<(Bytes, bool), ApiError> {
     if let Some(json) = state.results.lookup(&id).await {
         return Ok((json, true));
     }
     // Single cases take microseconds: coalesced within the process only, never claimed across
     // replicas (a claim would cost more round trips than the event).
     let st = state.clone();
-    let json = state.results.compute(id, None, move || async move { simulate(&st, case).await }).await?;
+    let json =
+        state.results.compute(id, None, move || async move { simulate(&st, case, inputs).await }).await?;
     Ok((json, false))
 }
 
-/// Simulates `case` on the blocking pool (serialising its result there too), counted.
-async fn simulate(state: &AppState, case: NormalisedCase) -> Result<Bytes, ApiError> {
+/// Simulates `case` on the blocking pool (serialising its result there too, with the case
+/// as given echoed in `inputs`), counted.
+async fn simulate(state: &AppState, case: NormalisedCase, inputs: Case) -> Result<Bytes, ApiError> {
     let engine = state.engine.clone();
     let metrics = state.metrics.clone();
     let outcome = state
         .pool
         .run(move || {
             let start = Instant::now();
-            let out = engine.simulate(&case).map(|r: SimulationResult| serde_json::to_vec(&r));
+            let out = engine.simulate(&case).map(|mut r: SimulationResult| {
+                r.inputs = Some(inputs);
+                serde_json::to_vec(&r)
+            });
             metrics.simulation_duration.observe(start.elapsed().as_secs_f64());
             out
         })

@@ -27,7 +27,8 @@ use crate::studies::{
     WorstCaseResult,
 };
 
-use super::{decorate, etag, not_modified, represent};
+use super::{csv_answer, decorate, etag, not_modified, report_answer, represent};
+use crate::service::studies::StudyKind;
 
 /// The `If-None-Match` header of the study routes.
 #[derive(utoipa::IntoParams)]
@@ -196,7 +197,10 @@ async fn study<R: StudyRoute>(
 /// (figs 4.12–4.19).
 ///
 /// The example is the thesis' datum-shaft sweep: 80 events, answered in milliseconds.
-/// See the description of the API for the study limits, caching and jobs.
+/// See the description of the API for the study limits, caching and jobs. CSV and a
+/// printable report of the answer: `GET /v1/studies/{id}/csv`, `…/report` (with the answer's
+/// `id`); `Accept: text/csv` here answers the CSV at once (for curl users; not in this
+/// operation's documented answers, so that a generated client types its 200 as the document).
 #[utoipa::path(
     post,
     path = "/v1/studies/impact-sweep",
@@ -210,7 +214,7 @@ async fn study<R: StudyRoute>(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
-         content((ImpactSweepResult = "application/json"), (String = "text/csv"))),
+         body = ImpactSweepResult, content_type = "application/json"),
         StudyResponses,
     )
 )]
@@ -232,7 +236,8 @@ pub async fn impact_sweep(
 /// Reports the maximising `ξ0`, the value and the whole event summary there.
 ///
 /// The example: the datum shaft's worst bunton force and rebound velocity at p = 0, 0.3,
-/// 0.6, 0.9 with amplification factors (thesis tables 4.1–4.5).
+/// 0.6, 0.9 with amplification factors (thesis tables 4.1–4.5). CSV and report:
+/// `GET /v1/studies/{id}/csv`, `…/report`; `Accept: text/csv` here answers CSV too.
 #[utoipa::path(
     post,
     path = "/v1/studies/worst-case",
@@ -246,7 +251,7 @@ pub async fn impact_sweep(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
-         content((WorstCaseResult = "application/json"), (String = "text/csv"))),
+         body = WorstCaseResult, content_type = "application/json"),
         StudyResponses,
     )
 )]
@@ -269,7 +274,8 @@ pub async fn worst_case(
 ///
 /// The example: the datum shaft with skip masses 3 to 12 t (20 values) at p = 0, 0.3, 0.6,
 /// 0.9, worst bunton force, with amplification factors: about 3 700 events (fewer than
-/// `studies.max_sync_events` expected, so answered at once, in well under a second).
+/// `studies.max_sync_events` expected, so answered at once, in well under a second). CSV and
+/// report: `GET /v1/studies/{id}/csv`, `…/report`; `Accept: text/csv` here answers CSV too.
 #[utoipa::path(
     post,
     path = "/v1/studies/parametric",
@@ -283,7 +289,7 @@ pub async fn worst_case(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
          ),
-         content((ParametricResult = "application/json"), (String = "text/csv"))),
+         body = ParametricResult, content_type = "application/json"),
         StudyResponses,
     )
 )]
@@ -375,4 +381,156 @@ fn accepted(status: &JobStatus) -> Response<Body> {
         res.headers_mut().insert(axum::http::header::LOCATION, v);
     }
     res
+}
+
+/// The kind of the study result `json` by its shape (as `report::StudyDocument::from_json`
+/// tells it), without building it; `None` for a simulation result or anything else.
+fn kind_of(json: &[u8]) -> Option<StudyKind> {
+    #[derive(Deserialize)]
+    struct Shape {
+        #[allow(dead_code)]
+        p_values: serde::de::IgnoredAny,
+        parameter: Option<serde::de::IgnoredAny>,
+        xi0_values: Option<serde::de::IgnoredAny>,
+        search: Option<serde::de::IgnoredAny>,
+    }
+    let shape: Shape = serde_json::from_slice(json).ok()?;
+    match (shape.parameter.is_some(), shape.xi0_values.is_some(), shape.search.is_some()) {
+        (true, _, _) => Some(StudyKind::Parametric),
+        (false, true, _) => Some(StudyKind::ImpactSweep),
+        (false, false, true) => Some(StudyKind::WorstCase),
+        _ => None,
+    }
+}
+
+/// The report of a study result's JSON (for `report_answer`).
+pub(crate) fn render_report(json: &[u8], generated: &str) -> Result<String, String> {
+    let doc = crate::report::StudyDocument::from_json(json)?;
+    Ok(crate::report::study(&doc, generated))
+}
+
+/// The cached result JSON of study `id` and its kind, or the 404 problem saying how to
+/// recompute it.
+async fn cached(state: &AppState, id: &str) -> Result<(Bytes, StudyKind), ApiError> {
+    let found = state.results.cache().get(id).await.and_then(|json| kind_of(&json).map(|kind| (json, kind)));
+    found.ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown-study",
+            "Unknown study result",
+            format!(
+                "no study result with id {id:?} is held: it was never computed by this server, or \
+                 it was evicted from the bounded result cache (or lost in a restart). POST the study \
+                 to its route (/v1/studies/impact-sweep, /worst-case or /parametric) to compute it \
+                 again; it gets the same id. A job's result stays at /v1/jobs/<job id>/result while \
+                 the job is kept."
+            ),
+        )
+    })
+}
+
+/// A study result computed earlier, by its id.
+///
+/// Any study — synchronous or run as a job — is cached under its `id` like a single case;
+/// 404 when not held (never computed here, or evicted): POST the study again. `Accept:
+/// text/csv` answers the CSV of `GET /v1/studies/{id}/csv` (for curl users).
+#[utoipa::path(
+    get,
+    path = "/v1/studies/{id}",
+    tag = "studies",
+    operation_id = "getStudy",
+    params(
+        ("id" = String, Path, description = "The `id` of a study's result."),
+        IfNoneMatch,
+    ),
+    responses(
+        (status = 200, description = "The result: an impact sweep, worst-case or parametric result.",
+         headers(("etag" = String, description = "`\"<id>\"`.")),
+         body = super::jobs::StudyResultDocument, content_type = "application/json"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No study result with this id is held: POST the study again.", body = Problem, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` allows neither JSON nor CSV.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get(
+    State(state): State<AppState>,
+    axum::extract::Path(id): axum::extract::Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let format = negotiate::format(&headers)?;
+    let tag = etag(&id, format);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let (json, kind) = cached(&state, &id).await?;
+    let mut res = represent(&state, format, json, kind.csv()).await?;
+    decorate(&mut res, &tag, true);
+    Ok(res)
+}
+
+/// A study result computed earlier, as CSV.
+///
+/// The study's table, one row per table row (`p` major), SI columns too for a physical base.
+/// The same as `Accept: text/csv` on the study's POST or on `GET /v1/studies/{id}`.
+#[utoipa::path(
+    get,
+    path = "/v1/studies/{id}/csv",
+    tag = "studies",
+    operation_id = "getStudyCsv",
+    params(
+        ("id" = String, Path, description = "The `id` of a study's result."),
+        IfNoneMatch,
+    ),
+    responses(
+        (status = 200, description = "The result as CSV (`header=present`).",
+         headers(("etag" = String, description = "`\"<id>.csv\"`.")),
+         body = String, content_type = "text/csv"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No study result with this id is held: POST the study again.", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_csv(
+    State(state): State<AppState>,
+    axum::extract::Path(id): axum::extract::Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let tag = etag(&id, negotiate::Format::Csv);
+    if negotiate::if_none_match(&headers, &tag) {
+        return Ok(not_modified(&tag));
+    }
+    let (json, kind) = cached(&state, &id).await?;
+    csv_answer(&state, json, kind.csv(), &tag).await
+}
+
+/// A printable report of a study result computed earlier.
+///
+/// The same report as `GET /v1/jobs/{id}/report`, for a study answered at once (or any study
+/// still in the cache): families of curves per `p`, tables, model, ids and date, one
+/// self-contained HTML document for A4. 404 when not held: POST the study again.
+#[utoipa::path(
+    get,
+    path = "/v1/studies/{id}/report",
+    tag = "reports",
+    operation_id = "getStudyReport",
+    params(
+        ("id" = String, Path, description = "The `id` of a study's result."),
+        ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds (`W/\"<id>.html\"`); when one matches, 304."),
+    ),
+    responses(
+        (status = 200, description = "The report, HTML.",
+         headers(("etag" = String, description = "`W/\"<id>.html\"` (weak: the report prints the date it was made).")),
+         body = String, content_type = "text/html"),
+        (status = 304, description = "Not modified."),
+        (status = 404, description = "No study result with this id is held: POST the study again, then ask for the report.", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Busy; retry after `Retry-After` seconds.", body = Problem, content_type = "application/problem+json",
+         headers(("retry-after" = u64, description = "Seconds to wait before retrying."))),
+    )
+)]
+pub async fn report(
+    State(state): State<AppState>,
+    axum::extract::Path(id): axum::extract::Path<String>,
+    headers: HeaderMap,
+) -> Result<Response<Body>, ApiError> {
+    let (json, _) = cached(&state, &id).await?;
+    report_answer(&state, &headers, &id, json, render_report).await
 }
