@@ -32,13 +32,15 @@ fn refs(one_of: &serde_json::Value) -> Vec<String> {
     one_of.as_array().unwrap().iter().map(|b| b["$ref"].as_str().unwrap().to_string()).collect()
 }
 
-/// The two branches of "exactly one of `own` or `other`": `own` required, `other` only null.
+/// The two branches of "exactly one of `own` or `other`": `own` required, `other` absent (no
+/// property in a closed object: a null-only member is typed `never` by openapi-fetch, see
+/// `openapi.rs`, `absent`).
 fn assert_branch(schemas: &serde_json::Value, name: &str, own: &str, other: &str) {
     let branch = &schemas[name];
     assert_eq!(branch["type"], "object", "{name}");
     assert_eq!(branch["additionalProperties"], false, "{name}");
     assert!(branch["required"].as_array().unwrap().iter().any(|r| r == own), "{name} requires {own}");
-    assert_eq!(branch["properties"][other]["type"], "null", "{name} forbids {other}");
+    assert!(branch["properties"].get(other).is_none(), "{name} forbids {other}");
     assert!(branch["properties"][own]["allOf"].is_array(), "{name}.{own} adds its required members");
 }
 
@@ -96,16 +98,17 @@ fn study_base_schema_leaves_the_impact_position_to_the_study() {
     );
     assert_branch(schemas, "DimensionlessStudyBase", "dimensionless", "physical");
     assert_branch(schemas, "PhysicalStudyBase", "physical", "dimensionless");
-    let null_in_overlays = |branch: &str, own: &str, member: &str| {
-        schemas[branch]["properties"][own]["allOf"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|overlay| overlay["properties"][member]["type"] == "null")
+    // The members of the inline closed object of the base (the allOf's first item).
+    let absent_in_base = |branch: &str, own: &str, member: &str| {
+        let base = &schemas[branch]["properties"][own]["allOf"][0];
+        base["additionalProperties"] == false
+            && base["properties"].is_object()
+            && base["properties"].get(member).is_none()
     };
-    assert!(null_in_overlays("DimensionlessStudyBase", "dimensionless", "xi0"));
+    assert!(absent_in_base("DimensionlessStudyBase", "dimensionless", "xi0"));
+    assert!(!absent_in_base("DimensionlessStudyBase", "dimensionless", "r"));
     for member in ["impact_position", "impact_height_m"] {
-        assert!(null_in_overlays("PhysicalStudyBase", "physical", member), "{member}");
+        assert!(absent_in_base("PhysicalStudyBase", "physical", member), "{member}");
     }
     // The axial load stays optional (a study may give `p_values`): no overlay requires it.
     let requires = |branch: &str, own: &str, member: &str| {
@@ -148,8 +151,9 @@ fn solver_and_force_deflection_schemas_state_the_servers_rules() {
         refs(&schemas["SolverInput"]["oneOf"]),
         ["#/components/schemas/AdaptiveSolverInput", "#/components/schemas/NewmarkSolverInput"]
     );
-    assert_eq!(schemas["AdaptiveSolverInput"]["properties"]["time_step"]["type"], "null");
-    assert_eq!(schemas["NewmarkSolverInput"]["properties"]["tolerance"]["type"], "null");
+    assert!(schemas["AdaptiveSolverInput"]["properties"].get("time_step").is_none());
+    assert!(schemas["NewmarkSolverInput"]["properties"].get("tolerance").is_none());
+    assert_eq!(schemas["AdaptiveSolverInput"]["additionalProperties"], false);
     assert_eq!(schemas["NewmarkSolverInput"]["properties"]["method"]["enum"], serde_json::json!(["newmark"]));
     assert_eq!(
         refs(&schemas["ForceDeflectionRequest"]["oneOf"]),

@@ -172,10 +172,20 @@ fn derived_object(schemas: &Schemas, name: &str) -> Object {
     }
 }
 
-/// `{"type": "null"}`: the member may only be absent or `null` (the server reads `null` as
-/// absent everywhere).
-fn null_only(description: &str) -> RefOr<Schema> {
-    ObjectBuilder::new().schema_type(Type::Null).description(Some(description)).into()
+/// Removes `member` from the properties of a closed object (`additionalProperties: false`):
+/// the member must be absent.
+///
+/// Why absent rather than `{"type": "null"}` (the server reads `null` as absent, so null-only
+/// would be the letter of it): openapi-fetch's request-body type (`Writable`, in
+/// openapi-typescript-helpers) treats a member whose only non-null type is nothing as a
+/// read-only one and types it `never`, so the generated `Case`'s own `time_step?: null` was not
+/// assignable to the request body and a `Case` value was refused by `client.POST` in strict
+/// mode (issue 14). A removed member has no type for it to mangle, and a literal that gives it
+/// fails to compile, as it should. The price: a validator refuses an explicit `null` that the
+/// server would accept; clients generated from the document never send one.
+fn absent(object: &mut Object, member: &str) {
+    object.properties.shift_remove(member);
+    object.required.retain(|m| m != member);
 }
 
 /// A constraint without a type of its own: `members` are present (`{"required": [...]}`), the
@@ -213,19 +223,39 @@ fn all_of(base: RefOr<Schema>, description: &str, overlays: Vec<Schema>) -> RefO
     all.into()
 }
 
-/// The derived object `shared` with `members` only absent or `null`, inline: the form a
-/// generator can merge (a `null`-only overlay over `number | null` is a conflict to it).
-fn without(schemas: &Schemas, shared: &str, members: &[&str], description: &str) -> RefOr<Schema> {
+/// The derived object `shared` with `members` absent (see [`absent`]), inline: the form a
+/// generator can merge; `why` is added to its description.
+fn without(schemas: &Schemas, shared: &str, members: &[&str], why: &str) -> RefOr<Schema> {
     let mut object = derived_object(schemas, shared);
     object.example = None;
     for member in members {
-        object.properties.insert(member.to_string(), null_only(description));
+        absent(&mut object, member);
+    }
+    object.description = Some(format!("{} {why}", object.description.unwrap_or_default()).trim().to_string());
+    RefOr::T(Schema::Object(object))
+}
+
+/// The derived object `shared` inline with `members` required and typed without `null`: the
+/// members a case must give, stated so that a generated client types them as required
+/// numbers (openapi-typescript: `r: number`, not `r?: number | null`), so that a case literal
+/// missing one fails to compile. Inline rather than an overlay on the shared schema, which
+/// generators cannot merge (see [`present`]); the `present` overlay stays beside it for
+/// validators that read only `allOf`'s `required` lists.
+fn required_inline(schemas: &Schemas, shared: &str, members: &[&str]) -> RefOr<Schema> {
+    let mut object = derived_object(schemas, shared);
+    object.example = None;
+    for member in members {
+        object.required.push(member.to_string());
+        match object.properties.get_mut(*member) {
+            Some(RefOr::T(Schema::Object(property))) => property.schema_type = SchemaType::new(Type::Number),
+            _ => panic!("{shared}.{member} is a derived number"),
+        }
     }
     RefOr::T(Schema::Object(object))
 }
 
 /// One branch of "exactly one of `own` or `other`": the derived object with `own` required
-/// (and given the stricter schema `own_schema`) and `other` absent or `null`.
+/// (and given the stricter schema `own_schema`) and `other` absent (see [`absent`]).
 fn branch(
     object: &Object,
     title: &str,
@@ -240,7 +270,7 @@ fn branch(
     branch.example = None;
     branch.required.push(own.to_string());
     branch.properties.insert(own.to_string(), own_schema);
-    branch.properties.insert(other.to_string(), null_only(&format!("Absent (or `null`): `{own}` is given.")));
+    absent(&mut branch, other);
     RefOr::T(Schema::Object(branch))
 }
 
@@ -282,10 +312,11 @@ fn skip_and_speed_rules(required: &mut Vec<&'static str>, rules: &mut Vec<Schema
 /// `Case::normalise` and `reduce_physical` check them.
 fn case_rules(schemas: &mut Schemas) {
     let case = derived_object(schemas, "Case");
-    let dimensionless = with_rules(
-        "DimensionlessInput",
+    let members = ["r", "p", "v_bar", "xi0", "y_dot0"];
+    let dimensionless = all_of(
+        required_inline(schemas, "DimensionlessInput", &members),
         "The six dimensionless parameters of model.md §3; all but `k_bar` required.",
-        vec![present(&["r", "p", "v_bar", "xi0", "y_dot0"])],
+        vec![present(&members)],
     );
     let mut required = Vec::new();
     let mut rules = structure_rules(&mut required);
@@ -335,7 +366,7 @@ fn case_rules(schemas: &mut Schemas) {
 /// base alone cannot state, so `p` and the axial load stay optional here).
 fn study_base_rules(schemas: &mut Schemas) {
     let base = derived_object(schemas, "StudyBase");
-    let set_by_study = "Absent (or `null`): the study sets the impact position.";
+    let set_by_study = "The impact position is absent: the study sets it.";
     let dimensionless = all_of(
         without(schemas, "DimensionlessInput", &["xi0"], set_by_study),
         "The dimensionless parameters without `xi0`; `r`, `v_bar` and `y_dot0` required, `p` only \
@@ -459,10 +490,7 @@ fn solver_rules(schemas: &mut Schemas) {
             "`adaptive`, or absent (the default).",
         ),
     );
-    adaptive.properties.insert(
-        "time_step".into(),
-        null_only("Absent (or `null`): `time_step` applies to method `newmark` only."),
-    );
+    absent(&mut adaptive, "time_step");
     let mut newmark = solver.clone();
     newmark.title = Some("NewmarkSolverInput".into());
     newmark.description =
@@ -471,10 +499,7 @@ fn solver_rules(schemas: &mut Schemas) {
     newmark
         .properties
         .insert("method".into(), method(vec![json!("newmark")], SchemaType::new(Type::String), "`newmark`."));
-    newmark.properties.insert(
-        "tolerance".into(),
-        null_only("Absent (or `null`): `tolerance` applies to method `adaptive` only."),
-    );
+    absent(&mut newmark, "tolerance");
     one_of_components(
         schemas,
         "SolverInput",
