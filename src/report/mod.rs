@@ -107,7 +107,8 @@ th, td { border-bottom: 1px solid #ddd; padding: 0.5mm 1.5mm; text-align: left; 
 thead th { border-bottom: 1px solid #555; background: #f3f5f9; }
 thead { display: table-header-group; }
 tr { break-inside: avoid; page-break-inside: avoid; }
-td.n, th.n { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.n, th.n { text-align: right; font-variant-numeric: tabular-nums; }
+td.n { white-space: nowrap; }
 table.meta td:first-child { color: #555; width: 32%; }
 code { font-family: 'DejaVu Sans Mono', monospace; font-size: 8.5pt; word-break: break-all; }
 .figs { display: grid; grid-template-columns: 1fr 1fr; gap: 2mm 4mm; }

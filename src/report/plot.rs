@@ -102,6 +102,7 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
     let mut chart = ChartBuilder::on(&root)
         .caption(&plot.title, ("sans-serif", 20))
         .margin(10)
+        .margin_right(26)
         .x_label_area_size(44)
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
