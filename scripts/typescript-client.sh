@@ -10,7 +10,12 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 client="$root/clients/typescript"
 cd "$client"
-command -v npm >/dev/null 2>&1 || { echo "typescript-client: npm is needed (Debian: apt-get install npm)" >&2; exit 1; }
+# Node and npm: Debian's packages where the machine has none (the probe needs Node ≥ 18 for fetch).
+if ! command -v npm >/dev/null 2>&1; then
+    echo "== apt-get install nodejs npm (for the TypeScript client check)"
+    apt-get update -q
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends nodejs npm
+fi
 npm ci --no-audit --no-fund --loglevel=error
 rm -rf generated build
 npx --no-install openapi-typescript "$root/openapi/openapi.json" -o generated/schema.d.ts
