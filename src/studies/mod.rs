@@ -21,7 +21,7 @@
 
 pub mod amplification;
 pub mod base;
-mod csv;
+pub(crate) mod csv;
 pub mod events;
 pub mod parametric;
 pub mod sweep;

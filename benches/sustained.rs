@@ -1,0 +1,2 @@
+//! Benchmarks of sustained slamming (filled in below).
+fn main() {}

@@ -1,0 +1,150 @@
+//! Sustained slamming (sustained.md): the skip slamming from guide to guide up the shaft.
+//!
+//! After one slam the skip leaves the guide faster than it came, crosses its free play and
+//! strikes the opposite guide, and so on. This module carries the single-event model of
+//! model.md across many contacts: two guide strings A and B, each a chain of identical spans
+//! whose contact force is the single-event law [`crate::engine::ForceLaw`] *as it is* (no
+//! second implementation of the guide), the skip in free flight between contacts, and every
+//! contact start and end located between steps.
+//!
+//! Pure computation: no I/O, no HTTP, no async, no global state; deterministic to the bit.
+//!
+//! Map: [`request`] (the document, validation, reduction through the case's own physical
+//! reduction, id, cost) → [`shaft`] (guide face offsets per bunton level) → [`run`] (the
+//! integrator: Dormand–Prince 5(4) in contact, exact free flight, located events, peaks) →
+//! [`result`] (the SI document: contact table, envelopes, regime, histories).
+//!
+//! Two levels of model: `corner` (one degree of freedom with the effective mass
+//! `m_e = m·I_G/(I_G + m·l_1²)`, the thesis' model carried across contacts) and `rigid_skip`
+//! (translation and rotation; the top and bottom plates, each with a face towards A and B).
+
+pub mod assemble;
+pub mod monte_carlo;
+pub mod request;
+pub mod result;
+pub mod run;
+pub mod shaft;
+
+use std::fmt;
+
+pub use monte_carlo::{MonteCarloRequest, MonteCarloResult, NormalisedMonteCarlo, SeedsInput};
+pub use request::{
+    InitialInput, MisalignmentInput, NormalisedSustained, SustainedCost, SustainedLimits, SustainedModel,
+    SustainedPhysicalInput, SustainedRequest, SustainedSkipInput,
+};
+pub use result::{ContactTable, SustainedResult};
+pub use run::{Face, Guide, Plate, Run};
+
+/// Why a valid run produced no result. Every bound has its own variant: a run that does not
+/// finish within its bounds is an error naming the bound, never a truncated answer.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SustainedError {
+    /// More contacts than `SustainedLimits::max_contacts`.
+    TooManyContacts {
+        /// The bound.
+        max_contacts: usize,
+        /// Hoisted distance reached, m.
+        height_m: f64,
+    },
+    /// More attempted integration steps than `SustainedLimits::max_steps`.
+    TooManySteps {
+        /// The bound.
+        max_steps: usize,
+        /// Hoisted distance reached, m.
+        height_m: f64,
+    },
+    /// More guide-sum work (Fourier terms evaluated) than the budget of 600 per allowed step.
+    WorkBudgetExceeded {
+        /// The budget, in Fourier terms evaluated.
+        budget: u64,
+        /// Hoisted distance reached, m.
+        height_m: f64,
+    },
+    /// One contact lasted longer than `solver.max_spans` spans.
+    ContactDidNotEnd {
+        /// The bound, spans.
+        max_spans: f64,
+        /// Hoisted distance at the contact's start, m.
+        start_height_m: f64,
+    },
+    /// Two plates loaded the same span of one guide at once: the single-load law of a span
+    /// does not apply (sustained.md §3), so the run stops rather than pass it silently.
+    TwoPlatesOnOneSpan {
+        /// `"A"` or `"B"`.
+        guide: String,
+        /// The span.
+        span: i64,
+        /// Hoisted distance, m.
+        height_m: f64,
+    },
+    /// The bottom plate starts inside a (misaligned) guide.
+    StartsInContact {
+        /// `"A"` or `"B"`.
+        guide: String,
+        /// Its penetration, m.
+        penetration_m: f64,
+    },
+    /// A non-finite number appeared (a defect: reported rather than returned).
+    NonFinite {
+        /// What it was.
+        what: String,
+    },
+    /// The caller's progress callback asked to stop.
+    Cancelled,
+}
+
+impl fmt::Display for SustainedError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SustainedError::TooManyContacts { max_contacts, height_m } => write!(
+                f,
+                "the run needed more than {max_contacts} contacts (bound max_contacts; reached {height_m:.3} m); \
+                 it was abandoned rather than truncated"
+            ),
+            SustainedError::TooManySteps { max_steps, height_m } => write!(
+                f,
+                "the run needed more than {max_steps} integration steps (bound max_steps; reached {height_m:.3} m); \
+                 it was abandoned rather than truncated"
+            ),
+            SustainedError::WorkBudgetExceeded { budget, height_m } => write!(
+                f,
+                "the run needed more guide-sum work than its budget of {budget} Fourier terms (bound work_budget, \
+                 600 per allowed step; reached {height_m:.3} m); it was abandoned rather than truncated"
+            ),
+            SustainedError::ContactDidNotEnd { max_spans, start_height_m } => write!(
+                f,
+                "a contact begun at {start_height_m:.3} m lasted more than {max_spans} spans (bound solver.max_spans)"
+            ),
+            SustainedError::TwoPlatesOnOneSpan { guide, span, height_m } => write!(
+                f,
+                "both plates loaded span {span} of guide {guide} at once (at {height_m:.3} m): the single-load law of \
+                 a span does not apply there; the run was stopped"
+            ),
+            SustainedError::StartsInContact { guide, penetration_m } => write!(
+                f,
+                "the bottom plate starts {penetration_m:e} m inside guide {guide} (misalignment larger than its free play)"
+            ),
+            SustainedError::NonFinite { what } => {
+                write!(f, "the computation produced a non-finite {what}; no result is returned")
+            }
+            SustainedError::Cancelled => write!(f, "the run was cancelled"),
+        }
+    }
+}
+
+impl std::error::Error for SustainedError {}
+
+/// Runs `case` and assembles its result document.
+///
+/// `progress` is called now and then (at least once per contact) with the fraction of the
+/// hoisting distance done, in `[0, 1]`; when it returns `false` the run stops with
+/// [`SustainedError::Cancelled`]. Deterministic: the same case gives a bit-identical result on
+/// any thread.
+pub fn simulate(
+    case: &NormalisedSustained,
+    progress: &dyn Fn(f64) -> bool,
+) -> Result<SustainedResult, SustainedError> {
+    let run = run::run(case, progress)?;
+    assemble::result(case, &run)
+}

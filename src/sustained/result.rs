@@ -1,0 +1,272 @@
+//! The sustained-slamming result document (api-contract.md, "Sustained slamming"), SI.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::request::{SustainedModel, SustainedSettings};
+use crate::case::{DimensionlessParameters, Scales};
+
+/// The contact table, columnar: one entry per contact in every column, in order of start.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ContactTable {
+    /// `"A"` or `"B"`.
+    pub guide: Vec<String>,
+    /// `"top"` or `"bottom"`.
+    pub plate: Vec<String>,
+    /// Hoisted distance since the first impact at the contact's start, m.
+    pub start_height_m: Vec<f64>,
+    /// Hoisted distance at its end, m.
+    pub end_height_m: Vec<f64>,
+    /// The span the plate was on at the start (span k lies between bunton levels k and k+1;
+    /// level 0 is the bunton below the first impact).
+    pub span: Vec<i64>,
+    /// Normal velocity of the plate into the guide at the start, m/s.
+    pub impact_velocity_m_s: Vec<f64>,
+    /// Normal velocity of the plate away from the guide at the end, m/s.
+    pub rebound_velocity_m_s: Vec<f64>,
+    /// Largest contact force on the skip (guide plus dashpot), N.
+    pub max_skip_force_n: Vec<f64>,
+    /// Largest force on one bunton, N.
+    pub max_bunton_force_n: Vec<f64>,
+    /// The bunton level that carried it.
+    pub bunton_level: Vec<i64>,
+    /// Largest bending moment of the guide at the plate, N·m.
+    pub max_bending_moment_n_m: Vec<f64>,
+    /// Largest penetration of the plate into the guide's nominal (unloaded) face, m.
+    pub max_penetration_m: Vec<f64>,
+    /// Contact time, s.
+    pub contact_time_s: Vec<f64>,
+}
+
+impl ContactTable {
+    /// Number of contacts.
+    pub fn len(&self) -> usize {
+        self.guide.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.guide.is_empty()
+    }
+}
+
+/// Largest bunton force at each bunton level, per guide.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct BuntonEnvelope {
+    /// Bunton level (0: the bunton below the first impact).
+    pub level: Vec<i64>,
+    /// Height of the level above level 0, m.
+    pub height_m: Vec<f64>,
+    /// Largest force on the level's bunton of guide A, N (0: never loaded).
+    pub guide_a_max_bunton_force_n: Vec<f64>,
+    /// The same for guide B, N.
+    pub guide_b_max_bunton_force_n: Vec<f64>,
+    /// The larger of the two, N.
+    pub max_bunton_force_n: Vec<f64>,
+}
+
+/// Largest bending moment in each span, per guide.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SpanEnvelope {
+    /// Span index (span k lies between levels k and k+1).
+    pub span: Vec<i64>,
+    /// Guide A, N·m.
+    pub guide_a_max_bending_moment_n_m: Vec<f64>,
+    /// Guide B, N·m.
+    pub guide_b_max_bending_moment_n_m: Vec<f64>,
+    /// The larger of the two, N·m.
+    pub max_bending_moment_n_m: Vec<f64>,
+}
+
+/// Envelopes over the run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Envelopes {
+    /// Per bunton level and guide.
+    pub buntons: BuntonEnvelope,
+    /// Per span and guide.
+    pub spans: SpanEnvelope,
+}
+
+/// Resampled histories over the run, columnar (evenly spaced in time, both ends included).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SustainedHistory {
+    /// Time since the first impact, s.
+    pub time_s: Vec<f64>,
+    /// Hoisted distance since the first impact, m.
+    pub height_m: Vec<f64>,
+    /// Lateral displacement of the centre of gravity, towards guide A positive, m (corner: the
+    /// top plate's lateral position).
+    pub d_m: Vec<f64>,
+    /// Rotation of the skip, rad (top towards A positive; corner: absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_rad: Option<Vec<f64>>,
+    /// Lateral position of the top plate, m.
+    pub top_plate_y_m: Vec<f64>,
+    /// Gap between the top plate and guide A's (misaligned, unloaded) face, m; negative: contact.
+    pub top_gap_a_m: Vec<f64>,
+    /// Gap to guide B, m.
+    pub top_gap_b_m: Vec<f64>,
+    /// Contact force of guide A on the top plate, N.
+    pub top_force_a_n: Vec<f64>,
+    /// Contact force of guide B on the top plate, N.
+    pub top_force_b_n: Vec<f64>,
+    /// Lateral position of the bottom plate, m (rigid skip only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottom_plate_y_m: Option<Vec<f64>>,
+    /// Gap between the bottom plate and guide A, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottom_gap_a_m: Option<Vec<f64>>,
+    /// Gap to guide B, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottom_gap_b_m: Option<Vec<f64>>,
+    /// Contact force of guide A on the bottom plate, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottom_force_a_n: Option<Vec<f64>>,
+    /// Contact force of guide B on the bottom plate, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottom_force_b_n: Option<Vec<f64>>,
+}
+
+/// Impact velocity of contact n+1 against that of contact n.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ReturnMap {
+    /// Impact velocity of contact n, m/s.
+    pub impact_velocity_m_s: Vec<f64>,
+    /// Impact velocity of contact n+1, m/s.
+    pub next_impact_velocity_m_s: Vec<f64>,
+}
+
+/// Whether the lateral motion decays, stays bounded or grows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Regime {
+    /// Lateral kinetic energy of the skip (`½m·ḋ² + ½I_G·θ̇²`; corner `½m_e·ẏ²`) at the end of
+    /// each contact, J.
+    pub kinetic_energy_j: Vec<f64>,
+    /// Hoisted distance at the end of each contact, m.
+    pub end_height_m: Vec<f64>,
+    /// Growth of the lateral kinetic energy per span: `exp(s) − 1` with `s` the least-squares
+    /// slope of `ln E` against the hoisted distance in spans, over the whole run.
+    pub growth_per_span: f64,
+    /// The same over the last half of the run (by hoisted distance).
+    pub last_half_growth_per_span: f64,
+    /// Mean kinetic energy after the contacts of the last half, J.
+    pub last_half_mean_j: f64,
+    /// Largest kinetic energy after a contact of the last half, J.
+    pub last_half_max_j: f64,
+    /// Largest kinetic energy after any contact, J.
+    pub max_j: f64,
+    /// `"decaying"`, `"bounded"` or `"growing"`.
+    pub classification: String,
+    /// The rule the classification applied, in words.
+    pub criterion: String,
+    /// The return map of the impact velocities.
+    pub return_map: ReturnMap,
+}
+
+/// How often two plates loaded adjacent spans of one guide at once (sustained.md §3): the
+/// bunton between them is shared, which the single-span law does not couple.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AdjacentSpanOverlaps {
+    /// Number of times it began.
+    pub count: usize,
+    /// Hoisted distance over which it lasted, m.
+    pub hoisted_distance_m: f64,
+    /// That distance over the run's hoisted distance.
+    pub fraction_of_run: f64,
+}
+
+/// Numerical effort and accuracy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SustainedAccuracy {
+    /// The integrator: `"dormand_prince_5_4"` with located contact starts and ends.
+    pub method: String,
+    /// Local relative tolerance per step.
+    pub tolerance: f64,
+    /// Steps accepted.
+    pub steps: usize,
+    /// Steps rejected by the error control.
+    pub rejected_steps: usize,
+    /// Force-law solves.
+    pub force_solves: usize,
+    /// Sum of the accepted steps' local error estimates relative to the solution's scale.
+    pub estimated_relative_error: f64,
+    /// Whether contact starts, ends and maxima were located between steps (always true).
+    pub located_between_steps: bool,
+}
+
+/// The largest values of the whole run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SustainedSummary {
+    /// Number of contacts.
+    pub contacts: usize,
+    /// Largest contact force on the skip, N.
+    pub max_skip_force_n: f64,
+    /// Largest bunton force, N.
+    pub max_bunton_force_n: f64,
+    /// It as a fraction of the skip's weight `m·g` (g = 9.81 m/s²; the thesis quotes field
+    /// values of 0.18 with rollers bottomed out and 0.46 with rollers backed off).
+    pub max_bunton_force_over_weight: f64,
+    /// Largest bending moment, N·m.
+    pub max_bending_moment_n_m: f64,
+    /// Largest impact velocity, m/s.
+    pub max_impact_velocity_m_s: f64,
+    /// Hoisted distance of the run, m (the last contact may end beyond `spans`).
+    pub hoisted_distance_m: f64,
+}
+
+/// The result of a sustained-slamming run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SustainedResult {
+    /// Stable id of the normalised request and engine version.
+    pub id: String,
+    /// Engine version that computed it.
+    pub engine_version: String,
+    /// The model level.
+    pub model: SustainedModel,
+    /// The single-event parameters of the first impact with `m_e`.
+    pub parameters: DimensionlessParameters,
+    /// SI scales with `m_e`.
+    pub scales: Scales,
+    /// Numerical settings used.
+    pub settings: SustainedSettings,
+    /// The largest values.
+    pub summary: SustainedSummary,
+    /// One row per contact.
+    pub contacts: ContactTable,
+    /// Envelopes per bunton level and per span.
+    pub envelopes: Envelopes,
+    /// Energy trend and classification.
+    pub regime: Regime,
+    /// Adjacent-span sharing of a bunton.
+    pub adjacent_span_overlaps: AdjacentSpanOverlaps,
+    /// Resampled histories (absent when `history.points` is 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub history: Option<SustainedHistory>,
+    /// Effort and accuracy.
+    pub accuracy: SustainedAccuracy,
+    /// Notes about valid but questionable inputs and approximations met.
+    pub warnings: Vec<String>,
+}
+
+impl SustainedResult {
+    /// The contact table as CSV (header line, one line per contact; numbers in shortest
+    /// round-trip form, as the studies' CSV).
+    pub fn contacts_csv(&self) -> String {
+        let c = &self.contacts;
+        let mut csv = crate::studies::csv::Csv::default();
+        csv.text("guide", c.guide.iter().cloned())
+            .text("plate", c.plate.iter().cloned())
+            .numbers("start_height_m", &c.start_height_m)
+            .numbers("end_height_m", &c.end_height_m)
+            .text("span", c.span.iter().map(|s| s.to_string()))
+            .numbers("impact_velocity_m_s", &c.impact_velocity_m_s)
+            .numbers("rebound_velocity_m_s", &c.rebound_velocity_m_s)
+            .numbers("max_skip_force_n", &c.max_skip_force_n)
+            .numbers("max_bunton_force_n", &c.max_bunton_force_n)
+            .text("bunton_level", c.bunton_level.iter().map(|s| s.to_string()))
+            .numbers("max_bending_moment_n_m", &c.max_bending_moment_n_m)
+            .numbers("max_penetration_m", &c.max_penetration_m)
+            .numbers("contact_time_s", &c.contact_time_s);
+        csv.finish()
+    }
+}

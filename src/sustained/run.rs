@@ -1,0 +1,1350 @@
+//! The sustained-slamming integrator: free flight, contacts, located events, peaks.
+//!
+//! ## Units and state
+//! Dimensionless as model.md §3 with the top plate's effective mass `m_e`: time `τ = ω·t`
+//! (`ω = sqrt(k_g/m_e)`), lateral lengths in `sqrt(I/A)`, forces in `k_g·sqrt(I/A)`, energies
+//! in `k_g·(I/A)`. The state is the lateral position `Y_j` and velocity of each plate (one for
+//! `corner`, top and bottom for `rigid_skip`); for the rigid skip `(Y_top, Y_bot)` is a linear
+//! change of the coordinates `(d, θ)`, `Y_j = d + θ·a_j`. Newton's laws in these coordinates
+//! are `Y_j'' = Σ_k G_jk·F_k` with the mobility `G_jk = m_e·(1/m + a_j·a_k/I_G)`: `G_top,top = 1`,
+//! so the top plate alone obeys `Y'' = −T̄` exactly (thesis eq. 2.6), whatever the model.
+//!
+//! ## Faces and forces
+//! Each plate has a face towards A (`δ_A = Y − C_A − E_A(ξ)`) and one towards B
+//! (`δ_B = −Y − C_B + E_B(ξ)`), positive = penetration. An active face pushes its plate away
+//! from its guide with `F̄ = T̄(δ, ξ_f) + 2ζ·δ'` — the single-event [`ForceLaw`] at the plate's
+//! fractional position in its span, plus the dashpot (`c_d = 2ζ·sqrt(k_g·m_e)` is `2ζ` in
+//! these units). Inside a step the set of active faces is fixed and the law is used through
+//! its odd analytic continuation (as the single-event integrator does), so the right-hand side
+//! is smooth and the contact's end is located on the step's interpolant as the root of `δ`
+//! (ζ = 0) or of `F̄` (ζ > 0: the plate leaves when the force would pull).
+//!
+//! ## Integration
+//! In free flight the motion is exact (straight lines), and since each guide face is straight
+//! between bunton levels every penetration is piecewise linear in time: the next contact start
+//! is found exactly, piece by piece. In contact the state is stepped by Dormand–Prince 5(4)
+//! with error control, its steps landing on every bunton crossing of a plate in contact (the
+//! kink of the force law in ξ, and of a misaligned face); every step is spanned by the quintic
+//! Hermite of position, velocity and acceleration at its ends. A step in which a face would
+//! start or end a contact has the event located on that interpolant (Illinois' regula falsi)
+//! and is taken again from its start with the length that lands on it, so that the state at
+//! every event is the integrator's own.
+//!
+//! ## Dashpot release
+//! With ζ > 0 the plate leaves the guide where `F̄` reaches 0 while `δ > 0`: the massless guide
+//! then recovers through its own dashpot, slower than the plate departs, and the elastic
+//! energy it still held is dissipated (counted with the dashpot's work in the energy balance).
+//! A face that has left becomes able to start a new contact once its penetration is ≤ 0
+//! again.
+//!
+//! ## Approximations flagged
+//! Two plates on adjacent spans of one guide share the bunton between them; each span's law
+//! is used alone (counted in the result). Two plates on the *same* span of one guide end the
+//! run with [`SustainedError::TwoPlatesOnOneSpan`]. A grazing contact that starts and ends
+//! within one step between the checked points (quarter steps) is not seen.
+
+use super::request::{NormalisedSustained, SustainedModel};
+use super::shaft::Shaft;
+use super::SustainedError;
+use crate::engine::compliance::Station;
+use crate::engine::force::{ContactState, ForceLaw, Stop, TENSION_TOLERANCE};
+use crate::engine::integrate::evaluation_cost;
+use crate::engine::peaks::brent_maximum;
+
+/// One of the two guide strings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Guide {
+    /// Guide A, on the skip's `+y` side (the first impact's guide).
+    A,
+    /// Guide B, on the `−y` side.
+    B,
+}
+
+impl Guide {
+    /// `"A"` or `"B"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Guide::A => "A",
+            Guide::B => "B",
+        }
+    }
+}
+
+/// One of the slipper plates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Plate {
+    /// `l_1` above the centre of gravity.
+    Top,
+    /// `l_2` below it (rigid skip only).
+    Bottom,
+}
+
+impl Plate {
+    /// `"top"` or `"bottom"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Plate::Top => "top",
+            Plate::Bottom => "bottom",
+        }
+    }
+
+    /// Index into the state arrays.
+    pub fn index(self) -> usize {
+        match self {
+            Plate::Top => 0,
+            Plate::Bottom => 1,
+        }
+    }
+}
+
+/// A plate face towards a guide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Face {
+    /// The plate.
+    pub plate: Plate,
+    /// The guide it faces.
+    pub guide: Guide,
+}
+
+/// The four faces, in index order (`plate·2 + guide`).
+pub const FACES: [Face; 4] = [
+    Face { plate: Plate::Top, guide: Guide::A },
+    Face { plate: Plate::Top, guide: Guide::B },
+    Face { plate: Plate::Bottom, guide: Guide::A },
+    Face { plate: Plate::Bottom, guide: Guide::B },
+];
+
+impl Face {
+    /// Index into [`FACES`].
+    pub fn index(self) -> usize {
+        2 * self.plate.index() + usize::from(self.guide == Guide::B)
+    }
+}
+
+/// One piece of the run between two nodes: an integration step or a free flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// `τ` at both ends.
+    pub tau: [f64; 2],
+    /// Plate positions at both ends (`[end][plate]`).
+    pub y: [[f64; 2]; 2],
+    /// Plate velocities at both ends.
+    pub v: [[f64; 2]; 2],
+    /// Plate accelerations at both ends, with this segment's active faces.
+    pub a: [[f64; 2]; 2],
+    /// The span each plate is on along this segment (the piece of a misaligned face used).
+    pub span: [i64; 2],
+    /// Faces in contact along the segment.
+    pub active: [bool; 4],
+}
+
+impl Segment {
+    /// Positions and velocities of the plates at `tau` (quintic Hermite; exact for free flight).
+    pub fn state_at(&self, tau: f64) -> ([f64; 2], [f64; 2]) {
+        let h = self.tau[1] - self.tau[0];
+        if h <= 0.0 {
+            return (self.y[1], self.v[1]);
+        }
+        let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
+        let (s2, s3) = (s * s, s * s * s);
+        let (s4, s5) = (s3 * s, s3 * s2);
+        let h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
+        let h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
+        let h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
+        let h3 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
+        let h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
+        let h5 = 0.5 * s3 - s4 + 0.5 * s5;
+        let d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
+        let d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
+        let d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
+        let d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
+        let d5 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
+        let mut y = [0.0; 2];
+        let mut v = [0.0; 2];
+        for j in 0..2 {
+            let (y0, y1) = (self.y[0][j], self.y[1][j]);
+            let (v0, v1) = (self.v[0][j], self.v[1][j]);
+            let (a0, a1) = (self.a[0][j], self.a[1][j]);
+            y[j] = y0 * h0 + h * v0 * h1 + h * h * a0 * h2 + y1 * h3 + h * v1 * h4 + h * h * a1 * h5;
+            v[j] = (y1 - y0) * (-d0) / h + v0 * d1 + v1 * d4 + h * (a0 * d2 + a1 * d5);
+        }
+        (y, v)
+    }
+}
+
+/// The largest value of a quantity over (part of) a contact, located between steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Maximum {
+    /// The value.
+    pub value: f64,
+    /// Where, `τ`.
+    pub tau: f64,
+}
+
+/// The maxima of a contact over one span it crossed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpanPiece {
+    /// The span.
+    pub span: i64,
+    /// Largest force on the bunton below (level `span`).
+    pub bunton_below: Maximum,
+    /// Largest force on the bunton above (level `span + 1`).
+    pub bunton_above: Maximum,
+    /// Largest bending moment at the plate.
+    pub bending_moment: Maximum,
+}
+
+/// One contact of a plate face with a guide (dimensionless).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contact {
+    /// The face.
+    pub face: Face,
+    /// `τ` at the start and end.
+    pub tau: [f64; 2],
+    /// Segments `first..last` it spans.
+    pub segments: std::ops::Range<usize>,
+    /// The span the plate was on at the start.
+    pub span: i64,
+    /// `δ'` at the start (into the guide).
+    pub impact_velocity: f64,
+    /// `−δ'` at the end (away from the guide).
+    pub rebound_velocity: f64,
+    /// Lateral kinetic energy of the skip at the end (units `k_g·I/A`).
+    pub kinetic_energy_after: f64,
+    /// Elastic energy still held by the guide where a damped contact released (dissipated).
+    pub released_strain_energy: f64,
+    /// Largest contact force `F̄`.
+    pub max_skip_force: Maximum,
+    /// Largest penetration `δ`.
+    pub max_penetration: Maximum,
+    /// Maxima per span crossed.
+    pub pieces: Vec<SpanPiece>,
+}
+
+/// What the run cost.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunEffort {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected_steps: usize,
+    /// Force-law solves.
+    pub force_solves: usize,
+    /// Fourier terms evaluated.
+    pub work: u64,
+    /// Sum of accepted local error estimates (relative).
+    pub error_estimate: f64,
+}
+
+/// A computed run: its segments, contacts and everything needed to read it back.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The single-event force law of every span.
+    pub law: ForceLaw,
+    /// The guide faces.
+    pub shaft: Shaft,
+    /// Plates simulated (1: corner, 2: rigid skip).
+    pub plates: usize,
+    /// Mobility `G_jk`.
+    pub mobility: [[f64; 2]; 2],
+    /// Mass matrix `G⁻¹` (kinetic energy `½·v·M·v`).
+    pub mass: [[f64; 2]; 2],
+    /// Dimensionless hoisting speed `V̄s`.
+    pub v_bar: f64,
+    /// Position of each plate at `τ = 0`, spans above level 0.
+    pub xi0: [f64; 2],
+    /// Clearances `C_A`, `C_B` (dimensionless).
+    pub clearance: [f64; 2],
+    /// `2ζ`: the dashpot constant in these units.
+    pub dashpot: f64,
+    /// `τ` at which the hoisting distance is reached.
+    pub tau_distance: f64,
+    /// Segments in order.
+    pub segments: Vec<Segment>,
+    /// Contacts in order of start.
+    pub contacts: Vec<Contact>,
+    /// Times two plates loaded adjacent spans of one guide at once.
+    pub adjacent_overlaps: usize,
+    /// `τ` over which they did.
+    pub adjacent_overlap_tau: f64,
+    /// Effort.
+    pub effort: RunEffort,
+}
+
+/// A face's penetration, its rate and the position in the span at an instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceKinematics {
+    /// `δ`.
+    pub penetration: f64,
+    /// `δ'`.
+    pub penetration_rate: f64,
+    /// Position along the shaft, spans above level 0.
+    pub xi: f64,
+    /// Fractional position in the span used, `[0, 1]`.
+    pub xi_in_span: f64,
+    /// The span used.
+    pub span: i64,
+}
+
+/// The loads of a face at an instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceLoad {
+    /// Kinematics.
+    pub kinematics: FaceKinematics,
+    /// Contact force on the plate `max(0, T̄ + 2ζδ')` (0 when `δ ≤ 0`).
+    pub force: f64,
+    /// The guide's elastic force `T̄(δ, ξ)`.
+    pub elastic_force: f64,
+    /// Bending moment at the plate.
+    pub bending_moment: f64,
+    /// Force on the bunton below.
+    pub bunton_below: f64,
+    /// Force on the bunton above.
+    pub bunton_above: f64,
+}
+
+impl Run {
+    /// The segment holding `tau` (the last one whose start is ≤ `tau`).
+    pub fn segment_of(&self, tau: f64) -> usize {
+        let index = self.segments.partition_point(|s| s.tau[0] <= tau);
+        index.saturating_sub(1).min(self.segments.len().saturating_sub(1))
+    }
+
+    /// `τ` at the end of the run.
+    pub fn tau_end(&self) -> f64 {
+        self.segments.last().map_or(0.0, |s| s.tau[1])
+    }
+
+    /// Lateral kinetic energy `½·v·M·v`.
+    pub fn kinetic_energy(&self, v: &[f64; 2]) -> f64 {
+        let mut e = 0.0;
+        for j in 0..self.plates {
+            for k in 0..self.plates {
+                e += 0.5 * v[j] * self.mass[j][k] * v[k];
+            }
+        }
+        e
+    }
+
+    /// Position of plate `j` along the shaft at `tau`, spans above level 0.
+    #[inline]
+    pub fn xi(&self, plate: usize, tau: f64) -> f64 {
+        self.xi0[plate] + self.v_bar * tau
+    }
+
+    /// Kinematics of `face` at `tau` given the plate's `y`, `v`, on `span` (or the span
+    /// containing the position when `None`).
+    pub fn kinematics(&self, face: Face, y: f64, v: f64, tau: f64, span: Option<i64>) -> FaceKinematics {
+        kinematics(&self.shaft, self.xi0, self.v_bar, self.clearance, face, y, v, tau, span)
+    }
+
+    /// The loads of `face` at `tau` read from segment `segment`.
+    pub fn load_at(&self, segment: usize, face: Face, tau: f64) -> FaceLoad {
+        let s = &self.segments[segment];
+        let (y, v) = s.state_at(tau);
+        let j = face.plate.index();
+        let k = self.kinematics(face, y[j], v[j], tau, Some(s.span[j]));
+        load(&self.law, self.dashpot, k)
+    }
+
+    /// Plate positions and velocities at `tau`.
+    pub fn state_at(&self, tau: f64) -> ([f64; 2], [f64; 2]) {
+        let i = self.segment_of(tau);
+        self.segments[i].state_at(tau)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn kinematics(
+    shaft: &Shaft,
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    face: Face,
+    y: f64,
+    v: f64,
+    tau: f64,
+    span: Option<i64>,
+) -> FaceKinematics {
+    let j = face.plate.index();
+    let xi = xi0[j] + v_bar * tau;
+    let span = span.unwrap_or_else(|| xi.floor() as i64);
+    let (offset, slope) = shaft.on_span(face.guide, span, xi);
+    let (penetration, penetration_rate) = match face.guide {
+        Guide::A => (y - clearance[0] - offset, v - slope * v_bar),
+        Guide::B => (-y - clearance[1] + offset, -v + slope * v_bar),
+    };
+    FaceKinematics { penetration, penetration_rate, xi, xi_in_span: (xi - span as f64).clamp(0.0, 1.0), span }
+}
+
+fn load(law: &ForceLaw, dashpot: f64, k: FaceKinematics) -> FaceLoad {
+    if k.penetration <= 0.0 {
+        return FaceLoad {
+            kinematics: k,
+            force: 0.0,
+            elastic_force: 0.0,
+            bending_moment: 0.0,
+            bunton_below: 0.0,
+            bunton_above: 0.0,
+        };
+    }
+    let mut hint = 0.0;
+    let state = law.solve(&Station::new(k.xi_in_span), k.penetration, &mut hint);
+    let force = (state.skip_force + dashpot * k.penetration_rate).max(0.0);
+    let x = k.xi_in_span;
+    FaceLoad {
+        kinematics: k,
+        force,
+        elastic_force: state.skip_force,
+        bending_moment: law.bending_moment(x, &state) + x * (1.0 - x) * (force - state.skip_force),
+        bunton_below: (1.0 - x) * force,
+        bunton_above: x * force,
+    }
+}
+
+/// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*, II.5).
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+/// `b − b̂`: the embedded error weights (stage 7 included).
+const E: [f64; 7] =
+    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+
+/// The state `[y_top, y_bot, v_top, v_bot]`.
+type State = [f64; 4];
+
+/// The moving parts of the integration.
+struct Integrator<'a> {
+    law: ForceLaw,
+    shaft: &'a Shaft,
+    plates: usize,
+    mobility: [[f64; 2]; 2],
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    dashpot: f64,
+    /// Warm starts of each face's tension solve.
+    hints: [f64; 4],
+    solves: usize,
+    work: u64,
+    evaluation_cost: u64,
+    /// The last right-hand side's face forces and states (stage 7 = the step's end).
+    last_forces: [f64; 4],
+    last_states: [Option<ContactState>; 4],
+}
+
+impl Integrator<'_> {
+    /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`.
+    fn acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
+        let mut plate_force = [0.0; 2];
+        for (f, face) in FACES.iter().enumerate() {
+            if !active[f] {
+                self.last_forces[f] = 0.0;
+                self.last_states[f] = None;
+                continue;
+            }
+            let j = face.plate.index();
+            let k = kinematics(
+                self.shaft,
+                self.xi0,
+                self.v_bar,
+                self.clearance,
+                *face,
+                z[j],
+                z[2 + j],
+                tau,
+                Some(span[j]),
+            );
+            let (state, evaluations) = self.law.solve_counted::<false>(
+                &Station::new(k.xi_in_span),
+                k.penetration,
+                &mut self.hints[f],
+                Stop::Tension(TENSION_TOLERANCE),
+            );
+            self.solves += 1;
+            self.work += evaluations as u64 * self.evaluation_cost;
+            // The odd continuation: smooth through δ = 0 (the end is located, never stepped over).
+            let force = state.skip_force + self.dashpot * k.penetration_rate;
+            self.last_forces[f] = force;
+            self.last_states[f] = Some(state);
+            let sign = match face.guide {
+                Guide::A => -1.0,
+                Guide::B => 1.0,
+            };
+            plate_force[j] += sign * force;
+        }
+        let mut a = [0.0; 2];
+        for (j, a_j) in a.iter_mut().enumerate().take(self.plates) {
+            for (k, force) in plate_force.iter().enumerate().take(self.plates) {
+                *a_j += self.mobility[j][k] * force;
+            }
+        }
+        a
+    }
+
+    /// One Dormand–Prince step of length `h` from `(tau, z)` with acceleration `a0` there.
+    /// Returns the end state, its acceleration, and the error estimate per component.
+    fn step(
+        &mut self,
+        tau: f64,
+        z: &State,
+        a0: [f64; 2],
+        h: f64,
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> (State, [f64; 2], State) {
+        let derivative = |z: &State, a: [f64; 2]| -> State { [z[2], z[3], a[0], a[1]] };
+        let mut k: [State; 7] = [[0.0; 4]; 7];
+        k[0] = derivative(z, a0);
+        for stage in 1..7 {
+            let mut zs = *z;
+            for (i, zi) in zs.iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for (previous, weight) in A[stage].iter().enumerate().take(stage) {
+                    sum += weight * k[previous][i];
+                }
+                *zi += h * sum;
+            }
+            let a = self.acceleration(tau + C[stage] * h, &zs, active, span);
+            k[stage] = derivative(&zs, a);
+        }
+        // Stage 7 is evaluated at the 5th-order solution itself (FSAL).
+        let mut end = *z;
+        for (i, zi) in end.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for (stage, weight) in A[6].iter().enumerate() {
+                sum += weight * k[stage][i];
+            }
+            *zi += h * sum;
+        }
+        let mut error = [0.0; 4];
+        for (i, e) in error.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for (stage, weight) in E.iter().enumerate() {
+                sum += weight * k[stage][i];
+            }
+            *e = h * sum;
+        }
+        (end, [k[6][2], k[6][3]], error)
+    }
+}
+
+/// Illinois' regula falsi for a root of `f` on `[a, b]` with `f(a) > 0 ≥ f(b)` (or the
+/// reverse): to an abscissa within `tolerance`.
+fn root(
+    mut a: f64,
+    mut fa: f64,
+    mut b: f64,
+    mut fb: f64,
+    tolerance: f64,
+    mut f: impl FnMut(f64) -> f64,
+) -> f64 {
+    if fb == 0.0 {
+        return b;
+    }
+    let mut side = 0;
+    for _ in 0..200 {
+        if (b - a).abs() <= tolerance {
+            break;
+        }
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a.min(b) && c < a.max(b)) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if (fc > 0.0) == (fa > 0.0) {
+            a = c;
+            fa = fc;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            b = c;
+            fb = fc;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    // The point at or just past the root (the sign of b's side).
+    b
+}
+
+/// A contact being followed.
+struct Open {
+    contact: usize,
+    /// Best node values (value, τ, segment index of the node's segment end).
+    skip_force: (f64, f64, usize),
+    penetration: (f64, f64, usize),
+    /// Per span: (span, first segment, best below (value, seg), above, moment).
+    pieces: Vec<OpenPiece>,
+    velocity_scale: f64,
+}
+
+#[derive(Clone, Copy)]
+struct OpenPiece {
+    span: i64,
+    segments_from: usize,
+    below: (f64, usize),
+    above: (f64, usize),
+    moment: (f64, usize),
+}
+
+/// Runs `case`. See the module documentation.
+pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result<Run, SustainedError> {
+    let scales = &case.scales;
+    let length = scales.length_m;
+    let velocity = scales.velocity_m_s;
+    let span_m = scales.span_m;
+    let law = case.span_law.force_law();
+    let (lowest, highest) = case.bunton_levels();
+    let shaft = Shaft::new(&case.misalignment, lowest, highest, length);
+    let skip = &case.skip;
+    let m_e = skip.effective_mass_kg;
+    let (plates, arms) = match case.model {
+        SustainedModel::Corner => (1, [skip.top_plate_above_cg_m, 0.0]),
+        SustainedModel::RigidSkip => (2, [skip.top_plate_above_cg_m, -skip.bottom_plate_below_cg_m]),
+    };
+    let mut mobility = [[0.0; 2]; 2];
+    let mut mass = [[0.0; 2]; 2];
+    match case.model {
+        SustainedModel::Corner => {
+            mobility[0][0] = 1.0;
+            mass[0][0] = 1.0;
+        }
+        SustainedModel::RigidSkip => {
+            for j in 0..2 {
+                for k in 0..2 {
+                    mobility[j][k] = m_e * (1.0 / skip.mass_kg + arms[j] * arms[k] / skip.inertia_kg_m2);
+                }
+            }
+            let det = mobility[0][0] * mobility[1][1] - mobility[0][1] * mobility[1][0];
+            mass = [
+                [mobility[1][1] / det, -mobility[0][1] / det],
+                [-mobility[1][0] / det, mobility[0][0] / det],
+            ];
+        }
+    }
+    let v_bar = case.first_impact.v_bar;
+    let xi_top = case.first_impact.xi0;
+    let spacing = case.plate_spacing_spans();
+    let xi0 = [xi_top, xi_top - spacing];
+    let clearance = [case.clearance_a_m / length, case.clearance_b_m / length];
+    let dashpot = 2.0 * case.contact_damping_ratio;
+    let tau_distance = case.spans / v_bar;
+    let settings = case.settings;
+    let tolerance = settings.tolerance;
+    let max_contact_tau = settings.max_contact_spans / v_bar;
+    let work_budget = (settings.max_steps as u64).saturating_mul(600);
+    let height_of = |tau: f64| tau * v_bar * span_m;
+
+    let mut integrator = Integrator {
+        law,
+        shaft: &shaft,
+        plates,
+        mobility,
+        xi0,
+        v_bar,
+        clearance,
+        dashpot,
+        hints: [0.0; 4],
+        solves: 0,
+        work: 0,
+        evaluation_cost: evaluation_cost(law.series),
+        last_forces: [0.0; 4],
+        last_states: [None; 4],
+    };
+
+    // The start: the top plate touches A moving into it at Ẏ0; the bottom plate where asked.
+    let y_dot0 = case.first_impact.y_dot0;
+    let (offset_top, slope_top) = shaft.at(Guide::A, xi0[0]);
+    let mut z: State = [clearance[0] + offset_top, 0.0, y_dot0 + slope_top * v_bar, 0.0];
+    if plates == 2 {
+        let (e_a, _) = shaft.at(Guide::A, xi0[1]);
+        let (e_b, _) = shaft.at(Guide::B, xi0[1]);
+        let middle = 0.5 * ((clearance[0] + e_a) + (-clearance[1] + e_b));
+        z[1] = middle + case.bottom_plate_offset_m / length;
+        z[3] = case.bottom_plate_velocity_m_s / velocity;
+        for guide in [Guide::A, Guide::B] {
+            let k = kinematics(
+                &shaft,
+                xi0,
+                v_bar,
+                clearance,
+                Face { plate: Plate::Bottom, guide },
+                z[1],
+                z[3],
+                0.0,
+                None,
+            );
+            if k.penetration >= 0.0 {
+                return Err(SustainedError::StartsInContact {
+                    guide: guide.name().to_string(),
+                    penetration_m: k.penetration * length,
+                });
+            }
+        }
+    }
+    let mut next_crossing = [xi0[0].floor() as i64 + 1, xi0[1].floor() as i64 + 1];
+    let mut active = [false; 4];
+    let mut armed = [true; 4];
+    active[0] = true;
+    armed[0] = false;
+    let mut tau = 0.0;
+    let mut segments: Vec<Segment> = Vec::with_capacity(1024);
+    let mut contacts: Vec<Contact> = Vec::new();
+    let mut open: [Option<Open>; 4] = [None, None, None, None];
+    let mut effort = RunEffort::default();
+    let mut adjacent_overlaps = 0usize;
+    let mut adjacent_overlap_tau = 0.0;
+    let mut adjacent_now = [false; 2];
+    let initial_stiffness = law.linear_stiffness(&Station::new(xi0[0] - xi0[0].floor()));
+    let period_scale = 1.0 / initial_stiffness.sqrt();
+    let fresh_step = 0.05 * period_scale * (tolerance / 1e-9).powf(0.2);
+    let mut h = fresh_step;
+    let mut attempted = 0usize;
+
+    let span_of = |next_crossing: &[i64; 2]| [next_crossing[0] - 1, next_crossing[1] - 1];
+
+    // Opens the contact of face `f` at the current instant.
+    let start_contact = |f: usize,
+                         tau: f64,
+                         z: &State,
+                         spans: &[i64; 2],
+                         contacts: &mut Vec<Contact>,
+                         open: &mut [Option<Open>; 4],
+                         segments_len: usize|
+     -> Result<(), SustainedError> {
+        let face = FACES[f];
+        let j = face.plate.index();
+        let k = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], z[2 + j], tau, Some(spans[j]));
+        if contacts.len() >= settings.max_contacts {
+            return Err(SustainedError::TooManyContacts {
+                max_contacts: settings.max_contacts,
+                height_m: height_of(tau),
+            });
+        }
+        let impact = k.penetration_rate;
+        contacts.push(Contact {
+            face,
+            tau: [tau, tau],
+            segments: segments_len..segments_len,
+            span: spans[j],
+            impact_velocity: impact,
+            rebound_velocity: 0.0,
+            kinetic_energy_after: 0.0,
+            released_strain_energy: 0.0,
+            max_skip_force: Maximum::default(),
+            max_penetration: Maximum::default(),
+            pieces: Vec::new(),
+        });
+        open[f] = Some(Open {
+            contact: contacts.len() - 1,
+            skip_force: (f64::NEG_INFINITY, tau, segments_len),
+            penetration: (f64::NEG_INFINITY, tau, segments_len),
+            pieces: vec![OpenPiece {
+                span: spans[j],
+                segments_from: segments_len,
+                below: (f64::NEG_INFINITY, segments_len),
+                above: (f64::NEG_INFINITY, segments_len),
+                moment: (f64::NEG_INFINITY, segments_len),
+            }],
+            velocity_scale: impact.abs().max(1e-6 * y_dot0),
+        });
+        Ok(())
+    };
+
+    start_contact(0, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
+    let mut a = integrator.acceleration(tau, &z, &active, &span_of(&next_crossing));
+
+    let check_same_span =
+        |active: &[bool; 4], spans: &[i64; 2], tau: f64| -> Result<[bool; 2], SustainedError> {
+            let mut adjacent = [false; 2];
+            if plates < 2 {
+                return Ok(adjacent);
+            }
+            for (g, guide) in [Guide::A, Guide::B].into_iter().enumerate() {
+                if active[g] && active[2 + g] {
+                    let difference = (spans[0] - spans[1]).abs();
+                    if difference == 0 {
+                        return Err(SustainedError::TwoPlatesOnOneSpan {
+                            guide: guide.name().to_string(),
+                            span: spans[0],
+                            height_m: height_of(tau),
+                        });
+                    }
+                    adjacent[g] = difference == 1;
+                }
+            }
+            Ok(adjacent)
+        };
+
+    loop {
+        if !z.iter().all(|v| v.is_finite()) {
+            return Err(SustainedError::NonFinite { what: "skip state".to_string() });
+        }
+        let any_active = active.iter().any(|&x| x);
+        if !any_active {
+            if !progress((tau / tau_distance).min(1.0)) {
+                return Err(SustainedError::Cancelled);
+            }
+            if tau >= tau_distance {
+                break;
+            }
+            // Free flight: the earliest start of any face, exactly.
+            let mut best: Option<(f64, usize)> = None;
+            for f in 0..2 * plates {
+                let limit = best.map_or(tau_distance, |b| b.0);
+                if let Some(t) =
+                    free_flight_start(&shaft, xi0, v_bar, clearance, FACES[f], &z, tau, limit, armed[f])
+                {
+                    if best.is_none_or(|b| t < b.0) {
+                        best = Some((t, f));
+                    }
+                }
+            }
+            let until = best.map_or(tau_distance, |b| b.0);
+            let mut end = z;
+            end[0] += z[2] * (until - tau);
+            end[1] += z[3] * (until - tau);
+            segments.push(Segment {
+                tau: [tau, until],
+                y: [[z[0], z[1]], [end[0], end[1]]],
+                v: [[z[2], z[3]], [z[2], z[3]]],
+                a: [[0.0; 2]; 2],
+                span: span_of(&next_crossing),
+                active,
+            });
+            tau = until;
+            z = end;
+            for (j, crossing) in next_crossing.iter_mut().enumerate() {
+                let xi = xi0[j] + v_bar * tau;
+                *crossing = (*crossing).max(xi.floor() as i64 + 1);
+            }
+            for f in 0..2 * plates {
+                if !armed[f] {
+                    let j = FACES[f].plate.index();
+                    let k = kinematics(&shaft, xi0, v_bar, clearance, FACES[f], z[j], z[2 + j], tau, None);
+                    if k.penetration <= 0.0 {
+                        armed[f] = true;
+                    }
+                }
+            }
+            match best {
+                None => break,
+                Some((_, f)) => {
+                    // A start exactly at a bunton: the contact proceeds on the span above.
+                    let j = FACES[f].plate.index();
+                    let xi = xi0[j] + v_bar * tau;
+                    if (xi - xi.round()).abs() <= 1e-12 * xi.abs().max(1.0) {
+                        next_crossing[j] = xi.round() as i64 + 1;
+                    }
+                    active[f] = true;
+                    armed[f] = false;
+                    let spans = span_of(&next_crossing);
+                    adjacent_now = check_same_span(&active, &spans, tau)?;
+                    start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
+                    a = integrator.acceleration(tau, &z, &active, &spans);
+                    h = fresh_step;
+                }
+            }
+            continue;
+        }
+
+        // In contact.
+        attempted += 1;
+        if attempted > settings.max_steps {
+            return Err(SustainedError::TooManySteps {
+                max_steps: settings.max_steps,
+                height_m: height_of(tau),
+            });
+        }
+        if integrator.work > work_budget {
+            return Err(SustainedError::WorkBudgetExceeded { budget: work_budget, height_m: height_of(tau) });
+        }
+        if attempted.is_multiple_of(1024) && !progress((tau / tau_distance).min(1.0)) {
+            return Err(SustainedError::Cancelled);
+        }
+        for o in open.iter().flatten() {
+            let c = &contacts[o.contact];
+            if tau - c.tau[0] > max_contact_tau {
+                return Err(SustainedError::ContactDidNotEnd {
+                    max_spans: settings.max_contact_spans,
+                    start_height_m: height_of(c.tau[0]),
+                });
+            }
+        }
+        // The next bunton crossing of a plate in contact.
+        let mut crossing: Option<(f64, usize)> = None;
+        for j in 0..plates {
+            if active[2 * j] || active[2 * j + 1] {
+                let t = (next_crossing[j] as f64 - xi0[j]) / v_bar;
+                if crossing.is_none_or(|c| t < c.0) {
+                    crossing = Some((t, j));
+                }
+            }
+        }
+        let spans = span_of(&next_crossing);
+        if let Some((t, j)) = crossing {
+            if t - tau <= 1e-13 * tau.abs().max(1.0) {
+                next_crossing[j] += 1;
+                let spans = span_of(&next_crossing);
+                adjacent_now = check_same_span(&active, &spans, tau)?;
+                for o in open.iter_mut().flatten() {
+                    let c = &contacts[o.contact];
+                    if c.face.plate.index() == j {
+                        o.pieces.push(OpenPiece {
+                            span: spans[j],
+                            segments_from: segments.len(),
+                            below: (f64::NEG_INFINITY, segments.len()),
+                            above: (f64::NEG_INFINITY, segments.len()),
+                            moment: (f64::NEG_INFINITY, segments.len()),
+                        });
+                    }
+                }
+                a = integrator.acceleration(tau, &z, &active, &spans);
+                continue;
+            }
+        }
+        let mut length = h;
+        let mut landing = None;
+        if let Some((t, j)) = crossing {
+            if tau + length >= t {
+                length = t - tau;
+                landing = Some(j);
+            }
+        }
+        let (mut end, mut end_a, error) = integrator.step(tau, &z, a, length, &active, &spans);
+        let velocity_scale = open.iter().flatten().map(|o| o.velocity_scale).fold(1e-300, f64::max);
+        let displacement_scale = velocity_scale * period_scale;
+        let mut norm = 0.0f64;
+        for j in 0..plates {
+            norm = norm.max(error[j].abs() / (tolerance * displacement_scale));
+            norm = norm.max(error[2 + j].abs() / (tolerance * velocity_scale));
+        }
+        let proposal = if norm.is_finite() { (0.9 * norm.powf(-0.2)).clamp(0.2, 5.0) } else { 0.2 };
+        if !norm.is_finite() || norm > 1.0 {
+            effort.rejected_steps += 1;
+            h = length * proposal.min(1.0);
+            continue;
+        }
+        // Events inside the step: a face leaving or a face arriving.
+        let candidate = Segment {
+            tau: [tau, tau + length],
+            y: [[z[0], z[1]], [end[0], end[1]]],
+            v: [[z[2], z[3]], [end[2], end[3]]],
+            a: [a, end_a],
+            span: spans,
+            active,
+        };
+        let end_forces = integrator.last_forces;
+        let mut event: Option<(f64, usize)> = None;
+        for f in 0..2 * plates {
+            let face = FACES[f];
+            let j = face.plate.index();
+            let event_value = |t: f64, integrator: &mut Integrator<'_>| -> f64 {
+                let (y, v) = candidate.state_at(t);
+                let span = if active[f] { Some(spans[j]) } else { None };
+                let k = kinematics(&shaft, xi0, v_bar, clearance, face, y[j], v[j], t, span);
+                if active[f] && dashpot > 0.0 {
+                    let mut hint = integrator.hints[f];
+                    let (state, _) = integrator.law.solve_counted::<false>(
+                        &Station::new(k.xi_in_span),
+                        k.penetration,
+                        &mut hint,
+                        Stop::Tension(TENSION_TOLERANCE),
+                    );
+                    integrator.solves += 1;
+                    state.skip_force + dashpot * k.penetration_rate
+                } else {
+                    k.penetration
+                }
+            };
+            if active[f] {
+                // The end: the event function (δ, or F̄ with a dashpot) reaches 0.
+                let at_end =
+                    if dashpot > 0.0 { end_forces[f] } else { event_value(tau + length, &mut integrator) };
+                let mut previous = (tau, f64::INFINITY);
+                let mut found = None;
+                let checks: &[f64] = if dashpot > 0.0 { &[1.0] } else { &[0.25, 0.5, 0.75, 1.0] };
+                for &s in checks {
+                    let t = tau + s * length;
+                    let value = if s == 1.0 { at_end } else { event_value(t, &mut integrator) };
+                    if value <= 0.0 {
+                        found = Some((previous, (t, value)));
+                        break;
+                    }
+                    previous = (t, value);
+                }
+                if let Some(((ta, fa), (tb, fb))) = found {
+                    let fa = if fa.is_finite() { fa } else { event_value(ta, &mut integrator) };
+                    let t = if fa <= 0.0 {
+                        ta
+                    } else {
+                        root(ta, fa, tb, fb, 1e-15 * tb.abs().max(1.0), |t| event_value(t, &mut integrator))
+                    };
+                    if event.is_none_or(|e| t < e.0) {
+                        event = Some((t, f));
+                    }
+                }
+            } else if armed[f] {
+                let mut previous = (tau, event_value(tau, &mut integrator));
+                for s in [0.25, 0.5, 0.75, 1.0] {
+                    let t = tau + s * length;
+                    if t > tau_distance {
+                        break;
+                    }
+                    let value = event_value(t, &mut integrator);
+                    if value > 0.0 {
+                        let (ta, fa) = previous;
+                        let start = if fa >= 0.0 {
+                            ta
+                        } else {
+                            root(ta, fa, t, value, 1e-15 * t.abs().max(1.0), |t| {
+                                event_value(t, &mut integrator)
+                            })
+                        };
+                        if event.is_none_or(|e| start < e.0) {
+                            event = Some((start, f));
+                        }
+                        break;
+                    }
+                    previous = (t, value);
+                }
+            }
+        }
+        let mut step_length = length;
+        if let Some((t_event, _)) = event {
+            let event_length = (t_event - tau).max(0.0);
+            if event_length < length {
+                step_length = event_length;
+                landing = None;
+                if event_length > 0.0 {
+                    let (e, ea, _) = integrator.step(tau, &z, a, event_length, &active, &spans);
+                    end = e;
+                    end_a = ea;
+                } else {
+                    end = z;
+                    end_a = a;
+                }
+            }
+        }
+        effort.steps += 1;
+        effort.error_estimate += norm * tolerance;
+        let end_tau = if let Some(j) = landing {
+            (next_crossing[j] as f64 - xi0[j]) / v_bar
+        } else {
+            tau + step_length
+        };
+        if step_length > 0.0 {
+            segments.push(Segment {
+                tau: [tau, end_tau],
+                y: [[z[0], z[1]], [end[0], end[1]]],
+                v: [[z[2], z[3]], [end[2], end[3]]],
+                a: [a, end_a],
+                span: spans,
+                active,
+            });
+            let segment = segments.len() - 1;
+            if adjacent_now.iter().any(|&x| x) {
+                adjacent_overlap_tau += end_tau - tau;
+            }
+            // Node values of the open contacts at the step's end.
+            for (f, o) in open.iter_mut().enumerate() {
+                let Some(o) = o else { continue };
+                let l = load_of(
+                    &integrator.law,
+                    dashpot,
+                    &shaft,
+                    xi0,
+                    v_bar,
+                    clearance,
+                    &segments[segment],
+                    f,
+                    end_tau,
+                );
+                integrator.solves += 1;
+                if l.force > o.skip_force.0 {
+                    o.skip_force = (l.force, end_tau, segment);
+                }
+                if l.kinematics.penetration > o.penetration.0 {
+                    o.penetration = (l.kinematics.penetration, end_tau, segment);
+                }
+                let piece = o.pieces.last_mut().expect("a contact has a piece");
+                if l.bunton_below > piece.below.0 {
+                    piece.below = (l.bunton_below, segment);
+                }
+                if l.bunton_above > piece.above.0 {
+                    piece.above = (l.bunton_above, segment);
+                }
+                if l.bending_moment > piece.moment.0 {
+                    piece.moment = (l.bending_moment, segment);
+                }
+            }
+        }
+        tau = end_tau;
+        z = end;
+        a = end_a;
+        h = if event.is_some() { h } else { length * proposal };
+        if let Some(j) = landing {
+            next_crossing[j] += 1;
+            let spans = span_of(&next_crossing);
+            adjacent_now = check_same_span(&active, &spans, tau)?;
+            for o in open.iter_mut().flatten() {
+                if contacts[o.contact].face.plate.index() == j {
+                    o.pieces.push(OpenPiece {
+                        span: spans[j],
+                        segments_from: segments.len(),
+                        below: (f64::NEG_INFINITY, segments.len()),
+                        above: (f64::NEG_INFINITY, segments.len()),
+                        moment: (f64::NEG_INFINITY, segments.len()),
+                    });
+                }
+            }
+            a = integrator.acceleration(tau, &z, &active, &spans);
+        }
+        // Arm the faces that have come clear of their guides.
+        for f in 0..2 * plates {
+            if !active[f] && !armed[f] {
+                let j = FACES[f].plate.index();
+                let k = kinematics(&shaft, xi0, v_bar, clearance, FACES[f], z[j], z[2 + j], tau, None);
+                if k.penetration <= 0.0 {
+                    armed[f] = true;
+                }
+            }
+        }
+        if let Some((_, f)) = event {
+            let spans = span_of(&next_crossing);
+            if active[f] {
+                // The contact ends.
+                let face = FACES[f];
+                let j = face.plate.index();
+                let k = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], z[2 + j], tau, Some(spans[j]));
+                active[f] = false;
+                armed[f] = k.penetration <= 0.0;
+                let o = open[f].take().expect("an active face has an open contact");
+                let released = if dashpot > 0.0 && k.penetration > 0.0 {
+                    law.strain_energy(&Station::new(k.xi_in_span), k.penetration)
+                } else {
+                    0.0
+                };
+                let kinetic = {
+                    let v = [z[2], z[3]];
+                    let mut e = 0.0;
+                    for p in 0..plates {
+                        for q in 0..plates {
+                            e += 0.5 * v[p] * mass[p][q] * v[q];
+                        }
+                    }
+                    e
+                };
+                let closed = close_contact(
+                    &law,
+                    dashpot,
+                    &shaft,
+                    xi0,
+                    v_bar,
+                    clearance,
+                    &segments,
+                    f,
+                    o,
+                    tau,
+                    &mut integrator.solves,
+                );
+                let c = &mut contacts[closed.0];
+                c.tau[1] = tau;
+                c.segments.end = segments.len();
+                c.rebound_velocity = -k.penetration_rate;
+                c.kinetic_energy_after = kinetic;
+                c.released_strain_energy = released;
+                c.max_skip_force = closed.1;
+                c.max_penetration = closed.2;
+                c.pieces = closed.3;
+                adjacent_now = check_same_span(&active, &spans, tau)?;
+                if !progress((tau / tau_distance).min(1.0)) {
+                    return Err(SustainedError::Cancelled);
+                }
+            } else {
+                active[f] = true;
+                armed[f] = false;
+                let before = adjacent_now;
+                adjacent_now = check_same_span(&active, &spans, tau)?;
+                for g in 0..2 {
+                    if adjacent_now[g] && !before[g] {
+                        adjacent_overlaps += 1;
+                    }
+                }
+                start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
+            }
+            a = integrator.acceleration(tau, &z, &active, &spans);
+        }
+    }
+    effort.force_solves = integrator.solves;
+    effort.work = integrator.work;
+    Ok(Run {
+        law,
+        shaft,
+        plates,
+        mobility,
+        mass,
+        v_bar,
+        xi0,
+        clearance,
+        dashpot,
+        tau_distance,
+        segments,
+        contacts,
+        adjacent_overlaps,
+        adjacent_overlap_tau,
+        effort,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn load_of(
+    law: &ForceLaw,
+    dashpot: f64,
+    shaft: &Shaft,
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    segment: &Segment,
+    f: usize,
+    tau: f64,
+) -> FaceLoad {
+    let face = FACES[f];
+    let j = face.plate.index();
+    let (y, v) = segment.state_at(tau);
+    let k = kinematics(shaft, xi0, v_bar, clearance, face, y[j], v[j], tau, Some(segment.span[j]));
+    load(law, dashpot, k)
+}
+
+/// The refined maxima of a closing contact: (contact index, skip force, penetration, pieces).
+#[allow(clippy::too_many_arguments)]
+fn close_contact(
+    law: &ForceLaw,
+    dashpot: f64,
+    shaft: &Shaft,
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    segments: &[Segment],
+    f: usize,
+    open: Open,
+    tau_end: f64,
+    solves: &mut usize,
+) -> (usize, Maximum, Maximum, Vec<SpanPiece>) {
+    let load_at = |tau: f64, range: (usize, usize)| -> FaceLoad {
+        // The segment of the contact holding τ, within `range`.
+        let (from, to) = range;
+        let slice = &segments[from..to];
+        let i = slice.partition_point(|s| s.tau[0] <= tau).saturating_sub(1);
+        load_of(
+            law,
+            dashpot,
+            shaft,
+            xi0,
+            v_bar,
+            clearance,
+            &slice[i.min(slice.len().saturating_sub(1))],
+            f,
+            tau,
+        )
+    };
+    let first = open.pieces.first().map_or(segments.len(), |p| p.segments_from);
+    let count = std::cell::Cell::new(0usize);
+    // Brent over the two segments around the best node (the node ends segment `s`), inside
+    // the window [from, to) of segments.
+    let refine =
+        |best: (f64, usize), window: (usize, usize), quantity: &dyn Fn(&FaceLoad) -> f64| -> Maximum {
+            let (from, to) = window;
+            if to <= from || !best.0.is_finite() {
+                return Maximum { value: 0.0, tau: segments.get(from).map_or(tau_end, |s| s.tau[0]) };
+            }
+            let s = best.1.clamp(from, to - 1);
+            let a = segments[s].tau[0];
+            let b = if s + 1 < to { segments[s + 1].tau[1] } else { segments[s].tau[1] };
+            let (x, value) = brent_maximum(a, b, 1e-9 * (b - a).max(1e-300), |t| {
+                count.set(count.get() + 1);
+                quantity(&load_at(t, window))
+            });
+            if value >= best.0 {
+                Maximum { value, tau: x }
+            } else {
+                Maximum { value: best.0, tau: segments[s].tau[1] }
+            }
+        };
+    let whole = (first, segments.len());
+    let skip_force = refine((open.skip_force.0, open.skip_force.2), whole, &|l| l.force);
+    let penetration = refine((open.penetration.0, open.penetration.2), whole, &|l| l.kinematics.penetration);
+    let mut pieces = Vec::with_capacity(open.pieces.len());
+    for (i, p) in open.pieces.iter().enumerate() {
+        let to = open.pieces.get(i + 1).map_or(segments.len(), |n| n.segments_from);
+        let window = (p.segments_from, to);
+        pieces.push(SpanPiece {
+            span: p.span,
+            bunton_below: refine(p.below, window, &|l| l.bunton_below),
+            bunton_above: refine(p.above, window, &|l| l.bunton_above),
+            bending_moment: refine(p.moment, window, &|l| l.bending_moment),
+        });
+    }
+    *solves += count.get();
+    (open.contact, skip_force, penetration, pieces)
+}
+
+/// The first `τ` in `(tau, limit]` at which `face` starts a contact in free flight from
+/// state `z`, exactly (penetration is piecewise linear in τ between bunton crossings).
+#[allow(clippy::too_many_arguments)]
+fn free_flight_start(
+    shaft: &Shaft,
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    face: Face,
+    z: &State,
+    tau: f64,
+    limit: f64,
+    armed: bool,
+) -> Option<f64> {
+    let j = face.plate.index();
+    let (y0, v) = (z[j], z[2 + j]);
+    let position = |t: f64| y0 + v * (t - tau);
+    let mut armed = armed;
+    let mut ta = tau;
+    let mut span = (xi0[j] + v_bar * tau).floor() as i64;
+    loop {
+        let tb = ((span + 1) as f64 - xi0[j]) / v_bar;
+        let tb = tb.min(limit).max(ta);
+        let pa = kinematics(shaft, xi0, v_bar, clearance, face, position(ta), v, ta, Some(span));
+        let pb = kinematics(shaft, xi0, v_bar, clearance, face, position(tb), v, tb, Some(span));
+        let (da, db) = (pa.penetration, pb.penetration);
+        if !armed {
+            if db <= 0.0 {
+                armed = true;
+            }
+        } else if da > 0.0 && pa.penetration_rate > 0.0 {
+            return Some(ta);
+        } else if db > 0.0 {
+            let t = if da >= 0.0 { ta } else { ta + (-da) / (db - da) * (tb - ta) };
+            return Some(t.clamp(ta, tb).max(tau));
+        }
+        if tb >= limit {
+            return None;
+        }
+        ta = tb;
+        span += 1;
+    }
+}
