@@ -74,7 +74,7 @@ fn expected_events(path: &str, body: &Value, s: &TestServer) -> usize {
         "/v1/studies/worst-case" => StudyRequest::WorstCase(serde_json::from_value(body.clone()).unwrap()),
         _ => StudyRequest::Parametric(serde_json::from_value(body.clone()).unwrap()),
     };
-    request.normalise(&s.state.study_limits).unwrap().cost().expected_events
+    request.normalise(&s.state.work_limits).unwrap().cost().expected_events
 }
 
 #[derive(Default, Debug)]

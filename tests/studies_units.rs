@@ -16,7 +16,7 @@ fn base() -> serde_json::Value {
 
 /// Runs `study` chunk by chunk (chunks of about `events_per_chunk` events), each chunk's
 /// outputs through JSON, and assembles them.
-fn chunked<U: Units>(study: &U, events_per_chunk: usize) -> (U::Output, usize) {
+fn chunked<U: Units<Unit = UnitOutput>>(study: &U, events_per_chunk: usize) -> (U::Output, usize) {
     let progress = Progress::new();
     let events = shaftslam::studies::Events::new(&progress);
     let ranges = chunks(&study.unit_costs(), events_per_chunk);

@@ -39,6 +39,7 @@ pub struct Settings {
     pub log: LogSettings,
     pub studies: StudySettings,
     pub jobs: JobSettings,
+    pub sustained: SustainedRunSettings,
     pub redis: RedisSettings,
 }
 
@@ -82,6 +83,16 @@ pub struct StudySettings {
     pub max_grid_points: usize,
     pub max_parameter_values: usize,
     pub max_scan_points: usize,
+}
+
+/// Bounds of one sustained-slamming run (`[sustained]`; history points and Fourier terms
+/// come from `[limits]`, as for a case).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SustainedRunSettings {
+    pub max_spans: f64,
+    pub max_contacts: usize,
+    pub max_steps: usize,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -316,6 +327,19 @@ impl Settings {
             max_grid_points: st.max_grid_points,
             max_parameter_values: st.max_parameter_values,
             max_scan_points: st.max_scan_points,
+        }
+    }
+
+    /// The bounds of one sustained-slamming run (`[sustained]`, with `[limits]`' history points
+    /// and Fourier terms).
+    pub fn sustained_limits(&self) -> crate::sustained::SustainedLimits {
+        crate::sustained::SustainedLimits {
+            max_spans: self.sustained.max_spans,
+            max_contacts: self.sustained.max_contacts,
+            max_steps: self.sustained.max_steps,
+            max_history_points: self.limits.max_history_points,
+            max_fourier_terms: self.limits.max_fourier_terms,
+            ..crate::sustained::SustainedLimits::default()
         }
     }
 

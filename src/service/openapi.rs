@@ -24,7 +24,8 @@ use crate::studies;
         title = "shaftslam",
         description = "Slamming of mine-shaft skips on guides with secondary stiffening: one \
                        slamming event per request, its maxima and its time histories; \
-                       studies of many events (impact sweeps, worst cases, parametric studies).",
+                       studies of many events (impact sweeps, worst cases, parametric studies); \
+                       sustained slamming over many spans.",
         license(name = "MIT", identifier = "MIT"),
     ),
     paths(
@@ -33,6 +34,7 @@ use crate::studies;
         routes::studies::impact_sweep,
         routes::studies::worst_case,
         routes::studies::parametric,
+        routes::sustained::create,
         routes::jobs::get,
         routes::jobs::delete,
         routes::jobs::result,
@@ -54,6 +56,7 @@ use crate::studies;
         studies::ImpactSweepResult,
         studies::WorstCaseResult,
         studies::ParametricResult,
+        crate::sustained::SustainedResult,
         jobs::JobStatus,
         jobs::JobState,
         jobs::JobProgress,
@@ -64,6 +67,8 @@ use crate::studies;
         (name = "simulations", description = "Slamming simulations, cached by case id."),
         (name = "studies", description = "Many events of one base case: impact-position sweeps, \
                  worst cases, parametric studies, amplification factors; large ones run as jobs."),
+        (name = "sustained", description = "Sustained slamming: the skip slamming from guide to guide \
+                 up the shaft over many spans; long runs as jobs."),
         (name = "guide", description = "Static behaviour of the guide."),
         (name = "operations", description = "Health, readiness, metrics and this document."),
     )

@@ -35,7 +35,7 @@ use super::redis::jobs::RedisJobs;
 use super::redis::{ConnectError, Shared};
 use super::results::Results;
 use super::state::{AppState, Inner};
-use super::studies::{StudyContext, StudyPool};
+use super::studies::{StudyContext, StudyPool, WorkLimits};
 use super::{docs, openapi, routes, telemetry};
 
 const X_REQUEST_ID: HeaderName = HeaderName::from_static("x-request-id");
@@ -83,7 +83,7 @@ pub async fn state_shared(settings: Settings, engine: Arc<dyn Engine>) -> Result
         job_pool,
         cache.clone(),
         metrics.clone(),
-        settings.study_limits(),
+        work_limits(&settings),
     );
     super::redis::queue::start(&jobs, settings.jobs.max_running).await;
     Ok(state_of(settings, engine, cache, Arc::new(jobs), Some(shared), metrics))
@@ -115,7 +115,7 @@ fn state_of(
     );
     AppState::new(Inner {
         limits: settings.engine_limits(),
-        study_limits: settings.study_limits(),
+        work_limits: work_limits(&settings),
         study_pool,
         jobs,
         shared,
@@ -156,6 +156,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/studies/impact-sweep", post(routes::studies::impact_sweep))
         .route("/v1/studies/worst-case", post(routes::studies::worst_case))
         .route("/v1/studies/parametric", post(routes::studies::parametric))
+        .route("/v1/sustained-slamming", post(routes::sustained::create))
         .route("/v1/jobs/{id}", get(routes::jobs::get).delete(routes::jobs::delete))
         .route("/v1/jobs/{id}/result", get(routes::jobs::result))
         .route("/v1/force-deflection", post(routes::force_deflection::create))
@@ -432,4 +433,9 @@ pub fn serve_command(args: &[String]) -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// The bounds of the work one request may plan, from the settings.
+fn work_limits(settings: &Settings) -> WorkLimits {
+    WorkLimits { studies: settings.study_limits(), sustained: settings.sustained_limits() }
 }

@@ -20,7 +20,7 @@ use super::pool::BlockingPool;
 use super::redis::Shared;
 use super::results::Results;
 use super::studies::StudyPool;
-use crate::studies::StudyLimits;
+use crate::service::studies::WorkLimits;
 
 /// Shared state of one server (cheap to clone).
 #[derive(Clone)]
@@ -33,8 +33,8 @@ pub struct Inner {
     /// The result cache and the computations under way.
     pub results: Arc<Results>,
     pub pool: BlockingPool,
-    /// Bounds of one study (from `[studies]`).
-    pub study_limits: StudyLimits,
+    /// Bounds of one study or sustained run (from `[studies]`, `[sustained]`).
+    pub work_limits: WorkLimits,
     /// The dedicated pool of synchronous studies.
     pub study_pool: StudyPool,
     /// Jobs (large or asynchronous studies).

@@ -1,6 +1,11 @@
-//! The studies library as the service uses it: the three kinds of study behind one plan type,
-//! the dedicated, bounded thread pools that run them (never the simulation pool, never the
-//! async workers), and the case cache as the studies' [`EventCache`].
+//! The studies library as the service uses it: the three kinds of study and sustained-slamming
+//! runs behind one plan type, the dedicated, bounded thread pools that run them (never the
+//! simulation pool, never the async workers), and the case cache as the studies'
+//! [`EventCache`].
+//!
+//! A sustained-slamming run is planned like a study of one unit: it is answered at once or
+//! run as a job by the same rules, cached by its id, counted in the same metrics, and carried
+//! by the shared work queue as a chunk of one unit — so the job machinery has one path.
 
 use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -24,6 +29,9 @@ use crate::studies::{
     ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, UnitOutput, Units,
     WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
 };
+use crate::sustained::{
+    NormalisedSustained, SustainedError, SustainedLimits, SustainedRequest, SustainedResult,
+};
 
 /// The kind of a study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
@@ -35,6 +43,8 @@ pub enum StudyKind {
     WorstCase,
     /// `POST /v1/studies/parametric`.
     Parametric,
+    /// `POST /v1/sustained-slamming`: one sustained-slamming run.
+    SustainedSlamming,
 }
 
 impl StudyKind {
@@ -44,6 +54,7 @@ impl StudyKind {
             StudyKind::ImpactSweep => "impact-sweep",
             StudyKind::WorstCase => "worst-case",
             StudyKind::Parametric => "parametric",
+            StudyKind::SustainedSlamming => "sustained-slamming",
         }
     }
 
@@ -53,6 +64,7 @@ impl StudyKind {
             StudyKind::ImpactSweep => |j| csv_of::<ImpactSweepResult>(j, ImpactSweepResult::csv),
             StudyKind::WorstCase => |j| csv_of::<WorstCaseResult>(j, WorstCaseResult::csv),
             StudyKind::Parametric => |j| csv_of::<ParametricResult>(j, ParametricResult::csv),
+            StudyKind::SustainedSlamming => |j| csv_of::<SustainedResult>(j, SustainedResult::contacts_csv),
         }
     }
 }
@@ -63,12 +75,74 @@ fn csv_of<T: serde::de::DeserializeOwned>(json: &[u8], csv: fn(&T) -> String) ->
     Ok(csv(&result))
 }
 
+/// The bounds every planned piece of work is checked against (`[studies]`, `[sustained]`).
+#[derive(Debug, Clone, Copy)]
+pub struct WorkLimits {
+    /// Bounds of one study.
+    pub studies: StudyLimits,
+    /// Bounds of one sustained-slamming run.
+    pub sustained: SustainedLimits,
+}
+
 /// A checked study of any kind, ready to run.
 #[derive(Debug, Clone)]
 pub enum Plan {
     ImpactSweep(ImpactSweep),
     WorstCase(WorstCaseStudy),
     Parametric(ParametricStudy),
+    SustainedSlamming(Box<NormalisedSustained>),
+}
+
+/// What one unit of a plan computed, as the shared work queue carries it between processes
+/// (JSON; every `f64` crosses to the bit, see [`crate::studies::units`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanUnit {
+    /// A unit of a chapter-4 study.
+    Study(UnitOutput),
+    /// A whole sustained-slamming run (its plan's only unit).
+    SustainedSlamming(Box<SustainedResult>),
+}
+
+/// Single events' worth of work in one span of a sustained-slamming run, for the sizes that
+/// choose between answering at once and a job, and for progress. A contact costs about what
+/// a single event does; the datum skip has ~6 contacts per span with both plates.
+/// TODO(calibrate): measured in BENCHMARKS.md.
+const EVENTS_PER_SPAN_AND_PLATE: f64 = 3.0;
+
+/// A sustained-slamming run's size in single events (at least 1).
+fn sustained_events(run: &NormalisedSustained) -> usize {
+    let cost = run.cost();
+    ((cost.spans * cost.plates as f64 * EVENTS_PER_SPAN_AND_PLATE).ceil() as usize).max(1)
+}
+
+/// Runs `run`, its progress counted in `events`' progress as a share of `total` events, and
+/// stopped by its cancellation.
+fn run_sustained(
+    run: &NormalisedSustained,
+    total: usize,
+    events: &Events<'_>,
+) -> Result<PlanUnit, StudyError> {
+    let progress = events.progress();
+    let counted = std::cell::Cell::new(0usize);
+    let count_to = |target: usize| {
+        while counted.get() < target.min(total) {
+            progress.count_event();
+            counted.set(counted.get() + 1);
+        }
+    };
+    let outcome = crate::sustained::simulate(run, &|fraction| {
+        count_to((fraction.clamp(0.0, 1.0) * total as f64) as usize);
+        !progress.is_cancelled()
+    });
+    match outcome {
+        Ok(result) => {
+            count_to(total);
+            Ok(PlanUnit::SustainedSlamming(Box::new(result)))
+        }
+        Err(SustainedError::Cancelled) => Err(StudyError::Cancelled { events_done: progress.events_done() }),
+        Err(e) => Err(StudyError::Run { detail: e.to_string() }),
+    }
 }
 
 /// A study request of any kind (the body of the route of its kind). Serialisable, so that a
@@ -80,15 +154,19 @@ pub enum StudyRequest {
     ImpactSweep(ImpactSweepRequest),
     WorstCase(WorstCaseRequest),
     Parametric(ParametricRequest),
+    SustainedSlamming(SustainedRequest),
 }
 
 impl StudyRequest {
     /// Checks the request against `limits` (every problem at once).
-    pub fn normalise(&self, limits: &StudyLimits) -> Result<Plan, InvalidCase> {
+    pub fn normalise(&self, limits: &WorkLimits) -> Result<Plan, InvalidCase> {
         Ok(match self {
-            StudyRequest::ImpactSweep(r) => Plan::ImpactSweep(r.normalise(limits)?),
-            StudyRequest::WorstCase(r) => Plan::WorstCase(r.normalise(limits)?),
-            StudyRequest::Parametric(r) => Plan::Parametric(r.normalise(limits)?),
+            StudyRequest::ImpactSweep(r) => Plan::ImpactSweep(r.normalise(&limits.studies)?),
+            StudyRequest::WorstCase(r) => Plan::WorstCase(r.normalise(&limits.studies)?),
+            StudyRequest::Parametric(r) => Plan::Parametric(r.normalise(&limits.studies)?),
+            StudyRequest::SustainedSlamming(r) => Plan::SustainedSlamming(Box::new(
+                r.normalise(&limits.sustained).map_err(|errors| InvalidCase { errors })?,
+            )),
         })
     }
 }
@@ -99,6 +177,7 @@ impl Plan {
             Plan::ImpactSweep(_) => StudyKind::ImpactSweep,
             Plan::WorstCase(_) => StudyKind::WorstCase,
             Plan::Parametric(_) => StudyKind::Parametric,
+            Plan::SustainedSlamming(_) => StudyKind::SustainedSlamming,
         }
     }
 
@@ -108,6 +187,7 @@ impl Plan {
             Plan::ImpactSweep(p) => p.id(),
             Plan::WorstCase(p) => p.id(),
             Plan::Parametric(p) => p.id(),
+            Plan::SustainedSlamming(p) => p.id(),
         }
     }
 
@@ -117,6 +197,7 @@ impl Plan {
             Plan::ImpactSweep(p) => p.cost(),
             Plan::WorstCase(p) => p.cost(),
             Plan::Parametric(p) => p.cost(),
+            Plan::SustainedSlamming(p) => StudyCost::exact(sustained_events(p)),
         }
     }
 
@@ -133,27 +214,48 @@ impl Plan {
             Plan::ImpactSweep(p) => p.unit_costs(),
             Plan::WorstCase(p) => p.unit_costs(),
             Plan::Parametric(p) => p.unit_costs(),
+            Plan::SustainedSlamming(p) => vec![sustained_events(p)],
         }
     }
 
     /// Computes the units `units` on the current thread pool.
-    pub fn run_units(&self, units: Range<usize>, events: Events<'_>) -> Result<Vec<UnitOutput>, StudyError> {
-        match self {
-            Plan::ImpactSweep(p) => p.run_units(units, &events),
-            Plan::WorstCase(p) => p.run_units(units, &events),
-            Plan::Parametric(p) => p.run_units(units, &events),
-        }
+    pub fn run_units(&self, units: Range<usize>, events: Events<'_>) -> Result<Vec<PlanUnit>, StudyError> {
+        let study = |outputs: Vec<UnitOutput>| outputs.into_iter().map(PlanUnit::Study).collect();
+        Ok(match self {
+            Plan::ImpactSweep(p) => study(p.run_units(units, &events)?),
+            Plan::WorstCase(p) => study(p.run_units(units, &events)?),
+            Plan::Parametric(p) => study(p.run_units(units, &events)?),
+            Plan::SustainedSlamming(p) => {
+                units.map(|_| run_sustained(p, sustained_events(p), &events)).collect::<Result<_, _>>()?
+            }
+        })
     }
 
     /// The result JSON assembled from the outputs of every unit, in order.
-    pub fn assemble_json(&self, outputs: Vec<UnitOutput>) -> Result<Bytes, Mismatch> {
+    pub fn assemble_json(&self, outputs: Vec<PlanUnit>) -> Result<Bytes, Mismatch> {
+        let mismatch = Mismatch { expected: self.unit_costs().len(), given: outputs.len() };
         let json = match self {
-            Plan::ImpactSweep(p) => serde_json::to_vec(&p.assemble(outputs)?),
-            Plan::WorstCase(p) => serde_json::to_vec(&p.assemble(outputs)?),
-            Plan::Parametric(p) => serde_json::to_vec(&p.assemble(outputs)?),
+            Plan::ImpactSweep(p) => serde_json::to_vec(&p.assemble(study_units(outputs, &mismatch)?)?),
+            Plan::WorstCase(p) => serde_json::to_vec(&p.assemble(study_units(outputs, &mismatch)?)?),
+            Plan::Parametric(p) => serde_json::to_vec(&p.assemble(study_units(outputs, &mismatch)?)?),
+            Plan::SustainedSlamming(_) => match <[PlanUnit; 1]>::try_from(outputs) {
+                Ok([PlanUnit::SustainedSlamming(result)]) => serde_json::to_vec(&result),
+                _ => return Err(mismatch),
+            },
         };
         Ok(Bytes::from(json.expect("a study result always serialises")))
     }
+}
+
+/// The outputs of a chapter-4 study's units (every one must be one).
+fn study_units(outputs: Vec<PlanUnit>, mismatch: &Mismatch) -> Result<Vec<UnitOutput>, Mismatch> {
+    outputs
+        .into_iter()
+        .map(|o| match o {
+            PlanUnit::Study(unit) => Ok(unit),
+            PlanUnit::SustainedSlamming(_) => Err(mismatch.clone()),
+        })
+        .collect()
 }
 
 /// Why a study run on a pool returned no result.
@@ -207,6 +309,12 @@ fn study_problem(e: StudyError) -> ApiError {
         e @ StudyError::Cancelled { .. } => {
             ApiError::new(StatusCode::CONFLICT, "study-cancelled", "Study cancelled", e.to_string())
         }
+        e @ StudyError::Run { .. } => ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "run-not-completed",
+            "The run did not complete within its bounds",
+            e.to_string(),
+        ),
     }
 }
 

@@ -143,6 +143,13 @@ pub enum StudyError {
         /// Events finished before it stopped.
         events_done: usize,
     },
+    /// A unit of work defined outside this module (a sustained-slamming run, one seed of a
+    /// Monte Carlo study) did not complete: its own error, as text (this module does not know
+    /// its type).
+    Run {
+        /// What went wrong, naming the bound or input it concerns.
+        detail: String,
+    },
 }
 
 impl fmt::Display for StudyError {
@@ -162,6 +169,7 @@ impl fmt::Display for StudyError {
             StudyError::Cancelled { events_done } => {
                 write!(f, "the study was cancelled after {events_done} events")
             }
+            StudyError::Run { detail } => f.write_str(detail),
         }
     }
 }

@@ -534,6 +534,7 @@ impl ParametricStudy {
 /// of the main guide; then for each value, one per `p` of the family for the comparison guide.
 impl Units for ParametricStudy {
     type Output = ParametricResult;
+    type Unit = UnitOutput;
 
     fn unit_costs(&self) -> Vec<usize> {
         let (main, other) = self.searches_per_value();

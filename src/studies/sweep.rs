@@ -333,6 +333,7 @@ impl ImpactSweep {
 /// A sweep's units are its events: the main guide's grid, then the comparison guide's.
 impl Units for ImpactSweep {
     type Output = ImpactSweepResult;
+    type Unit = UnitOutput;
 
     fn unit_costs(&self) -> Vec<usize> {
         vec![1; self.cost().max_events]

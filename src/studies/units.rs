@@ -57,21 +57,29 @@ impl std::fmt::Display for Mismatch {
 impl std::error::Error for Mismatch {}
 
 /// A study as independent units.
+///
+/// The unit's output is the implementation's own type, so that work defined elsewhere
+/// (sustained slamming's Monte Carlo over seeds) can be cut into units without this module
+/// knowing its types; the chapter-4 studies all use [`UnitOutput`]. A service that carries
+/// units between processes needs `Unit` serialisable.
 pub trait Units: Sync {
     /// The study's result.
     type Output;
+
+    /// What one unit computes.
+    type Unit: Send;
 
     /// The expected events of each unit, in order (their count is the number of units).
     fn unit_costs(&self) -> Vec<usize>;
 
     /// Computes unit `unit` with its events from `events`.
-    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError>;
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<Self::Unit, StudyError>;
 
     /// The result from the outputs of every unit, in order.
-    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<Self::Output, Mismatch>;
+    fn assemble(&self, outputs: Vec<Self::Unit>) -> Result<Self::Output, Mismatch>;
 
     /// Computes the units of `units`, in parallel on the current rayon pool, in order.
-    fn run_units(&self, units: Range<usize>, events: &Events<'_>) -> Result<Vec<UnitOutput>, StudyError> {
+    fn run_units(&self, units: Range<usize>, events: &Events<'_>) -> Result<Vec<Self::Unit>, StudyError> {
         units.into_par_iter().map(|unit| self.run_unit(unit, events)).collect()
     }
 

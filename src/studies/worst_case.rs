@@ -605,6 +605,7 @@ impl WorstCaseStudy {
 /// one per `p` of the family for the comparison guide.
 impl Units for WorstCaseStudy {
     type Output = WorstCaseResult;
+    type Unit = UnitOutput;
 
     fn unit_costs(&self) -> Vec<usize> {
         let main = with_reference(&self.p_values, self.amplification).len();

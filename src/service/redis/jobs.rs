@@ -30,8 +30,8 @@ use crate::service::jobs::{
 };
 use crate::service::metrics::{JobCounts, Metrics, StudyLabels};
 use crate::service::problem::ApiError;
-use crate::service::studies::{StudyPool, StudyRequest};
-use crate::studies::{chunks, StudyLimits};
+use crate::service::studies::{StudyPool, StudyRequest, WorkLimits};
+use crate::studies::chunks;
 
 /// Creates a job unless `jobs:active` already holds `max_active`. If another job of the same
 /// study is queued or running (its id in the study's `leader` key), the new job *follows* it:
@@ -122,7 +122,7 @@ pub struct Inner {
     pub(super) cache: Arc<dyn ResultCache>,
     pub(super) metrics: Arc<Metrics>,
     /// To check a job's study again on the replica that takes its chunks.
-    pub(super) study_limits: StudyLimits,
+    pub(super) work_limits: WorkLimits,
     pub(super) settings: JobSettings,
     retention: Retention,
     /// The key of the work queue's stream (see [`super::queue`]).
@@ -147,7 +147,7 @@ impl RedisJobs {
         pool: StudyPool,
         cache: Arc<dyn ResultCache>,
         metrics: Arc<Metrics>,
-        study_limits: StudyLimits,
+        work_limits: WorkLimits,
     ) -> RedisJobs {
         RedisJobs(Arc::new(Inner {
             stream: shared.key(&["chunks"]),
@@ -155,7 +155,7 @@ impl RedisJobs {
             pool,
             cache,
             metrics,
-            study_limits,
+            work_limits,
             settings: settings.clone(),
             retention: Retention::of(settings),
             stopping: AtomicBool::new(false),
@@ -378,7 +378,7 @@ impl RedisJobs {
             .map_err(|_| self.unavailable())?;
         let request: StudyRequest = serde_json::from_str(spec.as_deref().unwrap_or(""))
             .map_err(|e| ApiError::internal(format!("job {id}: its stored study does not parse: {e}")))?;
-        let plan = request.normalise(&self.study_limits).map_err(ApiError::invalid_case)?;
+        let plan = request.normalise(&self.work_limits).map_err(ApiError::invalid_case)?;
         let ranges = chunks(&plan.unit_costs(), self.shared.settings.chunk_events);
         let script = redis::Script::new(PROMOTE);
         let mut invocation = script.key(self.job_key(id));

@@ -31,8 +31,8 @@ use super::jobs::{elapsed_of, failed, RedisJobs};
 use super::Shared;
 use crate::service::jobs::{JobRecord, JobState};
 use crate::service::problem::ApiError;
-use crate::service::studies::{Counted, Plan, RunError, StudyRequest};
-use crate::studies::{Progress, StudyError, UnitOutput};
+use crate::service::studies::{Counted, Plan, PlanUnit, RunError, StudyRequest};
+use crate::studies::{Progress, StudyError};
 
 /// The consumer group of every replica.
 const GROUP: &str = "workers";
@@ -215,7 +215,7 @@ async fn done_with(jobs: &RedisJobs, chunk: &Chunk) {
 fn plan_of(jobs: &RedisJobs, spec: &str, study_id: &str) -> Result<Plan, ApiError> {
     let request: StudyRequest = serde_json::from_str(spec)
         .map_err(|e| ApiError::internal(format!("a job's stored study does not parse here: {e}")))?;
-    let plan = request.normalise(&jobs.study_limits).map_err(ApiError::invalid_case)?;
+    let plan = request.normalise(&jobs.work_limits).map_err(ApiError::invalid_case)?;
     if plan.id() != study_id {
         return Err(ApiError::internal(
             "a replica of another engine version or other study limits took this job's chunk; \
@@ -334,7 +334,7 @@ async fn assemble(
     parts.sort_by_key(|(index, _)| *index);
     let mut outputs = Vec::new();
     for (_, part) in &parts {
-        match serde_json::from_slice::<Vec<UnitOutput>>(part) {
+        match serde_json::from_slice::<Vec<PlanUnit>>(part) {
             Ok(part) => outputs.extend(part),
             Err(e) => {
                 let problem = ApiError::internal(format!("a chunk's stored outputs do not parse: {e}"));

@@ -6,6 +6,7 @@ pub mod jobs;
 pub mod meta;
 pub mod simulations;
 pub mod studies;
+pub mod sustained;
 
 use axum::body::Body;
 use axum::http::{header, HeaderName, HeaderValue, Response, StatusCode};

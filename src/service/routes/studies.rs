@@ -51,7 +51,8 @@ pub struct StudyQuery {
     pub run_async: Option<bool>,
 }
 
-/// The answers every study route shares besides its 200 (the 400s, 429 and 503).
+/// The answers every study route shares besides its 200 (the 400s, 429 and 503), and the
+/// sustained-slamming route's too.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)]
 pub enum StudyResponses {
@@ -174,8 +175,9 @@ impl StudyRoute for ParametricRequest {
     }
 }
 
-/// The handler of every study route, for the request type `R` of its kind.
-async fn study<R: StudyRoute>(
+/// The handler of every study route (and of sustained-slamming runs, planned like studies),
+/// for the request type `R` of its kind.
+pub(super) async fn study<R: StudyRoute>(
     state: AppState,
     query: StudyQuery,
     headers: HeaderMap,
@@ -337,7 +339,7 @@ async fn handle(
     run_async: bool,
 ) -> Result<Response<Body>, ApiError> {
     let format = negotiate::format(&headers)?;
-    let plan = request.normalise(&state.study_limits).map_err(ApiError::invalid_case)?;
+    let plan = request.normalise(&state.work_limits).map_err(ApiError::invalid_case)?;
     let id = plan.id();
     let kind = plan.kind();
     let tag = etag(&id, format);
