@@ -1,0 +1,148 @@
+//! `POST /v1/sustained-slamming` against the real server on loopback: the answer is the
+//! library's run to the byte, cached by its id, CSV of the contact table, bad input named by
+//! field, a run beyond its bound refused naming the bound, and long runs as jobs through the
+//! same machinery as studies.
+
+mod api_support;
+
+use std::time::Duration;
+
+use api_support::*;
+use serde_json::{json, Value};
+use shaftslam::sustained::{SustainedLimits, SustainedRequest};
+
+/// The datum skip of sustained.md §6 over `spans` spans, with a seeded misalignment.
+fn datum_skip(spans: f64) -> Value {
+    json!({ "physical": {
+        "skip": { "mass_kg": 20000, "inertia_kg_m2": 2.5e5, "top_plate_above_cg_m": 6.0, "bottom_plate_below_cg_m": 6.0 },
+        "span_m": 6.1, "youngs_modulus_pa": 2.0e11, "area_m2": 7.213e-3,
+        "midspan_stiffness_n_per_m": 427000, "bunton_stiffness_n_per_m": 2.633e7,
+        "axial_spring_stiffness_n_per_m": 4.9145e7, "axial_load_ratio": 0.3,
+        "hoisting_speed_m_s": 15.24, "impact_velocity_m_s": 1.0, "impact_position": 0.5,
+        "clearance_a_m": 0.01, "clearance_b_m": 0.01 },
+      "model": "rigid_skip",
+      "spans": spans,
+      "misalignment": { "rms_m": 0.002, "seed": 7 },
+      "history": { "points": 50 } })
+}
+
+/// The library's own answer for `request`, serialised as the service serialises results.
+fn library_bytes(request: &Value) -> Vec<u8> {
+    let request: SustainedRequest = serde_json::from_value(request.clone()).unwrap();
+    let run = request.normalise(&SustainedLimits::default()).unwrap();
+    let result = shaftslam::sustained::simulate(&run, &|_| true).unwrap();
+    serde_json::to_vec(&result).unwrap()
+}
+
+#[tokio::test]
+async fn a_run_is_the_librarys_to_the_byte_and_cached_by_its_id() {
+    let s = start(settings()).await;
+    let request = datum_skip(6.0);
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["x-cache"], "miss");
+    let etag = res.headers()["etag"].to_str().unwrap().to_string();
+    let body = res.bytes().await.unwrap();
+    assert_eq!(body.as_ref(), library_bytes(&request).as_slice());
+    let doc: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(etag, format!("\"{}\"", doc["id"].as_str().unwrap()));
+    let contacts = doc["contacts"]["guide"].as_array().unwrap().len();
+    assert!(contacts >= 6, "six spans of the datum skip have several contacts: {contacts}");
+
+    // Again: from the cache, the same bytes.
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.headers()["x-cache"], "hit");
+    assert_eq!(res.bytes().await.unwrap(), body);
+    assert_eq!(s.metric("shaftslam_studies_total{kind=\"sustained-slamming\",outcome=\"ok\"}").await, 1.0);
+
+    // CSV: the contact table, a header and one line per contact.
+    let res =
+        s.post_json("/v1/sustained-slamming", &request).header("accept", "text/csv").send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert!(res.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
+    let csv = res.text().await.unwrap();
+    let lines: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(lines[0].starts_with("guide,plate,start_height_m"), "{}", lines[0]);
+    assert_eq!(lines.len(), contacts + 1);
+}
+
+#[tokio::test]
+async fn bad_input_names_each_field_and_its_range() {
+    let s = start(settings()).await;
+    let mut request = datum_skip(6.0);
+    request["physical"]["clearance_a_m"] = json!(-0.01);
+    request["physical"]["skip"]["mass_kg"] = json!(0);
+    request["misalignment"] = json!({ "rms_m": 0.002 });
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    assert_eq!(res.headers()["content-type"], "application/problem+json");
+    let problem: Value = res.json().await.unwrap();
+    let errors = problem["errors"].as_array().unwrap();
+    for pointer in ["/physical/clearance_a_m", "/physical/skip/mass_kg", "/misalignment/seed"] {
+        let e = errors.iter().find(|e| e["pointer"] == pointer);
+        let e = e.unwrap_or_else(|| panic!("{pointer} not named: {problem}"));
+        assert!(!e["allowed"].as_str().unwrap().is_empty(), "{e}");
+    }
+
+    // More spans than [sustained] max_spans: refused before any work, naming the field.
+    let res = s.post_json("/v1/sustained-slamming", &datum_skip(5000.0)).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "/spans", "{problem}");
+
+    // An unknown member, with its pointer.
+    let mut request = datum_skip(6.0);
+    request["physical"]["clearance_c_m"] = json!(0.01);
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 422, "{}", res.text().await.unwrap());
+}
+
+#[tokio::test]
+async fn a_run_beyond_its_contact_bound_is_refused_naming_the_bound() {
+    let mut settings = settings();
+    settings.sustained.max_contacts = 3;
+    let s = start(settings).await;
+    let res = s.post_json("/v1/sustained-slamming", &datum_skip(6.0)).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(detail.contains("max_contacts") && detail.contains('3'), "{problem}");
+    assert!(!detail.contains("NaN"), "{problem}");
+}
+
+#[tokio::test]
+async fn a_long_run_is_a_job_whose_result_is_the_synchronous_one() {
+    let s = start(settings()).await;
+    let mut request = datum_skip(12.0);
+    request["async"] = json!(true);
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 202);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    let accepted: Value = res.json().await.unwrap();
+    assert_eq!(accepted["kind"], "sustained-slamming");
+
+    let start = std::time::Instant::now();
+    let done = loop {
+        let st: Value = s.client.get(s.url(&location)).send().await.unwrap().json().await.unwrap();
+        if st["state"] == "succeeded" {
+            break st;
+        }
+        assert!(matches!(st["state"].as_str(), Some("queued" | "running")), "{st}");
+        assert!(start.elapsed() < Duration::from_secs(60), "the job did not finish: {st}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    };
+    assert_eq!(done["progress"]["fraction"], 1.0, "{done}");
+    let result_url = done["result_url"].as_str().unwrap();
+    let body = s.client.get(s.url(result_url)).send().await.unwrap().bytes().await.unwrap();
+    request.as_object_mut().unwrap().remove("async");
+    assert_eq!(body.as_ref(), library_bytes(&request).as_slice());
+    let csv = s.client.get(s.url(result_url)).header("accept", "text/csv").send().await.unwrap();
+    assert_eq!(csv.status(), 200);
+    assert!(csv.text().await.unwrap().contains("max_bunton_force_n"));
+
+    // The same run synchronously is now a hit on the job's result.
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.headers()["x-cache"], "hit");
+    assert_eq!(res.bytes().await.unwrap(), body);
+}
