@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use utoipa::ToSchema;
 
+use super::run::Guide;
 use crate::case::{
     self, DimensionlessParameters, FieldError, GuideModelInput, GuideShape, HistoryInput, MethodInput,
     PhysicalInput, Problems, SamplingInput, Scales, SolverInput,
@@ -44,6 +45,10 @@ pub struct SustainedRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 100.0, exclusive_minimum = 0.0, maximum = 1000.0)]
     pub spans: Option<f64>,
+    /// The guide the top plate strikes first: `"A"` (default) or `"B"` (the mirror image,
+    /// with `y` and every misalignment reversed: the mirror-symmetry check of sustained.md §5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_impact_guide: Option<Guide>,
     /// Start of the bottom plate (rigid skip only). Default: centred in its free play, at rest.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<InitialInput>,
@@ -344,8 +349,10 @@ pub struct NormalisedSustained {
     pub scales: Scales,
     /// Hoisting speed, m/s.
     pub hoisting_speed_m_s: f64,
-    /// Impact velocity of the top plate into guide A, m/s.
+    /// Impact velocity of the top plate into its first guide, m/s.
     pub impact_velocity_m_s: f64,
+    /// The guide of the first impact.
+    pub first_impact_guide: Guide,
     /// Clearance to guide A, m.
     pub clearance_a_m: f64,
     /// Clearance to guide B, m.
@@ -717,6 +724,7 @@ impl SustainedRequest {
                 scales,
                 hoisting_speed_m_s: speed,
                 impact_velocity_m_s: impact,
+                first_impact_guide: self.first_impact_guide.unwrap_or(Guide::A),
                 clearance_a_m: clearance_a,
                 clearance_b_m: clearance_b,
                 spans,

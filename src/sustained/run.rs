@@ -52,7 +52,7 @@ use crate::engine::integrate::evaluation_cost;
 use crate::engine::peaks::brent_maximum;
 
 /// One of the two guide strings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub enum Guide {
     /// Guide A, on the skip's `+y` side (the first impact's guide).
     A,
@@ -670,8 +670,16 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
 
     // The start: the top plate touches A moving into it at Ẏ0; the bottom plate where asked.
     let y_dot0 = case.first_impact.y_dot0;
-    let (offset_top, slope_top) = shaft.at(Guide::A, xi0[0]);
-    let mut z: State = [clearance[0] + offset_top, 0.0, y_dot0 + slope_top * v_bar, 0.0];
+    // (Written so that the start on B is the exact mirror of the start on A.)
+    let first_face = match case.first_impact_guide {
+        Guide::A => 0,
+        Guide::B => 1,
+    };
+    let (offset_top, slope_top) = shaft.at(case.first_impact_guide, xi0[0]);
+    let mut z: State = match case.first_impact_guide {
+        Guide::A => [clearance[0] + offset_top, 0.0, y_dot0 + slope_top * v_bar, 0.0],
+        Guide::B => [-clearance[1] + offset_top, 0.0, -y_dot0 + slope_top * v_bar, 0.0],
+    };
     if plates == 2 {
         let (e_a, _) = shaft.at(Guide::A, xi0[1]);
         let (e_b, _) = shaft.at(Guide::B, xi0[1]);
@@ -701,8 +709,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     let mut next_crossing = [xi0[0].floor() as i64 + 1, xi0[1].floor() as i64 + 1];
     let mut active = [false; 4];
     let mut armed = [true; 4];
-    active[0] = true;
-    armed[0] = false;
+    active[first_face] = true;
+    armed[first_face] = false;
     let mut tau = 0.0;
     let mut segments: Vec<Segment> = Vec::with_capacity(1024);
     let mut contacts: Vec<Contact> = Vec::new();
@@ -767,7 +775,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         Ok(())
     };
 
-    start_contact(0, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
+    start_contact(first_face, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
     let mut a = integrator.acceleration(tau, &z, &active, &span_of(&next_crossing));
 
     let check_same_span =
@@ -1096,6 +1104,13 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             }
         }
         tau = end_tau;
+        // Plates clear of both guides: their span follows their position.
+        for j in 0..plates {
+            if !(active[2 * j] || active[2 * j + 1]) {
+                let xi = xi0[j] + v_bar * tau;
+                next_crossing[j] = next_crossing[j].max(xi.floor() as i64 + 1);
+            }
+        }
         z = end;
         a = end_a;
         h = if event.is_some() { h } else { length * proposal };
@@ -1192,6 +1207,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             a = integrator.acceleration(tau, &z, &active, &spans);
         }
     }
+    // Done: the caller sees the whole distance covered (a cancellation now changes nothing).
+    let _ = progress(1.0);
     effort.force_solves = integrator.solves;
     effort.work = integrator.work;
     Ok(Run {

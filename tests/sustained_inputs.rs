@@ -1,0 +1,207 @@
+//! Sustained-slamming requests: every bad field answered with its pointer and allowed range,
+//! stable ids, the misalignment generator's reproducibility, bounds named, cancellation, and
+//! the command line's exit codes.
+
+mod sustained_support;
+
+use serde_json::json;
+use shaftslam::sustained::{simulate, SustainedError, SustainedLimits, SustainedRequest};
+use sustained_support::{datum_json, normalised};
+
+fn problems(document: serde_json::Value) -> Vec<shaftslam::case::FieldError> {
+    let request: SustainedRequest = serde_json::from_value(document).expect("parses");
+    request.normalise(&SustainedLimits::default()).expect_err("invalid")
+}
+
+#[test]
+fn every_bad_field_is_reported_with_its_range() {
+    let mut document = datum_json("rigid_skip", 0.3, 0.01, 100.0);
+    document["physical"]["clearance_a_m"] = (-0.01).into();
+    document["physical"]["skip"]["mass_kg"] = 0.0.into();
+    document["physical"]["skip"]["bottom_plate_below_cg_m"] = 0.0.into();
+    document["spans"] = 5000.0.into();
+    document["contact_damping_ratio"] = (-1.0).into();
+    document["misalignment"] = json!({ "rms_m": 0.002 });
+    let errors = problems(document);
+    let expect = |pointer: &str, allowed_contains: &str| {
+        let e = errors
+            .iter()
+            .find(|e| e.pointer == pointer)
+            .unwrap_or_else(|| panic!("no error at {pointer}: {errors:#?}"));
+        assert!(e.allowed.contains(allowed_contains), "{pointer}: allowed {:?}", e.allowed);
+    };
+    expect("/physical/clearance_a_m", "> 0");
+    expect("/physical/skip/mass_kg", "> 0");
+    expect("/physical/skip/bottom_plate_below_cg_m", "> 0");
+    expect("/spans", "1000");
+    expect("/contact_damping_ratio", "0 ≤");
+    expect("/misalignment/seed", "integer");
+    assert_eq!(errors.len(), 6, "{errors:#?}");
+    let clearance = errors.iter().find(|e| e.pointer == "/physical/clearance_a_m").unwrap();
+    assert_eq!(clearance.value, json!(-0.01));
+}
+
+#[test]
+fn tables_of_the_wrong_length_say_how_many_are_needed() {
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
+    document["misalignment"] = json!({ "a_m": [0.0, 0.001], "b_m": [0.0, 0.001, f64::MAX] });
+    let errors = problems(document);
+    // Levels −2 (below the bottom plate at the start) to 11 (above the top plate after 10 spans).
+    let a = errors.iter().find(|e| e.pointer == "/misalignment/a_m").expect("a_m's length");
+    assert!(a.allowed.contains("exactly 14 entries"), "{}", a.allowed);
+    assert!(a.allowed.contains("levels -2 to 11"), "{}", a.allowed);
+    assert!(errors.iter().any(|e| e.pointer == "/misalignment/b_m/2"), "{errors:#?}");
+}
+
+#[test]
+fn non_finite_and_missing_values_are_named() {
+    let mut document = datum_json("corner", 0.3, 0.01, 10.0);
+    // JSON has no NaN: a missing value and an out-of-domain load instead, and the model's
+    // domain reached through the reduction (p ≥ 1: buckled).
+    document["physical"].as_object_mut().unwrap().remove("hoisting_speed_m_s");
+    document["physical"]["axial_load_ratio"] = 1.0.into();
+    document["initial"] = json!({ "bottom_plate_offset_m": 0.0 });
+    let errors = problems(document);
+    assert!(errors.iter().any(|e| e.pointer == "/physical/hoisting_speed_m_s" && e.message == "required"));
+    assert!(errors.iter().any(|e| e.pointer == "/physical/axial_load_ratio" && e.allowed.contains("< 1")));
+    assert!(errors.iter().any(|e| e.pointer == "/initial"), "the corner has no bottom plate: {errors:#?}");
+}
+
+#[test]
+fn unknown_fields_are_rejected() {
+    let mut document = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    document["physical"]["clearance_m"] = 0.01.into();
+    let parsed: Result<SustainedRequest, _> = serde_json::from_value(document);
+    assert!(parsed.unwrap_err().to_string().contains("clearance_m"));
+}
+
+#[test]
+fn ids_are_stable_and_distinguish_requests() {
+    let a = normalised(datum_json("rigid_skip", 0.3, 0.01, 10.0));
+    let b = normalised(datum_json("rigid_skip", 0.3, 0.01, 10.0));
+    assert_eq!(a.id(), b.id());
+    assert_eq!(a.id().len(), 64);
+    // Defaults written out give the same normalised request.
+    let mut explicit = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    explicit["contact_damping_ratio"] = 0.0.into();
+    explicit["initial"] = json!({ "bottom_plate_offset_m": 0.0, "bottom_plate_velocity_m_s": 0.0 });
+    assert_eq!(normalised(explicit).id(), a.id());
+    for changed in [datum_json("corner", 0.3, 0.01, 10.0), datum_json("rigid_skip", 0.3, 0.011, 10.0)] {
+        assert_ne!(normalised(changed).id(), a.id());
+    }
+    let mut seeded = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    seeded["misalignment"] = json!({ "rms_m": 0.002, "seed": 1 });
+    let mut other_seed = seeded.clone();
+    other_seed["misalignment"]["seed"] = 2.into();
+    assert_ne!(normalised(seeded).id(), normalised(other_seed).id());
+    assert!(a.cost().expected_force_solves > 0.0);
+    assert_eq!(a.cost().plates, 2);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_shaft_whatever_the_run_length() {
+    use shaftslam::sustained::shaft::generated_offsets;
+    let (a_long, b_long) = generated_offsets(0.002, 7, -2, 200);
+    let (a_short, b_short) = generated_offsets(0.002, 7, 0, 20);
+    assert_eq!(&a_long[2..23], &a_short[..]);
+    assert_eq!(&b_long[2..23], &b_short[..]);
+    let (a_other, _) = generated_offsets(0.002, 8, 0, 20);
+    assert_ne!(a_other, a_short);
+    // The sample RMS over 203 levels and two guides is near the asked 2 mm.
+    let all: Vec<f64> = a_long.iter().chain(&b_long).copied().collect();
+    let rms = (all.iter().map(|e| e * e).sum::<f64>() / all.len() as f64).sqrt();
+    assert!((rms / 0.002 - 1.0).abs() < 0.15, "sample RMS {rms}");
+}
+
+#[test]
+fn a_run_beyond_its_bounds_is_an_error_naming_the_bound() {
+    let case = normalised(datum_json("rigid_skip", 0.3, 0.01, 50.0));
+    let mut small = case.clone();
+    small.settings.max_contacts = 10;
+    match simulate(&small, &|_| true) {
+        Err(e @ SustainedError::TooManyContacts { max_contacts: 10, .. }) => {
+            assert!(e.to_string().contains("max_contacts"))
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut small = case.clone();
+    small.settings.max_steps = 100;
+    match simulate(&small, &|_| true) {
+        Err(e @ SustainedError::TooManySteps { max_steps: 100, .. }) => {
+            assert!(e.to_string().contains("max_steps"))
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut short = case.clone();
+    short.settings.max_contact_spans = 0.01;
+    assert!(matches!(simulate(&short, &|_| true), Err(SustainedError::ContactDidNotEnd { .. })));
+}
+
+#[test]
+fn a_cancelled_run_stops_and_progress_rises_to_one() {
+    let case = normalised(datum_json("corner", 0.3, 0.01, 20.0));
+    let seen = std::cell::RefCell::new(Vec::new());
+    simulate(&case, &|f| {
+        seen.borrow_mut().push(f);
+        true
+    })
+    .unwrap();
+    let seen = seen.into_inner();
+    assert!(seen.windows(2).all(|w| w[0] <= w[1]), "progress never goes back");
+    assert_eq!(*seen.last().unwrap(), 1.0);
+    let calls = std::cell::Cell::new(0);
+    let cancelled = simulate(&case, &|_| {
+        calls.set(calls.get() + 1);
+        calls.get() < 5
+    });
+    assert_eq!(cancelled, Err(SustainedError::Cancelled));
+}
+
+#[test]
+fn plates_closer_than_a_span_on_one_guide_are_an_error_not_a_number() {
+    // Plates 1 m apart on 6.1 m spans: both plates end up on the same span of one guide.
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 20.0);
+    document["physical"]["skip"]["top_plate_above_cg_m"] = 0.5.into();
+    document["physical"]["skip"]["bottom_plate_below_cg_m"] = 0.5.into();
+    let case = normalised(document);
+    assert!(case.warnings.iter().any(|w| w.contains("same span")));
+    match simulate(&case, &|_| true) {
+        Err(e @ SustainedError::TwoPlatesOnOneSpan { .. }) => {
+            assert!(e.to_string().contains("single-load law"))
+        }
+        other => panic!("expected the same-span error, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_command_line_prints_the_result_or_the_fields_with_exit_codes() {
+    let binary = env!("CARGO_BIN_EXE_shaftslam");
+    let directory = std::env::temp_dir().join(format!("shaftslam-sustained-{}", std::process::id()));
+    std::fs::create_dir_all(&directory).unwrap();
+    let write = |name: &str, document: &serde_json::Value| {
+        let path = directory.join(name);
+        std::fs::write(&path, document.to_string()).unwrap();
+        path
+    };
+    let good = write("good.json", &datum_json("corner", 0.3, 0.01, 2.0));
+    let out = std::process::Command::new(binary).arg("sustained").arg(&good).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let result: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(result["contacts"]["guide"].as_array().unwrap().len() >= 2);
+    let mut bad = datum_json("corner", 0.3, 0.01, 2.0);
+    bad["physical"]["clearance_b_m"] = 0.0.into();
+    let bad = write("bad.json", &bad);
+    let out = std::process::Command::new(binary).arg("sustained").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/physical/clearance_b_m"));
+    let mut bounded = datum_json("corner", 0.3, 0.01, 2.0);
+    bounded["solver"] = json!({ "max_spans": 0.001 });
+    let bounded = write("bounded.json", &bounded);
+    let out = std::process::Command::new(binary).arg("sustained").arg(&bounded).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("solver.max_spans"));
+    let datum = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/datum-skip.json");
+    let request: SustainedRequest = serde_json::from_str(&std::fs::read_to_string(datum).unwrap()).unwrap();
+    assert!(request.normalise(&SustainedLimits::default()).is_ok(), "cases/datum-skip.json is valid");
+    std::fs::remove_dir_all(&directory).ok();
+}

@@ -1,0 +1,274 @@
+//! Sustained slamming: the checks of sustained.md §5 that need no reference values — one plate
+//! equals the corner, momentum in free flight, the energy identity over every contact, mirror
+//! symmetry, convergence in tolerance, determinism.
+
+mod sustained_support;
+
+use serde_json::json;
+use shaftslam::engine::compliance::Station;
+use shaftslam::sustained::run::{run, Run, FACES};
+use shaftslam::sustained::simulate;
+use sustained_support::{close, datum_json, normalised};
+
+#[test]
+fn rigid_skip_with_one_plate_in_contact_is_the_corner() {
+    // Until the bottom plate touches, the top plate of the rigid skip obeys m_e·ÿ = −T
+    // (thesis eq. 2.6): its motion is the corner model's.
+    let rigid = run(&normalised(datum_json("rigid_skip", 0.3, 0.015, 3.0)), &|_| true).unwrap();
+    let corner = run(&normalised(datum_json("corner", 0.3, 0.015, 3.0)), &|_| true).unwrap();
+    let second = rigid.contacts[1].tau[0];
+    assert_eq!(rigid.contacts[1].face.plate.name(), "bottom", "the bottom plate touches second");
+    let displacement_scale = rigid.contacts[0].max_penetration.value;
+    let velocity_scale = rigid.contacts[0].impact_velocity;
+    let mut compared = 0;
+    for i in 0..=400 {
+        let tau = second * i as f64 / 400.0;
+        let (y_rigid, v_rigid) = rigid.state_at(tau);
+        let (y_corner, v_corner) = corner.state_at(tau);
+        // Both integrate the same equation to 1e-10 per step; their steps differ (the rigid
+        // skip's error control also sees the bottom plate), hence 1e-7 of the scale.
+        close(&format!("top position at τ = {tau}"), y_rigid[0], y_corner[0], 0.0, 1e-7 * displacement_scale);
+        close(&format!("top velocity at τ = {tau}"), v_rigid[0], v_corner[0], 0.0, 1e-7 * velocity_scale);
+        compared += 1;
+    }
+    assert_eq!(compared, 401);
+    // And the corner's first contact ends after the bottom plate has touched, so the two differ
+    // from there on (the comparison above is not vacuous).
+    assert!(corner.contacts[0].tau[1] > second);
+}
+
+#[test]
+fn free_flight_conserves_momentum_exactly() {
+    let mut document = datum_json("rigid_skip", 0.3, 0.015, 20.0);
+    document["misalignment"] = json!({ "rms_m": 0.002, "seed": 3 });
+    let run = run(&normalised(document), &|_| true).unwrap();
+    let (m, i_g, l1, l2) = (20000.0, 2.5e5, 6.0, 6.0);
+    let mut flights = 0;
+    for s in &run.segments {
+        if s.active.iter().any(|&a| a) {
+            continue;
+        }
+        flights += 1;
+        // Plate velocities unchanged bit for bit, hence ḋ and θ̇, hence m·ḋ and I_G·θ̇.
+        assert_eq!(s.v[0], s.v[1]);
+        let momentum =
+            |v: [f64; 2]| (m * (l2 * v[0] + l1 * v[1]) / (l1 + l2), i_g * (v[0] - v[1]) / (l1 + l2));
+        assert_eq!(momentum(s.v[0]), momentum(s.v[1]));
+        assert_eq!(s.a, [[0.0; 2]; 2]);
+        for j in 0..2 {
+            let straight = s.y[0][j] + s.v[0][j] * (s.tau[1] - s.tau[0]);
+            assert_eq!(s.y[1][j], straight, "a straight line");
+        }
+    }
+    assert!(flights >= 5, "{flights} free flights");
+    // The state is continuous from segment to segment.
+    for pair in run.segments.windows(2) {
+        assert_eq!(pair[0].tau[1], pair[1].tau[0]);
+        assert_eq!(pair[0].y[1], pair[1].y[0]);
+        assert_eq!(pair[0].v[1], pair[1].v[0]);
+    }
+}
+
+/// Five-point Gauss–Legendre on [−1, 1] (exact to degree 9).
+const GAUSS: [(f64, f64); 5] = [
+    (0.0, 0.568_888_888_888_888_9),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+];
+
+/// Strain energy `U(δ, ξ)` of the active faces of segment `s` at `tau` (plates at `y`).
+fn stored(run: &Run, s: usize, tau: f64, y: [f64; 2], v: [f64; 2]) -> f64 {
+    let segment = &run.segments[s];
+    let mut energy = 0.0;
+    for (f, face) in FACES.iter().enumerate() {
+        if segment.active[f] {
+            let j = face.plate.index();
+            let k = run.kinematics(*face, y[j], v[j], tau, Some(segment.span[j]));
+            energy += run.law.strain_energy(&Station::new(k.xi_in_span), k.penetration);
+        }
+    }
+    energy
+}
+
+/// The power into the skip and the guides' strain energy at `tau` on segment `s`: the hoisting
+/// power `Σ ∂U/∂τ` at fixed plate positions (the guide moving past the plates: along a
+/// misaligned face it also moves them laterally) less the dashpot force's power on the plate,
+/// `Σ 2ζδ'·ẏ_into` — its dissipation `2ζδ'²` plus the work the laterally moving face does
+/// through it.
+fn net_power(run: &Run, s: usize, tau: f64) -> f64 {
+    let segment = &run.segments[s];
+    let (y, v) = segment.state_at(tau);
+    let d = 1e-6;
+    let mut power = 0.0;
+    for (f, face) in FACES.iter().enumerate() {
+        if !segment.active[f] {
+            continue;
+        }
+        let j = face.plate.index();
+        let at = |t: f64| {
+            let k = run.kinematics(*face, y[j], v[j], t, Some(segment.span[j]));
+            run.law.strain_energy(&Station::new(k.xi_in_span), k.penetration)
+        };
+        // Central difference at fixed y: the plate held, the shaft hoisted past it.
+        power += (at(tau + d) - at(tau - d)) / (2.0 * d);
+        let k = run.kinematics(*face, y[j], v[j], tau, Some(segment.span[j]));
+        let into_guide = match face.guide {
+            shaftslam::sustained::Guide::A => v[j],
+            shaftslam::sustained::Guide::B => -v[j],
+        };
+        power -= run.dashpot * k.penetration_rate * into_guide;
+    }
+    power
+}
+
+/// Over every contact of `run`: the change of kinetic energy plus the change of the strain
+/// energy held in the active contacts (the other plate's included) equals the work of hoisting
+/// less the dashpot's, with the energy a damped contact still held at its release counted as
+/// dissipated. Returns the largest residual relative to the contact's energy scale.
+fn energy_residuals(run: &Run) -> f64 {
+    let mut worst = 0.0f64;
+    for c in &run.contacts {
+        let (mut residual, mut scale) = (0.0, 0.0f64);
+        for s in c.segments.clone() {
+            let segment = &run.segments[s];
+            let (t0, t1) = (segment.tau[0], segment.tau[1]);
+            let start = run.kinetic_energy(&segment.v[0]) + stored(run, s, t0, segment.y[0], segment.v[0]);
+            let end = run.kinetic_energy(&segment.v[1]) + stored(run, s, t1, segment.y[1], segment.v[1]);
+            let (middle, half) = (0.5 * (t0 + t1), 0.5 * (t1 - t0));
+            let work: f64 = GAUSS.iter().map(|&(x, w)| w * half * net_power(run, s, middle + half * x)).sum();
+            residual += end - start - work;
+            scale = scale.max(start.abs()).max(end.abs()).max(work.abs());
+        }
+        let relative = residual.abs() / scale.max(1e-300);
+        worst = worst.max(relative);
+    }
+    worst
+}
+
+#[test]
+fn energy_identity_holds_over_every_contact() {
+    for (model, p, damping, misaligned) in [
+        ("corner", 0.3, 0.0, false),
+        ("rigid_skip", 0.3, 0.0, false),
+        ("rigid_skip", 0.9, 0.0, true),
+        ("rigid_skip", 0.6, 0.05, true),
+        ("corner", 0.0, 0.1, true),
+    ] {
+        let mut document = datum_json(model, p, 0.01, 10.0);
+        document["contact_damping_ratio"] = damping.into();
+        if misaligned {
+            document["misalignment"] = json!({ "rms_m": 0.002, "seed": 11 });
+        }
+        let run = run(&normalised(document), &|_| true).unwrap();
+        assert!(run.contacts.len() > 10);
+        let worst = energy_residuals(&run);
+        assert!(worst <= 1e-6, "{model} p = {p} ζ = {damping} misaligned {misaligned}: residual {worst:e}");
+        if damping > 0.0 {
+            // With a dashpot the plate leaves where the force would pull, before δ = 0, and the
+            // strain energy still held there is dissipated: the balance above counted it.
+            assert!(run.contacts.iter().all(|c| c.released_strain_energy >= 0.0));
+            assert!(run.contacts.iter().filter(|c| c.released_strain_energy > 0.0).count() > 5);
+        }
+    }
+}
+
+#[test]
+fn swapping_the_guides_mirrors_every_result() {
+    // Guides A and B swapped and y reversed: clearances exchanged, the misalignment tables
+    // exchanged and negated, the bottom plate's start negated, the first impact on B.
+    let mut document = datum_json("rigid_skip", 0.6, 0.012, 8.0);
+    document["physical"]["clearance_b_m"] = 0.009.into();
+    document["initial"] = json!({ "bottom_plate_offset_m": 0.003, "bottom_plate_velocity_m_s": -0.2 });
+    let case = normalised(document.clone());
+    let (lowest, highest) = case.bunton_levels();
+    let levels = (highest - lowest + 1) as usize;
+    let a: Vec<f64> = (0..levels).map(|i| 0.002 * ((i as f64) * 0.7).sin()).collect();
+    let b: Vec<f64> = (0..levels).map(|i| -0.0015 * ((i as f64) * 1.3).cos()).collect();
+    document["misalignment"] = json!({ "a_m": a, "b_m": b });
+    document["history"] = json!({ "points": 300 });
+    let mut mirror = document.clone();
+    mirror["first_impact_guide"] = "B".into();
+    mirror["physical"]["clearance_a_m"] = 0.009.into();
+    mirror["physical"]["clearance_b_m"] = 0.012.into();
+    mirror["initial"] = json!({ "bottom_plate_offset_m": -0.003, "bottom_plate_velocity_m_s": 0.2 });
+    let negated = |v: &Vec<f64>| v.iter().map(|x| -x).collect::<Vec<f64>>();
+    mirror["misalignment"] = json!({ "a_m": negated(&b), "b_m": negated(&a) });
+    let original = simulate(&normalised(document), &|_| true).unwrap();
+    let mirrored = simulate(&normalised(mirror), &|_| true).unwrap();
+    let (c, m) = (&original.contacts, &mirrored.contacts);
+    assert!(c.len() > 20);
+    assert_eq!(c.len(), m.len());
+    let swapped: Vec<String> =
+        c.guide.iter().map(|g| if g == "A" { "B".into() } else { "A".into() }).collect();
+    assert_eq!(m.guide, swapped);
+    assert_eq!(m.plate, c.plate);
+    // Every number exactly.
+    for (name, x, y) in [
+        ("start", &c.start_height_m, &m.start_height_m),
+        ("end", &c.end_height_m, &m.end_height_m),
+        ("impact", &c.impact_velocity_m_s, &m.impact_velocity_m_s),
+        ("rebound", &c.rebound_velocity_m_s, &m.rebound_velocity_m_s),
+        ("skip force", &c.max_skip_force_n, &m.max_skip_force_n),
+        ("bunton force", &c.max_bunton_force_n, &m.max_bunton_force_n),
+        ("moment", &c.max_bending_moment_n_m, &m.max_bending_moment_n_m),
+        ("penetration", &c.max_penetration_m, &m.max_penetration_m),
+        ("time", &c.contact_time_s, &m.contact_time_s),
+    ] {
+        assert_eq!(x, y, "{name}");
+    }
+    assert_eq!(c.bunton_level, m.bunton_level);
+    assert_eq!(original.regime.kinetic_energy_j, mirrored.regime.kinetic_energy_j);
+    let e = (&original.envelopes.buntons, &mirrored.envelopes.buntons);
+    assert_eq!(e.0.guide_a_max_bunton_force_n, e.1.guide_b_max_bunton_force_n);
+    assert_eq!(e.0.guide_b_max_bunton_force_n, e.1.guide_a_max_bunton_force_n);
+    let (h, g) = (original.history.unwrap(), mirrored.history.unwrap());
+    assert_eq!(h.d_m, negated(&g.d_m));
+    assert_eq!(h.theta_rad.clone().unwrap(), negated(&g.theta_rad.clone().unwrap()));
+    assert_eq!(h.top_force_a_n, g.top_force_b_n);
+    assert_eq!(h.bottom_force_b_n, g.bottom_force_a_n);
+    assert_eq!(h.top_gap_a_m, g.top_gap_b_m);
+}
+
+#[test]
+fn results_converge_as_the_tolerance_shrinks() {
+    let at = |tolerance: f64| {
+        let mut document = datum_json("rigid_skip", 0.3, 0.015, 3.0);
+        document["solver"] = json!({ "tolerance": tolerance });
+        simulate(&normalised(document), &|_| true).unwrap().contacts
+    };
+    let reference = at(1e-13);
+    let error = |contacts: &shaftslam::sustained::ContactTable| {
+        (0..4)
+            .map(|i| {
+                let velocity =
+                    (contacts.rebound_velocity_m_s[i] / reference.rebound_velocity_m_s[i] - 1.0).abs();
+                let force = (contacts.max_bunton_force_n[i] / reference.max_bunton_force_n[i] - 1.0).abs();
+                velocity.max(force)
+            })
+            .fold(0.0f64, f64::max)
+    };
+    let (loose, default, tight) = (error(&at(1e-7)), error(&at(1e-10)), error(&at(1e-12)));
+    assert!(loose > default && default > tight, "errors {loose:e} > {default:e} > {tight:e}");
+    assert!(default <= 1e-7, "the default tolerance's error {default:e}");
+}
+
+#[test]
+fn the_same_request_gives_bit_identical_results_on_any_thread() {
+    let mut document = datum_json("rigid_skip", 0.6, 0.01, 15.0);
+    document["misalignment"] = json!({ "rms_m": 0.003, "seed": 99 });
+    document["contact_damping_ratio"] = 0.02.into();
+    document["history"] = json!({ "points": 500 });
+    let case = normalised(document);
+    let here = serde_json::to_string(&simulate(&case, &|_| true).unwrap()).unwrap();
+    let threads: Vec<_> = (0..3)
+        .map(|_| {
+            let case = case.clone();
+            std::thread::spawn(move || serde_json::to_string(&simulate(&case, &|_| true).unwrap()).unwrap())
+        })
+        .collect();
+    for t in threads {
+        assert_eq!(t.join().unwrap(), here);
+    }
+}
