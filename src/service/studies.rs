@@ -198,7 +198,7 @@ impl RunError {
 fn study_problem(e: StudyError) -> ApiError {
     match e {
         StudyError::Invalid(invalid) => ApiError::invalid_case(invalid),
-        e @ StudyError::Event { .. } => ApiError::new(
+        e @ (StudyError::Event { .. } | StudyError::Sustained { .. }) => ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "study-event-failed",
             "A study event did not complete",

@@ -1,43 +1,319 @@
-//! Monte Carlo over misalignment seeds: the same shaft run with many generated misalignments.
-//! (Types only so far; the units and assembly follow.)
+//! Monte Carlo over misalignment seeds: the same shaft run with many generated misalignments
+//! of one RMS, and the distribution of what matters for design — the largest bunton force of
+//! each run — with the fraction of runs whose lateral energy grows.
+//!
+//! One unit of work is one seed (one whole sustained run: its contacts depend on each other,
+//! so a run is never split), so the shared work queue can spread the seeds over replicas
+//! ([`Units`]); the result assembled from the units is the one-process result to the bit (each
+//! run is deterministic and its [`SeedOutcome`] crosses JSON exactly).
 
 use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
 use utoipa::ToSchema;
 
-use super::request::SustainedRequest;
+use super::request::{
+    Misalignment, MisalignmentInput, NormalisedSustained, SustainedLimits, SustainedRequest,
+};
+use super::{simulate, SustainedError};
+use crate::case::{FieldError, InvalidCase, ENGINE_VERSION};
+use crate::studies::units::{Mismatch, UnitOutput, Units};
+use crate::studies::{Events, StudyError};
 
-/// Seeds: a count (seeds `0..count`) or an explicit list.
+/// Seeds: a count (the seeds `0..count`) or an explicit list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum SeedsInput {
-    /// Seeds `0..count`.
+    /// The seeds `0..count`.
     Count(u64),
-    /// These seeds.
+    /// These seeds, in this order.
     List(Vec<u64>),
 }
 
 /// The same shaft over many misalignment seeds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MonteCarloRequest {
-    /// The run (its own `misalignment` must be absent).
-    pub run: SustainedRequest,
-    /// Seeds.
+    /// The run, without `misalignment` (each seed supplies its own).
+    pub run: Option<SustainedRequest>,
+    /// How many seeds (`0..count`) or which.
+    #[schema(value_type = Option<SeedsInput>)]
     pub seeds: Option<SeedsInput>,
-    /// RMS misalignment, m.
+    /// RMS of the generated misalignment, m.
+    #[schema(example = 0.002)]
     pub rms_m: Option<f64>,
+    /// Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub histogram_bins: Option<u64>,
 }
+
+/// Most seeds a Monte Carlo study may have (the service may lower it).
+pub const MAX_SEEDS: usize = 100_000;
 
 /// A normalised Monte Carlo study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NormalisedMonteCarlo {
-    /// Seeds, in order.
+    /// The run of the first seed; every seed's run differs only in its seed.
+    pub base: NormalisedSustained,
+    /// RMS misalignment, m.
+    pub rms_m: f64,
+    /// The seeds, in order.
     pub seeds: Vec<u64>,
+    /// Histogram bins.
+    pub histogram_bins: usize,
 }
 
-/// The distribution over seeds.
+/// What one seed's run gave, or why it gave nothing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedOutcome {
+    /// The seed.
+    pub seed: u64,
+    /// Largest bunton force of the run, N.
+    pub max_bunton_force_n: f64,
+    /// Largest contact force on the skip, N.
+    pub max_skip_force_n: f64,
+    /// Largest bending moment, N·m.
+    pub max_bending_moment_n_m: f64,
+    /// Contacts.
+    pub contacts: usize,
+    /// The run's regime classification.
+    pub classification: String,
+}
+
+/// The distribution of the largest bunton force over the seeds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct MonteCarloResult {
-    /// Seeds run.
+    /// Stable id of the normalised study.
+    pub id: String,
+    /// Engine version.
+    pub engine_version: String,
+    /// The seeds run, in order.
     pub seeds: Vec<u64>,
+    /// Each seed's largest bunton force, N (in the order of `seeds`).
+    pub max_bunton_force_n: Vec<f64>,
+    /// Each seed's regime classification.
+    pub classification: Vec<String>,
+    /// Quantiles of the largest bunton force: probabilities and values (N), linear
+    /// interpolation between order statistics.
+    pub quantiles: Quantiles,
+    /// Histogram of the largest bunton force.
+    pub histogram: Histogram,
+    /// Fraction of the runs classified `growing`.
+    pub fraction_growing: f64,
+    /// Mean of the largest bunton force, N.
+    pub mean_max_bunton_force_n: f64,
+}
+
+/// Quantiles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Quantiles {
+    /// Probabilities.
+    pub probability: Vec<f64>,
+    /// Values, N.
+    pub value_n: Vec<f64>,
+}
+
+/// A histogram: `counts[i]` runs in `[edges[i], edges[i+1])` (the last bin closed).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Histogram {
+    /// Bin edges, N.
+    pub edges_n: Vec<f64>,
+    /// Runs per bin.
+    pub counts: Vec<usize>,
+}
+
+impl MonteCarloRequest {
+    /// Checks everything; every problem is reported (the run's under `/run`).
+    pub fn normalise(&self, limits: &SustainedLimits) -> Result<NormalisedMonteCarlo, InvalidCase> {
+        let mut errors: Vec<FieldError> = Vec::new();
+        let mut push = |pointer: &str, value: Value, allowed: &str, message: &str| {
+            errors.push(FieldError {
+                pointer: pointer.to_string(),
+                value,
+                allowed: allowed.to_string(),
+                message: message.to_string(),
+            })
+        };
+        let max = limits.max_misalignment_rms_m;
+        let rms = match self.rms_m {
+            Some(r) if r.is_finite() && (0.0..=max).contains(&r) => Some(r),
+            Some(r) => {
+                push("/rms_m", json!(r), &format!("0 ≤ rms_m ≤ {max}"), "out of range");
+                None
+            }
+            None => {
+                push("/rms_m", Value::Null, &format!("0 ≤ rms_m ≤ {max}"), "required");
+                None
+            }
+        };
+        let seeds: Option<Vec<u64>> = match &self.seeds {
+            Some(SeedsInput::Count(n)) if *n >= 1 && *n <= MAX_SEEDS as u64 => Some((0..*n).collect()),
+            Some(SeedsInput::List(list)) if !list.is_empty() && list.len() <= MAX_SEEDS => Some(list.clone()),
+            other => {
+                push(
+                    "/seeds",
+                    serde_json::to_value(other).unwrap_or(Value::Null),
+                    &format!("a count 1 ≤ seeds ≤ {MAX_SEEDS}, or a list of 1 to {MAX_SEEDS} seeds"),
+                    if other.is_none() { "required" } else { "out of range" },
+                );
+                None
+            }
+        };
+        let bins = match self.histogram_bins {
+            None => Some(20),
+            Some(b) if (1..=1000).contains(&b) => Some(b as usize),
+            Some(b) => {
+                push("/histogram_bins", json!(b), "1 ≤ histogram_bins ≤ 1000", "out of range");
+                None
+            }
+        };
+        let base = match &self.run {
+            None => {
+                push("/run", Value::Null, "a sustained-slamming request", "required");
+                None
+            }
+            Some(run) => {
+                if run.misalignment.is_some() {
+                    push(
+                        "/run/misalignment",
+                        serde_json::to_value(&run.misalignment).unwrap_or(Value::Null),
+                        "absent (the study generates each seed's misalignment from rms_m)",
+                        "given twice",
+                    );
+                }
+                let mut run = run.clone();
+                let first = seeds.as_ref().and_then(|s| s.first().copied()).unwrap_or(0);
+                run.misalignment = Some(MisalignmentInput {
+                    rms_m: Some(rms.unwrap_or(0.0)),
+                    seed: Some(first),
+                    ..Default::default()
+                });
+                match run.normalise(limits) {
+                    Ok(n) => Some(n),
+                    Err(run_errors) => {
+                        for mut e in run_errors {
+                            if !e.pointer.starts_with("/misalignment") {
+                                e.pointer = format!("/run{}", e.pointer);
+                                errors.push(e);
+                            }
+                        }
+                        None
+                    }
+                }
+            }
+        };
+        match (base, rms, seeds, bins) {
+            (Some(base), Some(rms_m), Some(seeds), Some(histogram_bins)) if errors.is_empty() => {
+                Ok(NormalisedMonteCarlo { base, rms_m, seeds, histogram_bins })
+            }
+            _ => Err(InvalidCase { errors }),
+        }
+    }
+}
+
+impl NormalisedMonteCarlo {
+    /// Stable id: BLAKE3 of the engine version, a kind tag and the canonical JSON, hex.
+    pub fn id(&self) -> String {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(ENGINE_VERSION.as_bytes());
+        hasher.update(b"\nsustained-monte-carlo\n");
+        hasher.update(&serde_json::to_vec(self).expect("a normalised study always serialises"));
+        hasher.finalize().to_hex().to_string()
+    }
+
+    /// The run of seed number `unit`.
+    pub fn case_of(&self, unit: usize) -> NormalisedSustained {
+        let mut case = self.base.clone();
+        case.misalignment = Misalignment::Generated { rms_m: self.rms_m, seed: self.seeds[unit] };
+        case
+    }
+
+    /// Expected work of one seed in "events" of the work queue: its expected contacts
+    /// (about six per span for the datum skip).
+    fn seed_cost(&self) -> usize {
+        ((self.base.spans * 6.0).ceil() as usize).max(1)
+    }
+}
+
+/// Quantile `probability` of sorted `values` (linear between order statistics).
+fn quantile(sorted: &[f64], probability: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let position = probability * (sorted.len() - 1) as f64;
+    let below = position.floor() as usize;
+    let above = (below + 1).min(sorted.len() - 1);
+    sorted[below] + (sorted[above] - sorted[below]) * (position - below as f64)
+}
+
+impl Units for NormalisedMonteCarlo {
+    type Output = MonteCarloResult;
+
+    fn unit_costs(&self) -> Vec<usize> {
+        vec![self.seed_cost(); self.seeds.len()]
+    }
+
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError> {
+        let progress = events.progress();
+        if progress.is_cancelled() {
+            return Err(StudyError::Cancelled { events_done: progress.events_done() });
+        }
+        let case = self.case_of(unit);
+        let seed = self.seeds[unit];
+        let result = simulate(&case, &|_| !progress.is_cancelled()).map_err(|error| match error {
+            SustainedError::Cancelled => StudyError::Cancelled { events_done: progress.events_done() },
+            error => StudyError::Sustained { seed, error },
+        })?;
+        for _ in 0..self.seed_cost() {
+            progress.count_event();
+        }
+        Ok(UnitOutput::Sustained(SeedOutcome {
+            seed,
+            max_bunton_force_n: result.summary.max_bunton_force_n,
+            max_skip_force_n: result.summary.max_skip_force_n,
+            max_bending_moment_n_m: result.summary.max_bending_moment_n_m,
+            contacts: result.summary.contacts,
+            classification: result.regime.classification,
+        }))
+    }
+
+    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<MonteCarloResult, Mismatch> {
+        let mismatch = Mismatch { expected: self.seeds.len(), given: outputs.len() };
+        if outputs.len() != self.seeds.len() {
+            return Err(mismatch);
+        }
+        let mut outcomes = Vec::with_capacity(outputs.len());
+        for (output, &seed) in outputs.into_iter().zip(&self.seeds) {
+            match output {
+                UnitOutput::Sustained(o) if o.seed == seed => outcomes.push(o),
+                _ => return Err(mismatch),
+            }
+        }
+        let forces: Vec<f64> = outcomes.iter().map(|o| o.max_bunton_force_n).collect();
+        let mut sorted = forces.clone();
+        sorted.sort_by(f64::total_cmp);
+        let probability = vec![0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99, 1.0];
+        let value_n = probability.iter().map(|&p| quantile(&sorted, p)).collect();
+        let (low, high) = (sorted[0], sorted[sorted.len() - 1]);
+        let bins = self.histogram_bins;
+        let width = (high - low) / bins as f64;
+        let edges_n: Vec<f64> =
+            (0..=bins).map(|i| if i == bins { high } else { low + width * i as f64 }).collect();
+        let mut counts = vec![0usize; bins];
+        for &f in &forces {
+            let index = if width > 0.0 { (((f - low) / width) as usize).min(bins - 1) } else { 0 };
+            counts[index] += 1;
+        }
+        let growing = outcomes.iter().filter(|o| o.classification == "growing").count();
+        Ok(MonteCarloResult {
+            id: self.id(),
+            engine_version: ENGINE_VERSION.to_string(),
+            seeds: self.seeds.clone(),
+            mean_max_bunton_force_n: forces.iter().sum::<f64>() / forces.len() as f64,
+            max_bunton_force_n: forces,
+            classification: outcomes.into_iter().map(|o| o.classification).collect(),
+            quantiles: Quantiles { probability, value_n },
+            histogram: Histogram { edges_n, counts },
+            fraction_growing: growing as f64 / self.seeds.len() as f64,
+        })
+    }
 }

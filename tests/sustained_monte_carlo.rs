@@ -1,0 +1,71 @@
+//! Monte Carlo over misalignment seeds: units assemble to the one-process result to the bit,
+//! each seed is the single run with that seed, bad input is named.
+
+mod sustained_support;
+
+use serde_json::json;
+use shaftslam::studies::units::{UnitOutput, Units};
+use shaftslam::studies::{Events, Progress};
+use shaftslam::sustained::{simulate, MonteCarloRequest, SustainedLimits};
+use sustained_support::{datum_json, normalised};
+
+fn request(seeds: serde_json::Value) -> MonteCarloRequest {
+    serde_json::from_value(
+        json!({ "run": datum_json("rigid_skip", 0.3, 0.01, 5.0), "seeds": seeds, "rms_m": 0.003 }),
+    )
+    .unwrap()
+}
+
+#[test]
+fn units_run_anywhere_assemble_to_the_same_result() {
+    let study = request(json!(6)).normalise(&SustainedLimits::default()).unwrap();
+    let progress = Progress::new();
+    let whole = study.run_all(&Events::new(&progress)).unwrap();
+    assert_eq!(progress.events_done(), study.unit_costs().iter().sum::<usize>());
+    // Two chunks, their outputs through JSON as the work queue carries them.
+    let mut outputs = Vec::new();
+    for range in [0..2, 2..6] {
+        let part = study.run_units(range, &Events::new(&Progress::new())).unwrap();
+        let text = serde_json::to_string(&part).unwrap();
+        outputs.extend(serde_json::from_str::<Vec<UnitOutput>>(&text).unwrap());
+    }
+    let assembled = study.assemble(outputs).unwrap();
+    assert_eq!(serde_json::to_string(&assembled).unwrap(), serde_json::to_string(&whole).unwrap());
+    assert_eq!(whole.seeds, vec![0, 1, 2, 3, 4, 5]);
+    assert_eq!(whole.histogram.counts.iter().sum::<usize>(), 6);
+    assert!(whole.quantiles.value_n.windows(2).all(|w| w[0] <= w[1]));
+    assert!((0.0..=1.0).contains(&whole.fraction_growing));
+    // Each seed's value is that of the single run with the same misalignment.
+    for (i, &seed) in whole.seeds.iter().enumerate().take(2) {
+        let mut document = datum_json("rigid_skip", 0.3, 0.01, 5.0);
+        document["misalignment"] = json!({ "rms_m": 0.003, "seed": seed });
+        let single = simulate(&normalised(document), &|_| true).unwrap();
+        assert_eq!(whole.max_bunton_force_n[i], single.summary.max_bunton_force_n);
+        assert_eq!(whole.classification[i], single.regime.classification);
+    }
+    // Different seeds give different shafts.
+    assert_ne!(whole.max_bunton_force_n[0], whole.max_bunton_force_n[1]);
+}
+
+#[test]
+fn bad_studies_name_their_fields() {
+    let mut document = json!({ "run": datum_json("rigid_skip", 0.3, -0.01, 5.0), "seeds": 0, "rms_m": -1.0 });
+    document["run"]["misalignment"] = json!({ "rms_m": 0.001, "seed": 1 });
+    let request: MonteCarloRequest = serde_json::from_value(document).unwrap();
+    let invalid = request.normalise(&SustainedLimits::default()).unwrap_err();
+    let pointers: Vec<&str> = invalid.errors.iter().map(|e| e.pointer.as_str()).collect();
+    for expected in ["/rms_m", "/seeds", "/run/misalignment", "/run/physical/clearance_a_m"] {
+        assert!(pointers.contains(&expected), "{expected} missing from {pointers:?}");
+    }
+}
+
+#[test]
+fn a_cancelled_study_stops() {
+    let study = request(json!([3, 9])).normalise(&SustainedLimits::default()).unwrap();
+    let progress = Progress::new();
+    progress.cancel();
+    assert!(matches!(
+        study.run_all(&Events::new(&progress)),
+        Err(shaftslam::studies::StudyError::Cancelled { .. })
+    ));
+}
