@@ -205,3 +205,59 @@ fn the_command_line_prints_the_result_or_the_fields_with_exit_codes() {
     assert!(request.normalise(&SustainedLimits::default()).is_ok(), "cases/datum-skip.json is valid");
     std::fs::remove_dir_all(&directory).ok();
 }
+
+#[test]
+fn odd_but_valid_inputs_give_a_finite_result_or_a_named_error() {
+    let variants: Vec<(&str, serde_json::Value)> = vec![
+        ("tiny clearance", json!({ "physical": { "clearance_a_m": 1e-6, "clearance_b_m": 1e-6 } })),
+        (
+            "exact guide, linear model",
+            json!({ "solver": { "fourier_terms": "exact" }, "guide_model": "linear" }),
+        ),
+        ("near buckling", json!({ "physical": { "axial_load_ratio": 0.97 } })),
+        ("heavy damping", json!({ "contact_damping_ratio": 10.0 })),
+        ("misalignment larger than the free play", json!({ "misalignment": { "rms_m": 0.05, "seed": 5 } })),
+        ("impact at a bunton", json!({ "physical": { "impact_position": 0.0 } })),
+        ("many Fourier terms", json!({ "solver": { "fourier_terms": 200 } })),
+        ("fast impact", json!({ "physical": { "impact_velocity_m_s": 20.0 } })),
+        (
+            "first impact on B, tension",
+            json!({ "first_impact_guide": "B", "physical": { "axial_load_ratio": -2.0 } }),
+        ),
+    ];
+    for model in ["corner", "rigid_skip"] {
+        for (name, patch) in &variants {
+            let mut document = datum_json(model, 0.3, 0.01, 5.0);
+            document["history"] = json!({ "points": 50 });
+            merge(&mut document, patch);
+            let mut case = normalised(document);
+            case.settings.max_steps = 200_000;
+            match simulate(&case, &|_| true) {
+                Ok(result) => {
+                    let text = serde_json::to_string(&result).unwrap();
+                    assert!(!text.contains("NaN") && !text.contains("null,"), "{model} {name}");
+                    assert!(result.summary.contacts >= 1, "{model} {name}");
+                    println!(
+                        "{model} {name}: {} contacts, {}",
+                        result.summary.contacts, result.regime.classification
+                    );
+                }
+                Err(e) => {
+                    println!("{model} {name}: {e}");
+                    assert!(!e.to_string().is_empty(), "{model} {name}: {e}")
+                }
+            }
+        }
+    }
+}
+
+fn merge(target: &mut serde_json::Value, patch: &serde_json::Value) {
+    match (target, patch) {
+        (serde_json::Value::Object(t), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                merge(t.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+            }
+        }
+        (t, p) => *t = p.clone(),
+    }
+}
