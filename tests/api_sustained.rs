@@ -146,3 +146,52 @@ async fn a_long_run_is_a_job_whose_result_is_the_synchronous_one() {
     assert_eq!(res.headers()["x-cache"], "hit");
     assert_eq!(res.bytes().await.unwrap(), body);
 }
+
+#[tokio::test]
+async fn a_monte_carlo_study_is_the_librarys_and_bounded_like_a_study() {
+    use shaftslam::studies::{Events, Progress, Units};
+    let s = start(settings()).await;
+    let mut run = datum_skip(4.0);
+    run.as_object_mut().unwrap().remove("misalignment");
+    run.as_object_mut().unwrap().remove("history");
+    let request = json!({ "run": run, "seeds": 3, "rms_m": 0.002 });
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &request).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let body = res.bytes().await.unwrap();
+    let library: shaftslam::sustained::MonteCarloRequest = serde_json::from_value(request.clone()).unwrap();
+    let study = library.normalise(&SustainedLimits::default()).unwrap();
+    let expected = study.run_all(&Events::new(&Progress::new())).unwrap();
+    assert_eq!(body.as_ref(), serde_json::to_vec(&expected).unwrap().as_slice());
+
+    // As a job: the same bytes; CSV one line per seed.
+    let mut job = request.clone();
+    job["async"] = json!(true);
+    job["seeds"] = json!([5, 6]);
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &job).send().await.unwrap();
+    assert_eq!(res.status(), 202);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    let start = std::time::Instant::now();
+    let done = loop {
+        let st: Value = s.client.get(s.url(&location)).send().await.unwrap().json().await.unwrap();
+        if st["state"] == "succeeded" {
+            break st;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "the job did not finish: {st}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    };
+    assert_eq!(done["kind"], "sustained-monte-carlo");
+    let url = s.url(done["result_url"].as_str().unwrap());
+    let csv = s.client.get(&url).header("accept", "text/csv").send().await.unwrap().text().await.unwrap();
+    let lines: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(lines.len(), 3, "{csv}");
+    assert!(lines[1].starts_with("5,") && lines[2].starts_with("6,"), "{csv}");
+
+    // More work than studies.max_events: refused before any work, pointer "".
+    let mut huge = request.clone();
+    huge["seeds"] = json!(100_000);
+    huge["run"]["spans"] = json!(1000);
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &huge).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "", "{problem}");
+}

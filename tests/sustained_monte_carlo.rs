@@ -4,7 +4,7 @@
 mod sustained_support;
 
 use serde_json::json;
-use shaftslam::studies::units::{UnitOutput, Units};
+use shaftslam::studies::units::Units;
 use shaftslam::studies::{Events, Progress};
 use shaftslam::sustained::{simulate, MonteCarloRequest, SustainedLimits};
 use sustained_support::{datum_json, normalised};
@@ -27,7 +27,9 @@ fn units_run_anywhere_assemble_to_the_same_result() {
     for range in [0..2, 2..6] {
         let part = study.run_units(range, &Events::new(&Progress::new())).unwrap();
         let text = serde_json::to_string(&part).unwrap();
-        outputs.extend(serde_json::from_str::<Vec<UnitOutput>>(&text).unwrap());
+        outputs.extend(
+            serde_json::from_str::<Vec<shaftslam::sustained::monte_carlo::SeedOutcome>>(&text).unwrap(),
+        );
     }
     let assembled = study.assemble(outputs).unwrap();
     assert_eq!(serde_json::to_string(&assembled).unwrap(), serde_json::to_string(&whole).unwrap());

@@ -157,6 +157,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/studies/worst-case", post(routes::studies::worst_case))
         .route("/v1/studies/parametric", post(routes::studies::parametric))
         .route("/v1/sustained-slamming", post(routes::sustained::create))
+        .route("/v1/studies/sustained-monte-carlo", post(routes::sustained::monte_carlo))
         .route("/v1/jobs/{id}", get(routes::jobs::get).delete(routes::jobs::delete))
         .route("/v1/jobs/{id}/result", get(routes::jobs::result))
         .route("/v1/force-deflection", post(routes::force_deflection::create))

@@ -29,8 +29,10 @@ use crate::studies::{
     ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, UnitOutput, Units,
     WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
 };
+use crate::sustained::monte_carlo::SeedOutcome;
 use crate::sustained::{
-    NormalisedSustained, SustainedError, SustainedLimits, SustainedRequest, SustainedResult,
+    MonteCarloRequest, MonteCarloResult, NormalisedMonteCarlo, NormalisedSustained, SustainedError,
+    SustainedLimits, SustainedRequest, SustainedResult,
 };
 
 /// The kind of a study.
@@ -45,6 +47,8 @@ pub enum StudyKind {
     Parametric,
     /// `POST /v1/sustained-slamming`: one sustained-slamming run.
     SustainedSlamming,
+    /// `POST /v1/studies/sustained-monte-carlo`: the same run over many misalignment seeds.
+    SustainedMonteCarlo,
 }
 
 impl StudyKind {
@@ -55,6 +59,7 @@ impl StudyKind {
             StudyKind::WorstCase => "worst-case",
             StudyKind::Parametric => "parametric",
             StudyKind::SustainedSlamming => "sustained-slamming",
+            StudyKind::SustainedMonteCarlo => "sustained-monte-carlo",
         }
     }
 
@@ -65,6 +70,7 @@ impl StudyKind {
             StudyKind::WorstCase => |j| csv_of::<WorstCaseResult>(j, WorstCaseResult::csv),
             StudyKind::Parametric => |j| csv_of::<ParametricResult>(j, ParametricResult::csv),
             StudyKind::SustainedSlamming => |j| csv_of::<SustainedResult>(j, SustainedResult::contacts_csv),
+            StudyKind::SustainedMonteCarlo => |j| csv_of::<MonteCarloResult>(j, MonteCarloResult::csv),
         }
     }
 }
@@ -91,6 +97,7 @@ pub enum Plan {
     WorstCase(WorstCaseStudy),
     Parametric(ParametricStudy),
     SustainedSlamming(Box<NormalisedSustained>),
+    SustainedMonteCarlo(Box<NormalisedMonteCarlo>),
 }
 
 /// What one unit of a plan computed, as the shared work queue carries it between processes
@@ -102,18 +109,13 @@ pub enum PlanUnit {
     Study(UnitOutput),
     /// A whole sustained-slamming run (its plan's only unit).
     SustainedSlamming(Box<SustainedResult>),
+    /// One seed's run of a Monte Carlo study.
+    SustainedSeed(SeedOutcome),
 }
 
-/// Single events' worth of work in one span of a sustained-slamming run, for the sizes that
-/// choose between answering at once and a job, and for progress. A contact costs about what
-/// a single event does; the datum skip has ~6 contacts per span with both plates.
-/// TODO(calibrate): measured in BENCHMARKS.md.
-const EVENTS_PER_SPAN_AND_PLATE: f64 = 3.0;
-
-/// A sustained-slamming run's size in single events (at least 1).
+/// A sustained-slamming run's size in single events (the library's estimate).
 fn sustained_events(run: &NormalisedSustained) -> usize {
-    let cost = run.cost();
-    ((cost.spans * cost.plates as f64 * EVENTS_PER_SPAN_AND_PLATE).ceil() as usize).max(1)
+    run.cost().events
 }
 
 /// Runs `run`, its progress counted in `events`' progress as a share of `total` events, and
@@ -155,6 +157,7 @@ pub enum StudyRequest {
     WorstCase(WorstCaseRequest),
     Parametric(ParametricRequest),
     SustainedSlamming(SustainedRequest),
+    SustainedMonteCarlo(MonteCarloRequest),
 }
 
 impl StudyRequest {
@@ -167,6 +170,24 @@ impl StudyRequest {
             StudyRequest::SustainedSlamming(r) => Plan::SustainedSlamming(Box::new(
                 r.normalise(&limits.sustained).map_err(|errors| InvalidCase { errors })?,
             )),
+            StudyRequest::SustainedMonteCarlo(r) => {
+                let study = r.normalise(&limits.sustained)?;
+                let events = study.unit_costs().iter().sum::<usize>();
+                if events > limits.studies.max_events {
+                    // The studies' bound on work per request, in the same unit (single events).
+                    return Err(InvalidCase {
+                        errors: vec![crate::case::FieldError {
+                            pointer: String::new(),
+                            value: serde_json::json!(events),
+                            allowed: format!("at most {} events per study", limits.studies.max_events),
+                            message: "the Monte Carlo study needs more work (in single events' worth) than \
+                                      this service computes in one study; use fewer seeds or spans"
+                                .into(),
+                        }],
+                    });
+                }
+                Plan::SustainedMonteCarlo(Box::new(study))
+            }
         })
     }
 }
@@ -178,6 +199,7 @@ impl Plan {
             Plan::WorstCase(_) => StudyKind::WorstCase,
             Plan::Parametric(_) => StudyKind::Parametric,
             Plan::SustainedSlamming(_) => StudyKind::SustainedSlamming,
+            Plan::SustainedMonteCarlo(_) => StudyKind::SustainedMonteCarlo,
         }
     }
 
@@ -188,6 +210,7 @@ impl Plan {
             Plan::WorstCase(p) => p.id(),
             Plan::Parametric(p) => p.id(),
             Plan::SustainedSlamming(p) => p.id(),
+            Plan::SustainedMonteCarlo(p) => p.id(),
         }
     }
 
@@ -198,6 +221,7 @@ impl Plan {
             Plan::WorstCase(p) => p.cost(),
             Plan::Parametric(p) => p.cost(),
             Plan::SustainedSlamming(p) => StudyCost::exact(sustained_events(p)),
+            Plan::SustainedMonteCarlo(p) => StudyCost::exact(p.unit_costs().iter().sum()),
         }
     }
 
@@ -215,6 +239,7 @@ impl Plan {
             Plan::WorstCase(p) => p.unit_costs(),
             Plan::Parametric(p) => p.unit_costs(),
             Plan::SustainedSlamming(p) => vec![sustained_events(p)],
+            Plan::SustainedMonteCarlo(p) => p.unit_costs(),
         }
     }
 
@@ -227,6 +252,9 @@ impl Plan {
             Plan::Parametric(p) => study(p.run_units(units, &events)?),
             Plan::SustainedSlamming(p) => {
                 units.map(|_| run_sustained(p, sustained_events(p), &events)).collect::<Result<_, _>>()?
+            }
+            Plan::SustainedMonteCarlo(p) => {
+                p.run_units(units, &events)?.into_iter().map(PlanUnit::SustainedSeed).collect()
             }
         })
     }
@@ -242,6 +270,16 @@ impl Plan {
                 Ok([PlanUnit::SustainedSlamming(result)]) => serde_json::to_vec(&result),
                 _ => return Err(mismatch),
             },
+            Plan::SustainedMonteCarlo(p) => {
+                let seeds = outputs
+                    .into_iter()
+                    .map(|o| match o {
+                        PlanUnit::SustainedSeed(seed) => Ok(seed),
+                        _ => Err(mismatch.clone()),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                serde_json::to_vec(&p.assemble(seeds)?)
+            }
         };
         Ok(Bytes::from(json.expect("a study result always serialises")))
     }
@@ -253,7 +291,7 @@ fn study_units(outputs: Vec<PlanUnit>, mismatch: &Mismatch) -> Result<Vec<UnitOu
         .into_iter()
         .map(|o| match o {
             PlanUnit::Study(unit) => Ok(unit),
-            PlanUnit::SustainedSlamming(_) => Err(mismatch.clone()),
+            PlanUnit::SustainedSlamming(_) | PlanUnit::SustainedSeed(_) => Err(mismatch.clone()),
         })
         .collect()
 }
@@ -300,7 +338,7 @@ impl RunError {
 fn study_problem(e: StudyError) -> ApiError {
     match e {
         StudyError::Invalid(invalid) => ApiError::invalid_case(invalid),
-        e @ (StudyError::Event { .. } | StudyError::Sustained { .. }) => ApiError::new(
+        e @ StudyError::Event { .. } => ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "study-event-failed",
             "A study event did not complete",

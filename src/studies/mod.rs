@@ -138,13 +138,6 @@ pub enum StudyError {
         /// What went wrong.
         error: EventError,
     },
-    /// One seed's sustained-slamming run of a Monte Carlo study could not be completed.
-    Sustained {
-        /// The misalignment seed.
-        seed: u64,
-        /// What went wrong.
-        error: crate::sustained::SustainedError,
-    },
     /// The study was cancelled through its [`Progress`].
     Cancelled {
         /// Events finished before it stopped.
@@ -172,9 +165,6 @@ impl fmt::Display for StudyError {
                     write!(f, " (comparison guide)")?;
                 }
                 write!(f, " failed: {error}")
-            }
-            StudyError::Sustained { seed, error } => {
-                write!(f, "the sustained-slamming run of misalignment seed {seed} failed: {error}")
             }
             StudyError::Cancelled { events_done } => {
                 write!(f, "the study was cancelled after {events_done} events")

@@ -32,8 +32,6 @@ pub enum UnitOutput {
     Event(Summary),
     /// One worst-case search (worst-case and parametric studies).
     Search(Search),
-    /// One seed's sustained-slamming run (a Monte Carlo study over misalignment seeds).
-    Sustained(crate::sustained::monte_carlo::SeedOutcome),
 }
 
 /// Outputs that do not fit the study they are assembled into (wrong count or kind): never
@@ -127,7 +125,7 @@ fn all_of<T>(
 pub(crate) fn events_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec<Summary>, Mismatch> {
     all_of(outputs, expected, |o| match o {
         UnitOutput::Event(s) => Some(s),
-        _ => None,
+        UnitOutput::Search(_) => None,
     })
 }
 
@@ -135,7 +133,7 @@ pub(crate) fn events_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec
 pub(crate) fn searches_of(outputs: Vec<UnitOutput>, expected: usize) -> Result<Vec<Search>, Mismatch> {
     all_of(outputs, expected, |o| match o {
         UnitOutput::Search(s) => Some(s),
-        _ => None,
+        UnitOutput::Event(_) => None,
     })
 }
 

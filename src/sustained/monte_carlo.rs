@@ -16,7 +16,7 @@ use super::request::{
 };
 use super::{simulate, SustainedError};
 use crate::case::{FieldError, InvalidCase, ENGINE_VERSION};
-use crate::studies::units::{Mismatch, UnitOutput, Units};
+use crate::studies::units::{Mismatch, Units};
 use crate::studies::{Events, StudyError};
 
 /// Seeds: a count (the seeds `0..count`) or an explicit list.
@@ -227,10 +227,20 @@ impl NormalisedMonteCarlo {
         case
     }
 
-    /// Expected work of one seed in "events" of the work queue: its expected contacts
-    /// (about six per span for the datum skip).
+    /// Expected work of one seed in single events (see [`super::request::SustainedCost`]).
     fn seed_cost(&self) -> usize {
-        ((self.base.spans * 6.0).ceil() as usize).max(1)
+        self.base.cost().events
+    }
+}
+
+impl MonteCarloResult {
+    /// The result as CSV: one line per seed (seed, largest bunton force, classification).
+    pub fn csv(&self) -> String {
+        let mut csv = crate::studies::csv::Csv::default();
+        csv.text("seed", self.seeds.iter().map(|s| s.to_string()))
+            .numbers("max_bunton_force_n", &self.max_bunton_force_n)
+            .text("classification", self.classification.iter().cloned());
+        csv.finish()
     }
 }
 
@@ -247,12 +257,13 @@ fn quantile(sorted: &[f64], probability: f64) -> f64 {
 
 impl Units for NormalisedMonteCarlo {
     type Output = MonteCarloResult;
+    type Unit = SeedOutcome;
 
     fn unit_costs(&self) -> Vec<usize> {
         vec![self.seed_cost(); self.seeds.len()]
     }
 
-    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<UnitOutput, StudyError> {
+    fn run_unit(&self, unit: usize, events: &Events<'_>) -> Result<SeedOutcome, StudyError> {
         let progress = events.progress();
         if progress.is_cancelled() {
             return Err(StudyError::Cancelled { events_done: progress.events_done() });
@@ -261,32 +272,34 @@ impl Units for NormalisedMonteCarlo {
         let seed = self.seeds[unit];
         let result = simulate(&case, &|_| !progress.is_cancelled()).map_err(|error| match error {
             SustainedError::Cancelled => StudyError::Cancelled { events_done: progress.events_done() },
-            error => StudyError::Sustained { seed, error },
+            error => StudyError::Run {
+                detail: format!("the sustained-slamming run of misalignment seed {seed} failed: {error}"),
+            },
         })?;
         for _ in 0..self.seed_cost() {
             progress.count_event();
         }
-        Ok(UnitOutput::Sustained(SeedOutcome {
+        Ok(SeedOutcome {
             seed,
             max_bunton_force_n: result.summary.max_bunton_force_n,
             max_skip_force_n: result.summary.max_skip_force_n,
             max_bending_moment_n_m: result.summary.max_bending_moment_n_m,
             contacts: result.summary.contacts,
             classification: result.regime.classification,
-        }))
+        })
     }
 
-    fn assemble(&self, outputs: Vec<UnitOutput>) -> Result<MonteCarloResult, Mismatch> {
+    fn assemble(&self, outputs: Vec<SeedOutcome>) -> Result<MonteCarloResult, Mismatch> {
         let mismatch = Mismatch { expected: self.seeds.len(), given: outputs.len() };
         if outputs.len() != self.seeds.len() {
             return Err(mismatch);
         }
         let mut outcomes = Vec::with_capacity(outputs.len());
         for (output, &seed) in outputs.into_iter().zip(&self.seeds) {
-            match output {
-                UnitOutput::Sustained(o) if o.seed == seed => outcomes.push(o),
-                _ => return Err(mismatch),
+            if output.seed != seed {
+                return Err(mismatch);
             }
+            outcomes.push(output);
         }
         let forces: Vec<f64> = outcomes.iter().map(|o| o.max_bunton_force_n).collect();
         let mut sorted = forces.clone();

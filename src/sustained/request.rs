@@ -380,10 +380,21 @@ pub struct SustainedCost {
     pub spans: f64,
     /// Plates simulated (1 or 2).
     pub plates: usize,
-    /// A rough estimate of the force-law solves (spans × contacts per span × solves per
-    /// contact; datum skip: ~6 contacts per span, ~300 solves each).
+    /// An estimate of the force-law solves: spans × plates × [`SOLVES_PER_SPAN_AND_PLATE`]
+    /// (× the Fourier terms' weight).
     pub expected_force_solves: f64,
+    /// The same work in single events ([`SOLVES_PER_EVENT`] solves each): the unit a service's
+    /// bounds on studies count, so that a run and a study of the same cost are treated alike.
+    pub events: usize,
 }
+
+/// Force-law solves per span and plate of a run: measured on the datum skip (BENCHMARKS.md,
+/// "Sustained slamming": 401 259 solves for 100 spans with both plates at the default
+/// tolerance, ~6 contacts per span).
+pub const SOLVES_PER_SPAN_AND_PLATE: f64 = 2000.0;
+/// Force-law solves of one single event of the datum shaft (155 in its steps, ~35 more
+/// locating its maxima); a solve costs about the same in both.
+pub const SOLVES_PER_EVENT: f64 = 190.0;
 
 impl NormalisedSustained {
     /// Stable id: BLAKE3 of the engine version, a kind tag and the canonical JSON, hex.
@@ -405,10 +416,12 @@ impl NormalisedSustained {
             GuideShape::Fourier { terms } => terms.max(8) as f64 / 8.0,
             GuideShape::Exact => 2.0,
         };
+        let expected_force_solves = self.spans * plates as f64 * SOLVES_PER_SPAN_AND_PLATE * terms;
         SustainedCost {
             spans: self.spans,
             plates,
-            expected_force_solves: self.spans * 3.0 * plates as f64 * 300.0 * terms,
+            expected_force_solves,
+            events: ((expected_force_solves / SOLVES_PER_EVENT).ceil() as usize).max(1),
         }
     }
 

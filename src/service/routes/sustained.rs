@@ -1,4 +1,6 @@
-//! `POST /v1/sustained-slamming`: one sustained-slamming run (sustained.md), planned like a
+//! `POST /v1/sustained-slamming`: one sustained-slamming run (sustained.md), and
+//! `POST /v1/studies/sustained-monte-carlo`: the same run over many misalignment seeds. A run
+//! is planned like a
 //! study of one unit (see [`crate::service::studies`]): cached by its id, answered at once
 //! when small, a job when expected to need more than `studies.max_sync_events` single
 //! events' worth of work (or when `async` is asked for), its job result and CSV at
@@ -14,7 +16,7 @@ use super::studies::{study, IfNoneMatch, StudyBody, StudyQuery, StudyResponses, 
 use crate::service::problem::ApiError;
 use crate::service::state::AppState;
 use crate::service::studies::StudyRequest;
-use crate::sustained::{SustainedRequest, SustainedResult};
+use crate::sustained::{MonteCarloRequest, MonteCarloResult, SustainedRequest, SustainedResult};
 
 impl StudyRoute for SustainedRequest {
     fn into_request(self) -> StudyRequest {
@@ -22,8 +24,16 @@ impl StudyRoute for SustainedRequest {
     }
 }
 
+impl StudyRoute for MonteCarloRequest {
+    fn into_request(self) -> StudyRequest {
+        StudyRequest::SustainedMonteCarlo(self)
+    }
+}
+
 /// The body of `POST /v1/sustained-slamming`.
 pub type SustainedBody = StudyBody<SustainedRequest>;
+/// The body of `POST /v1/studies/sustained-monte-carlo`.
+pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
 
 /// Simulate sustained slamming: the skip slamming from guide to guide up the shaft.
 ///
@@ -63,4 +73,39 @@ pub async fn create(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
     study::<SustainedRequest>(state, query, headers, body).await
+}
+
+/// Run sustained slamming over many misalignment seeds (Monte Carlo).
+///
+/// The same shaft and run (`run`, without its own `misalignment`) with a generated
+/// misalignment of RMS `rms_m` for each seed (`seeds`: a count, the seeds `0..count`, or a
+/// list): the distribution of the largest bunton force of each run (quantiles, histogram) and
+/// the fraction of runs whose lateral energy grows. One seed is one unit of work, so a job's
+/// seeds are spread over every replica's job pool in a shared deployment. Its size is counted
+/// in single events' worth of work against `studies.max_events` and `studies.max_sync_events`
+/// like any study; `Accept: text/csv` gives one line per seed.
+#[utoipa::path(
+    post,
+    path = "/v1/studies/sustained-monte-carlo",
+    tag = "sustained",
+    operation_id = "runSustainedMonteCarlo",
+    params(StudyQuery, IfNoneMatch),
+    request_body(content = MonteCarloBody, content_type = "application/json",
+        description = "The study. Unknown fields are rejected."),
+    responses(
+        (status = 200, description = "The distribution over seeds.", headers(
+             ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
+             ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+         ),
+         content((MonteCarloResult = "application/json"), (String = "text/csv"))),
+        StudyResponses,
+    )
+)]
+pub async fn monte_carlo(
+    State(state): State<AppState>,
+    Query(query): Query<StudyQuery>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response<Body>, ApiError> {
+    study::<MonteCarloRequest>(state, query, headers, body).await
 }
