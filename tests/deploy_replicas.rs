@@ -471,3 +471,59 @@ async fn identical_jobs_on_two_replicas_compute_the_study_once() {
     let result = get(servers[0].url(&format!("/v1/jobs/{follower}/result"))).await;
     assert_eq!(result.body, one_process_result(&study).await, "the one-process result to the byte");
 }
+
+/// Submits `body` (with `"async": true`) to `path` on `base`; the job id.
+async fn submit_to(base: &str, path: &str, body: &Value) -> String {
+    let answer = post(format!("{base}{path}"), body).await;
+    assert_eq!(answer.status, StatusCode::ACCEPTED, "{}", String::from_utf8_lossy(&answer.body));
+    answer.json()["id"].as_str().unwrap().to_string()
+}
+
+/// The datum skip of sustained.md §6 over a few spans (no misalignment of its own).
+fn datum_skip_run(spans: f64) -> Value {
+    json!({ "physical": {
+        "skip": { "mass_kg": 20000, "inertia_kg_m2": 2.5e5, "top_plate_above_cg_m": 6.0, "bottom_plate_below_cg_m": 6.0 },
+        "span_m": 6.1, "youngs_modulus_pa": 2.0e11, "area_m2": 7.213e-3,
+        "midspan_stiffness_n_per_m": 427000, "bunton_stiffness_n_per_m": 2.633e7,
+        "axial_spring_stiffness_n_per_m": 4.9145e7, "axial_load_ratio": 0.3,
+        "hoisting_speed_m_s": 15.24, "impact_velocity_m_s": 1.0, "impact_position": 0.5,
+        "clearance_a_m": 0.01, "clearance_b_m": 0.01 },
+      "spans": spans, "history": { "points": 20 } })
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn sustained_runs_and_their_monte_carlo_go_through_the_shared_queue() {
+    let _serial = SERIAL.lock().await;
+    let redis = Redis::start();
+    // Chunks of about one seed each, so that both replicas take some.
+    let servers: Vec<Server> =
+        (0..2).map(|_| replica(&redis, &[("SHAFTSLAM__REDIS__CHUNK_EVENTS", "1")])).collect();
+    let study = json!({ "run": datum_skip_run(3.0), "seeds": 8, "rms_m": 0.002, "async": true });
+    let path = "/v1/studies/sustained-monte-carlo";
+    let id = submit_to(&servers[0].base(), path, &study).await;
+    let status = finished(&servers[1].base(), &id, Duration::from_secs(120)).await;
+    assert_eq!(status["state"], "succeeded", "{status}");
+    assert_eq!(status["kind"], "sustained-monte-carlo");
+    let result = get(servers[1].url(&format!("/v1/jobs/{id}/result"))).await;
+    let chunks = summed(&servers, "shaftslam_study_chunks_total{outcome=\"ok\"}").await;
+    assert!(chunks >= 8.0, "one seed per chunk: {chunks}");
+
+    let alone = single_process();
+    let alone_id = submit_to(&alone.base(), path, &study).await;
+    assert_eq!(finished(&alone.base(), &alone_id, Duration::from_secs(120)).await["state"], "succeeded");
+    let expected = get(alone.url(&format!("/v1/jobs/{alone_id}/result"))).await;
+    assert_eq!(result.body, expected.body, "the one-process Monte Carlo to the byte");
+
+    // One run as a job on one replica, its result read on the other.
+    let mut run = datum_skip_run(3.0);
+    run["async"] = json!(true);
+    let id = submit_to(&servers[1].base(), "/v1/sustained-slamming", &run).await;
+    let status = finished(&servers[0].base(), &id, Duration::from_secs(120)).await;
+    assert_eq!(status["state"], "succeeded", "{status}");
+    assert_eq!(status["progress"]["fraction"], 1.0, "{status}");
+    let result = get(servers[0].url(&format!("/v1/jobs/{id}/result"))).await;
+    let alone_id = submit_to(&alone.base(), "/v1/sustained-slamming", &run).await;
+    assert_eq!(finished(&alone.base(), &alone_id, Duration::from_secs(120)).await["state"], "succeeded");
+    let expected = get(alone.url(&format!("/v1/jobs/{alone_id}/result"))).await;
+    assert_eq!(result.body, expected.body, "the one-process run to the byte");
+}
