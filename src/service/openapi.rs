@@ -24,7 +24,8 @@ use crate::studies;
         title = "shaftslam",
         description = "Slamming of mine-shaft skips on guides with secondary stiffening: one \
                        slamming event per request, its maxima and its time histories; \
-                       studies of many events (impact sweeps, worst cases, parametric studies).",
+                       studies of many events (impact sweeps, worst cases, parametric studies); \
+                       sustained slamming over many spans.",
         license(name = "MIT", identifier = "MIT"),
     ),
     paths(
@@ -38,6 +39,8 @@ use crate::studies;
         routes::studies::get,
         routes::studies::get_csv,
         routes::studies::report,
+        routes::sustained::create,
+        routes::sustained::monte_carlo,
         routes::jobs::get,
         routes::jobs::delete,
         routes::jobs::result,
@@ -61,6 +64,8 @@ use crate::studies;
         studies::ImpactSweepResult,
         studies::WorstCaseResult,
         studies::ParametricResult,
+        crate::sustained::SustainedResult,
+        crate::sustained::MonteCarloResult,
         jobs::JobStatus,
         jobs::JobState,
         jobs::JobProgress,
@@ -73,6 +78,8 @@ use crate::studies;
                  worst cases, parametric studies, amplification factors; large ones run as jobs."),
         (name = "reports", description = "Printable reports (HTML for A4, self-contained, inline \
                  SVG plots) of results computed earlier."),
+        (name = "sustained", description = "Sustained slamming: the skip slamming from guide to guide \
+                 up the shaft over many spans; long runs as jobs."),
         (name = "guide", description = "Static behaviour of the guide."),
         (name = "operations", description = "Health, readiness, metrics and this document."),
     )
