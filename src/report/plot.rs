@@ -28,6 +28,9 @@ pub struct Plot<'a> {
     pub series: Vec<Series<'a>>,
     /// Vertical dashed lines (e.g. buntons at integer spans), in x units.
     pub markers: Vec<f64>,
+    /// Point sets drawn as dots (scatter: a return map, contacts marked on a path), after the
+    /// curves, in the palette's following colours.
+    pub points: Vec<Series<'a>>,
 }
 
 /// Size of every plot in SVG user units; the CSS scales it to its column.
@@ -95,8 +98,9 @@ pub fn svg(plot: &Plot<'_>) -> String {
 
 fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
     let e = |err: &dyn std::fmt::Display| err.to_string();
-    let (x0, x1) = range(plot.series.iter().flat_map(|s| s.x.iter().copied()), false);
-    let (y0, y1) = range(plot.series.iter().flat_map(|s| s.y.iter().copied()), true);
+    let all = || plot.series.iter().chain(&plot.points);
+    let (x0, x1) = range(all().flat_map(|s| s.x.iter().copied()), !plot.points.is_empty());
+    let (y0, y1) = range(all().flat_map(|s| s.y.iter().copied()), true);
     let root = SVGBackend::with_string(out, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
@@ -126,7 +130,7 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
             .draw_series(DashedLineSeries::new([(m, y0), (m, y1)], 4, 4, grey.stroke_width(1)))
             .map_err(|x| e(&x))?;
     }
-    let labelled = plot.series.iter().any(|s| !s.label.is_empty());
+    let labelled = all().any(|s| !s.label.is_empty());
     for (i, s) in plot.series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         let points =
@@ -136,6 +140,16 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
             drawn
                 .label(s.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+        }
+    }
+    for (i, s) in plot.points.iter().enumerate() {
+        let colour = PALETTE[(plot.series.len() + i) % PALETTE.len()];
+        let points =
+            s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
+        let drawn =
+            chart.draw_series(points.map(|p| Circle::new(p, 2, colour.filled()))).map_err(|x| e(&x))?;
+        if labelled {
+            drawn.label(s.label.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 3, colour.filled()));
         }
     }
     if labelled {
@@ -175,6 +189,7 @@ mod tests {
             y_label: "y".into(),
             series: vec![Series { label: String::new(), x: &x, y: vec![0.0, 1.0, 0.5] }],
             markers: vec![1.0],
+            points: Vec::new(),
         };
         let s = svg(&plot);
         assert!(s.starts_with("<svg"), "{s}");

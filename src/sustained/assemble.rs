@@ -3,7 +3,7 @@
 use super::request::{NormalisedSustained, SustainedModel};
 use super::result::{
     AdjacentSpanOverlaps, BuntonEnvelope, ContactTable, Envelopes, Regime, ReturnMap, SpanEnvelope,
-    SustainedAccuracy, SustainedHistory, SustainedResult, SustainedSummary,
+    SustainedAccuracy, SustainedHistory, SustainedInputs, SustainedResult, SustainedSummary,
 };
 use super::run::{Guide, Run, FACES};
 use super::SustainedError;
@@ -122,6 +122,22 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
         id: case.id(),
         engine_version: ENGINE_VERSION.to_string(),
         model: case.model,
+        inputs: SustainedInputs {
+            mass_kg: case.skip.mass_kg,
+            inertia_kg_m2: case.skip.inertia_kg_m2,
+            top_plate_above_cg_m: case.skip.top_plate_above_cg_m,
+            bottom_plate_below_cg_m: case.skip.bottom_plate_below_cg_m,
+            effective_mass_kg: case.skip.effective_mass_kg,
+            clearance_a_m: case.clearance_a_m,
+            clearance_b_m: case.clearance_b_m,
+            hoisting_speed_m_s: case.hoisting_speed_m_s,
+            impact_velocity_m_s: case.impact_velocity_m_s,
+            spans: case.spans,
+            bottom_plate_offset_m: case.bottom_plate_offset_m,
+            bottom_plate_velocity_m_s: case.bottom_plate_velocity_m_s,
+            contact_damping_ratio: case.contact_damping_ratio,
+            misalignment: case.misalignment.clone(),
+        },
         parameters: case.first_impact,
         scales: case.scales,
         settings: case.settings,

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::request::{SustainedModel, SustainedSettings};
+use super::request::{Misalignment, SustainedModel, SustainedSettings};
 use crate::case::{DimensionlessParameters, Scales};
 
 /// The contact table, columnar: one entry per contact in every column, in order of start.
@@ -214,6 +214,40 @@ pub struct SustainedSummary {
     pub hoisted_distance_m: f64,
 }
 
+/// The run's inputs in SI, as normalised (defaults filled in): what a report prints beside the
+/// results, so that a result document says what it is the result of.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SustainedInputs {
+    /// Skip mass, kg.
+    pub mass_kg: f64,
+    /// Skip moment of inertia about its centre of gravity, kg·m².
+    pub inertia_kg_m2: f64,
+    /// Top slipper plate above the centre of gravity, m.
+    pub top_plate_above_cg_m: f64,
+    /// Bottom slipper plate below the centre of gravity, m.
+    pub bottom_plate_below_cg_m: f64,
+    /// Effective mass at the top plate `m·I_G/(I_G + m·l_1²)`, kg.
+    pub effective_mass_kg: f64,
+    /// Free play to guide A, m.
+    pub clearance_a_m: f64,
+    /// Free play to guide B, m.
+    pub clearance_b_m: f64,
+    /// Hoisting speed, m/s.
+    pub hoisting_speed_m_s: f64,
+    /// Impact velocity of the top plate into its first guide, m/s.
+    pub impact_velocity_m_s: f64,
+    /// Hoisting distance asked for, spans.
+    pub spans: f64,
+    /// Bottom plate offset from the middle of its free play at the start, m.
+    pub bottom_plate_offset_m: f64,
+    /// Bottom plate lateral velocity at the start, m/s.
+    pub bottom_plate_velocity_m_s: f64,
+    /// Contact damping ratio ζ (0: the thesis' undamped model).
+    pub contact_damping_ratio: f64,
+    /// Guide misalignment.
+    pub misalignment: Misalignment,
+}
+
 /// The result of a sustained-slamming run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SustainedResult {
@@ -223,6 +257,8 @@ pub struct SustainedResult {
     pub engine_version: String,
     /// The model level.
     pub model: SustainedModel,
+    /// The inputs, SI, defaults filled in.
+    pub inputs: SustainedInputs,
     /// The single-event parameters of the first impact with `m_e`.
     pub parameters: DimensionlessParameters,
     /// SI scales with `m_e`.
