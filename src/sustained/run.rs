@@ -47,7 +47,9 @@ use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
 use super::SustainedError;
 use crate::engine::compliance::Station;
-use crate::engine::force::{ContactState, ForceLaw, Stop, TENSION_TOLERANCE};
+use crate::engine::force::{
+    ContactState, ForceLaw, Stop, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE,
+};
 use crate::engine::integrate::evaluation_cost;
 use crate::engine::peaks::brent_maximum;
 
@@ -431,8 +433,10 @@ struct Integrator<'a> {
     v_bar: f64,
     clearance: [f64; 2],
     dashpot: f64,
-    /// Warm starts of each face's tension solve.
+    /// Warm starts of each face's tension solve: the last solved `q`, and the tangent plane of
+    /// `q(|δ|, ξ)` there, which predicts the next stage's `q` far better.
     hints: [f64; 4],
+    predictors: [Option<TensionPredictor>; 4],
     solves: usize,
     work: u64,
     evaluation_cost: u64,
@@ -463,12 +467,18 @@ impl Integrator<'_> {
                 tau,
                 Some(span[j]),
             );
+            if let Some(predictor) = &self.predictors[f] {
+                self.hints[f] = predictor.predict(k.penetration, k.xi);
+            }
+            // The stages only pass their force on: they stop once q or the force is within 1e-9
+            // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
             let (state, evaluations) = self.law.solve_counted::<false>(
                 &Station::new(k.xi_in_span),
                 k.penetration,
                 &mut self.hints[f],
-                Stop::Tension(TENSION_TOLERANCE),
+                Stop::TensionOrForce(STAGE_TENSION_TOLERANCE),
             );
+            self.predictors[f] = Some(TensionPredictor::new(k.penetration, k.xi, &state));
             self.solves += 1;
             self.work += evaluations as u64 * self.evaluation_cost;
             // The odd continuation: smooth through δ = 0 (the end is located, never stepped over).
@@ -661,6 +671,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         clearance,
         dashpot,
         hints: [0.0; 4],
+        predictors: [None; 4],
         solves: 0,
         work: 0,
         evaluation_cost: evaluation_cost(law.series),
