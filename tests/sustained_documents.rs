@@ -1,0 +1,84 @@
+//! The sustained-slamming result document: the contact table's CSV, envelopes consistent with
+//! the table, the regime's statistics, and a JSON round trip to the bit.
+
+mod sustained_support;
+
+use serde_json::json;
+use shaftslam::sustained::{simulate, SustainedResult};
+use sustained_support::{datum_json, normalised};
+
+fn result() -> SustainedResult {
+    let mut document = datum_json("rigid_skip", 0.3, 0.01, 12.0);
+    document["misalignment"] = json!({ "rms_m": 0.002, "seed": 4 });
+    document["history"] = json!({ "points": 400 });
+    simulate(&normalised(document), &|_| true).unwrap()
+}
+
+#[test]
+fn the_contact_csv_has_the_contract_columns_and_one_line_per_contact() {
+    let r = result();
+    let csv = r.contacts_csv();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "guide,plate,start_height_m,end_height_m,span,impact_velocity_m_s,rebound_velocity_m_s,max_skip_force_n,\
+         max_bunton_force_n,bunton_level,max_bending_moment_n_m,max_penetration_m,contact_time_s"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), r.contacts.len());
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], r.contacts.guide[i]);
+        assert_eq!(row[1], r.contacts.plate[i]);
+        // Shortest round-trip form: reading the cell back gives the same number.
+        assert_eq!(row[7].parse::<f64>().unwrap(), r.contacts.max_skip_force_n[i]);
+        assert_eq!(row[9].parse::<i64>().unwrap(), r.contacts.bunton_level[i]);
+    }
+}
+
+#[test]
+fn envelopes_and_summary_agree_with_the_contact_table() {
+    let r = result();
+    let c = &r.contacts;
+    let table_max = |v: &[f64]| v.iter().copied().fold(0.0f64, f64::max);
+    let e = &r.envelopes;
+    assert_eq!(table_max(&e.buntons.max_bunton_force_n), table_max(&c.max_bunton_force_n));
+    assert_eq!(table_max(&e.spans.max_bending_moment_n_m), table_max(&c.max_bending_moment_n_m));
+    assert_eq!(r.summary.max_bunton_force_n, table_max(&c.max_bunton_force_n));
+    // Each contact's largest bunton force is in its level's envelope of its guide.
+    for i in 0..c.len() {
+        let level = e.buntons.level.iter().position(|&k| k == c.bunton_level[i]).unwrap();
+        let envelope = if c.guide[i] == "A" {
+            &e.buntons.guide_a_max_bunton_force_n
+        } else {
+            &e.buntons.guide_b_max_bunton_force_n
+        };
+        assert!(envelope[level] >= c.max_bunton_force_n[i]);
+        assert!(c.end_height_m[i] > c.start_height_m[i] && c.contact_time_s[i] > 0.0);
+        assert!(c.max_bunton_force_n[i] <= c.max_skip_force_n[i] * (1.0 + 1e-12));
+    }
+    // The regime's statistics are those of its own energies.
+    let g = &r.regime;
+    assert_eq!(g.kinetic_energy_j.len(), c.len());
+    assert_eq!(g.max_j, table_max(&g.kinetic_energy_j));
+    assert!(["decaying", "bounded", "growing"].contains(&g.classification.as_str()));
+    assert!(g.criterion.contains("last half"));
+    assert_eq!(g.return_map.impact_velocity_m_s.len(), c.len() - 1);
+    assert_eq!(g.return_map.next_impact_velocity_m_s[0], c.impact_velocity_m_s[1]);
+    // Histories: columns of one length, forces only where a gap is closed.
+    let h = r.history.as_ref().unwrap();
+    assert_eq!(h.time_s.len(), 400);
+    for (i, &force) in h.top_force_a_n.iter().enumerate() {
+        if force > 0.0 {
+            assert!(h.top_gap_a_m[i] < 1e-12, "a force across an open gap at {i}");
+        }
+    }
+    assert_eq!(h.bottom_force_b_n.as_ref().unwrap().len(), 400);
+}
+
+#[test]
+fn the_result_crosses_json_to_the_bit() {
+    let r = result();
+    let text = serde_json::to_string(&r).unwrap();
+    let back: SustainedResult = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, r);
+}
