@@ -228,9 +228,9 @@ impl NormalisedMonteCarlo {
     }
 
     /// Expected work of one seed in "events" of the work queue: its expected contacts
-    /// (about six per span for the datum skip).
+    /// (about 3.5 per span for the datum skip; a contact costs about as much as a single event).
     fn seed_cost(&self) -> usize {
-        ((self.base.spans * 6.0).ceil() as usize).max(1)
+        ((self.base.spans * 3.5).ceil() as usize).max(1)
     }
 }
 

@@ -214,7 +214,7 @@ pub struct SustainedLimits {
     /// Most spans a run may ask for (default 1000).
     pub max_spans: f64,
     /// Most contacts a run may have before it is abandoned (default 200 000: the datum skip
-    /// has about 6 per span).
+    /// has about 3.5 per span at 15.24 m/s, about 15 at 5 m/s).
     pub max_contacts: usize,
     /// Most integration steps (attempted) of a run (default 20 000 000); the guide-sum work
     /// budget is 600 Fourier terms per allowed step, as for single events.
@@ -380,8 +380,9 @@ pub struct SustainedCost {
     pub spans: f64,
     /// Plates simulated (1 or 2).
     pub plates: usize,
-    /// A rough estimate of the force-law solves (spans × contacts per span × solves per
-    /// contact; datum skip: ~6 contacts per span, ~300 solves each).
+    /// A rough estimate of the force-law solves: 2 000 per span and plate, scaled by the guide
+    /// sum's length (the datum skip, rigid, 100 spans: 342 contacts, 401 000 solves; the corner
+    /// ~1 700 per span). About 0.2 µs each for N = 3 on these machines.
     pub expected_force_solves: f64,
 }
 
@@ -408,7 +409,7 @@ impl NormalisedSustained {
         SustainedCost {
             spans: self.spans,
             plates,
-            expected_force_solves: self.spans * 3.0 * plates as f64 * 300.0 * terms,
+            expected_force_solves: self.spans * 2000.0 * plates as f64 * terms,
         }
     }
 
