@@ -214,7 +214,7 @@ pub struct SustainedLimits {
     /// Most spans a run may ask for (default 1000).
     pub max_spans: f64,
     /// Most contacts a run may have before it is abandoned (default 200 000: the datum skip
-    /// has about 6 per span).
+    /// has about 3.5 per span at 15.24 m/s, about 15 at 5 m/s).
     pub max_contacts: usize,
     /// Most integration steps (attempted) of a run (default 20 000 000); the guide-sum work
     /// budget is 600 Fourier terms per allowed step, as for single events.
