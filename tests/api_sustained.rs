@@ -195,3 +195,54 @@ async fn a_monte_carlo_study_is_the_librarys_and_bounded_like_a_study() {
     let problem: Value = res.json().await.unwrap();
     assert_eq!(problem["errors"][0]["pointer"], "", "{problem}");
 }
+
+#[tokio::test]
+async fn runs_and_monte_carlo_studies_have_printable_reports() {
+    let s = start(settings()).await;
+    let request = datum_skip(6.0);
+    let doc: Value =
+        s.post_json("/v1/sustained-slamming", &request).send().await.unwrap().json().await.unwrap();
+    let id = doc["id"].as_str().unwrap();
+
+    // By id like any study result: JSON, CSV and the report.
+    let again = s.client.get(s.url(&format!("/v1/studies/{id}"))).send().await.unwrap();
+    assert_eq!(again.status(), 200);
+    let csv = s.client.get(s.url(&format!("/v1/studies/{id}/csv"))).send().await.unwrap();
+    assert_eq!(csv.status(), 200);
+    assert!(csv.text().await.unwrap().starts_with("guide,plate,"));
+    let res = s.client.get(s.url(&format!("/v1/studies/{id}/report"))).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert!(res.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
+    let html = res.text().await.unwrap();
+    assert!(html.contains("Sustained slamming report") && html.contains(id), "title and id");
+    for what in ["Plates across the free play", "Envelope per bunton level", "Return map", "Criterion"] {
+        assert!(html.contains(what), "{what}");
+    }
+    assert_eq!(html.matches("<svg").count(), 5, "paths, buntons, spans, return map, energy");
+    assert!(html.contains("<circle"), "contacts and the return map are drawn as dots");
+    assert!(!html.contains("http://") && !html.contains("https://"), "self-contained");
+    let contacts = doc["contacts"]["guide"].as_array().unwrap().len();
+    assert!(html.contains(&format!("<td>{contacts}</td>")), "the number of contacts is printed");
+
+    // A Monte Carlo job's report.
+    let mut run = datum_skip(3.0);
+    run.as_object_mut().unwrap().remove("misalignment");
+    let study = json!({ "run": run, "seeds": 4, "rms_m": 0.002, "async": true });
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &study).send().await.unwrap();
+    assert_eq!(res.status(), 202);
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    let start = std::time::Instant::now();
+    loop {
+        let st: Value = s.client.get(s.url(&location)).send().await.unwrap().json().await.unwrap();
+        if st["state"] == "succeeded" {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{st}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let res = s.client.get(s.url(&format!("{location}/report"))).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let html = res.text().await.unwrap();
+    assert!(html.contains("Monte Carlo report") && html.contains("Quantiles"), "{}", &html[..200]);
+    assert_eq!(html.matches("<svg").count(), 2);
+}

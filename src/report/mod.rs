@@ -20,9 +20,11 @@
 pub mod plot;
 mod simulation;
 mod study;
+mod sustained;
 
 pub use simulation::simulation;
 pub use study::{study, StudyDocument};
+pub use sustained::{monte_carlo, sustained};
 
 use std::fmt::Write as _;
 

@@ -75,6 +75,28 @@ impl StudyKind {
     }
 }
 
+impl StudyKind {
+    /// The printable report of a result of this kind from its JSON.
+    pub fn report(self) -> fn(&[u8], &str) -> Result<String, String> {
+        match self {
+            StudyKind::ImpactSweep | StudyKind::WorstCase | StudyKind::Parametric => |j, date| {
+                let doc = crate::report::StudyDocument::from_json(j)?;
+                Ok(crate::report::study(&doc, date))
+            },
+            StudyKind::SustainedSlamming => {
+                |j, date| parsed::<SustainedResult>(j).map(|r| crate::report::sustained(&r, date))
+            }
+            StudyKind::SustainedMonteCarlo => {
+                |j, date| parsed::<MonteCarloResult>(j).map(|r| crate::report::monte_carlo(&r, date))
+            }
+        }
+    }
+}
+
+fn parsed<T: serde::de::DeserializeOwned>(json: &[u8]) -> Result<T, String> {
+    serde_json::from_slice(json).map_err(|e| format!("a stored result does not parse: {e}"))
+}
+
 fn csv_of<T: serde::de::DeserializeOwned>(json: &[u8], csv: fn(&T) -> String) -> Result<String, String> {
     let result: T =
         serde_json::from_slice(json).map_err(|e| format!("a stored study result does not parse: {e}"))?;

@@ -224,10 +224,12 @@ pub async fn result_csv(
 
 /// A printable report of a finished job.
 ///
-/// For a study: one self-contained HTML document laid out for A4 — the shared parameters
-/// and settings, families of curves per axial load ratio `p` (inline SVG), the tables, the
-/// model's assumptions, engine version, ids and date. 409 while the job has no result.
-/// (Every kind of job a report: as kinds of jobs are added, so are their reports.)
+/// One self-contained HTML document laid out for A4. For a study: the shared parameters
+/// and settings, families of curves per axial load ratio `p` (inline SVG), the tables; for a
+/// sustained-slamming run: its inputs, the plates' paths across the free play with the
+/// contacts marked, the envelope per bunton level, the return map, the contact table and the
+/// regime; for a Monte Carlo study the distribution over seeds. Always the model's
+/// assumptions, engine version, ids and date. 409 while the job has no result.
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}/report",
@@ -255,7 +257,5 @@ pub async fn report(
     headers: HeaderMap,
 ) -> Result<Response<Body>, ApiError> {
     let (job, json) = finished(&state, &id).await?;
-    // Every job kind today is a study; a new kind (sustained runs) matches here on
-    // `job.kind` and renders with its own `crate::report` function.
-    report_answer(&state, &headers, &job.study_id, json, super::studies::render_report).await
+    report_answer(&state, &headers, &job.study_id, json, job.kind.report()).await
 }

@@ -390,25 +390,28 @@ fn accepted(status: &JobStatus) -> Response<Body> {
 fn kind_of(json: &[u8]) -> Option<StudyKind> {
     #[derive(Deserialize)]
     struct Shape {
-        #[allow(dead_code)]
-        p_values: serde::de::IgnoredAny,
+        p_values: Option<serde::de::IgnoredAny>,
         parameter: Option<serde::de::IgnoredAny>,
         xi0_values: Option<serde::de::IgnoredAny>,
         search: Option<serde::de::IgnoredAny>,
+        contacts: Option<serde::de::IgnoredAny>,
+        fraction_growing: Option<serde::de::IgnoredAny>,
     }
     let shape: Shape = serde_json::from_slice(json).ok()?;
+    if shape.p_values.is_none() {
+        // Sustained slamming: a run has its contact table, a Monte Carlo study its fraction.
+        return match (shape.contacts.is_some(), shape.fraction_growing.is_some()) {
+            (true, false) => Some(StudyKind::SustainedSlamming),
+            (false, true) => Some(StudyKind::SustainedMonteCarlo),
+            _ => None,
+        };
+    }
     match (shape.parameter.is_some(), shape.xi0_values.is_some(), shape.search.is_some()) {
         (true, _, _) => Some(StudyKind::Parametric),
         (false, true, _) => Some(StudyKind::ImpactSweep),
         (false, false, true) => Some(StudyKind::WorstCase),
         _ => None,
     }
-}
-
-/// The report of a study result's JSON (for `report_answer`).
-pub(crate) fn render_report(json: &[u8], generated: &str) -> Result<String, String> {
-    let doc = crate::report::StudyDocument::from_json(json)?;
-    Ok(crate::report::study(&doc, generated))
 }
 
 /// The cached result JSON of study `id` and its kind, or the 404 problem saying how to
@@ -423,7 +426,8 @@ async fn cached(state: &AppState, id: &str) -> Result<(Bytes, StudyKind), ApiErr
             format!(
                 "no study result with id {id:?} is held: it was never computed by this server, or \
                  it was evicted from the bounded result cache (or lost in a restart). POST the study \
-                 to its route (/v1/studies/impact-sweep, /worst-case or /parametric) to compute it \
+                 to its route (/v1/studies/impact-sweep, /worst-case, /parametric, \
+                 /sustained-monte-carlo, or /v1/sustained-slamming) to compute it \
                  again; it gets the same id. A job's result stays at /v1/jobs/<job id>/result while \
                  the job is kept."
             ),
@@ -533,6 +537,6 @@ pub async fn report(
     axum::extract::Path(id): axum::extract::Path<String>,
     headers: HeaderMap,
 ) -> Result<Response<Body>, ApiError> {
-    let (json, _) = cached(&state, &id).await?;
-    report_answer(&state, &headers, &id, json, render_report).await
+    let (json, kind) = cached(&state, &id).await?;
+    report_answer(&state, &headers, &id, json, kind.report()).await
 }
