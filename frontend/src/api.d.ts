@@ -285,6 +285,37 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/v1/sustained-slamming": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Simulate sustained slamming: the skip slamming from guide to guide up the shaft.
+         * @description After one slam the skip crosses its free play and strikes the opposite guide, and so on up
+         *     the shaft (sustained.md). The `corner` model carries the thesis' one-degree-of-freedom
+         *     event (effective mass) across many contacts; `rigid_skip` (default) moves the skip as a
+         *     rigid body, its top and bottom slipper plates each facing guides A and B. Every span
+         *     behaves as a single event's span (the same force law). Answers the contact table (one row
+         *     per contact), envelopes per bunton level and span, the regime (energy trend, return map,
+         *     classification with its criterion), resampled histories — SI throughout. `Accept:
+         *     text/csv` gives the contact table as CSV.
+         *
+         *     The example is the datum skip of sustained.md §6 over 100 spans with a seeded 2 mm RMS
+         *     misalignment. A run that does not finish within its bounds (`[sustained]` contacts and
+         *     steps, `solver.max_spans` per contact) is answered 422 naming the bound, never truncated.
+         */
+        post: operations["runSustainedSlamming"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -351,6 +382,37 @@ export interface components {
             max_spans?: number | null;
         };
         /**
+         * @description How often two plates loaded adjacent spans of one guide at once (sustained.md §3): the
+         *     bunton between them is shared, which the single-span law does not couple.
+         */
+        AdjacentSpanOverlaps: {
+            /** @description Number of times it began. */
+            count: number;
+            /**
+             * Format: double
+             * @description Hoisted distance over which it lasted, m.
+             */
+            hoisted_distance_m: number;
+            /**
+             * Format: double
+             * @description That distance over the run's hoisted distance.
+             */
+            fraction_of_run: number;
+        };
+        /** @description Largest bunton force at each bunton level, per guide. */
+        BuntonEnvelope: {
+            /** @description Bunton level (0: the bunton below the first impact). */
+            level: number[];
+            /** @description Height of the level above level 0, m. */
+            height_m: number[];
+            /** @description Largest force on the level's bunton of guide A, N (0: never loaded). */
+            guide_a_max_bunton_force_n: number[];
+            /** @description The same for guide B, N. */
+            guide_b_max_bunton_force_n: number[];
+            /** @description The larger of the two, N. */
+            max_bunton_force_n: number[];
+        };
+        /**
          * @description One slamming event to compute: exactly one of `dimensionless` or `physical`.
          * @example {
          *       "history": {
@@ -397,6 +459,38 @@ export interface components {
              * @description The continuity factor used.
              */
             continuity_factor: number;
+        };
+        /** @description The contact table, columnar: one entry per contact in every column, in order of start. */
+        ContactTable: {
+            /** @description `"A"` or `"B"`. */
+            guide: string[];
+            /** @description `"top"` or `"bottom"`. */
+            plate: string[];
+            /** @description Hoisted distance since the first impact at the contact's start, m. */
+            start_height_m: number[];
+            /** @description Hoisted distance at its end, m. */
+            end_height_m: number[];
+            /**
+             * @description The span the plate was on at the start (span k lies between bunton levels k and k+1;
+             *     level 0 is the bunton below the first impact).
+             */
+            span: number[];
+            /** @description Normal velocity of the plate into the guide at the start, m/s. */
+            impact_velocity_m_s: number[];
+            /** @description Normal velocity of the plate away from the guide at the end, m/s. */
+            rebound_velocity_m_s: number[];
+            /** @description Largest contact force on the skip (guide plus dashpot), N. */
+            max_skip_force_n: number[];
+            /** @description Largest force on one bunton, N. */
+            max_bunton_force_n: number[];
+            /** @description The bunton level that carried it. */
+            bunton_level: number[];
+            /** @description Largest bending moment of the guide at the plate, N·m. */
+            max_bending_moment_n_m: number[];
+            /** @description Largest penetration of the plate into the guide's nominal (unloaded) face, m. */
+            max_penetration_m: number[];
+            /** @description Contact time, s. */
+            contact_time_s: number[];
         };
         /**
          * DimensionlessCase
@@ -541,6 +635,13 @@ export interface components {
             physical?: null;
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
+        };
+        /** @description Envelopes over the run. */
+        Envelopes: {
+            /** @description Per bunton level and guide. */
+            buntons: components["schemas"]["BuntonEnvelope"];
+            /** @description Per span and guide. */
+            spans: components["schemas"]["SpanEnvelope"];
         };
         /**
          * @description The keyword `"exact"`.
@@ -884,6 +985,22 @@ export interface components {
             /** @description Notes on valid but questionable inputs. */
             warnings: string[];
         };
+        /** @description The bottom plate at the first impact (rigid skip). */
+        InitialInput: {
+            /**
+             * Format: double
+             * @description Offset from the middle of its free play, towards guide A positive, m (strictly inside
+             *     the free play). Default 0.
+             * @example 0
+             */
+            bottom_plate_offset_m?: number | null;
+            /**
+             * Format: double
+             * @description Lateral velocity, towards guide A positive, m/s. Default 0 (the skip pivots about it).
+             * @example 0
+             */
+            bottom_plate_velocity_m_s?: number | null;
+        };
         /** @description Integrator, normalised. */
         Integrator: {
             /**
@@ -1060,6 +1177,31 @@ export interface components {
          * @enum {string}
          */
         MethodInput: "adaptive" | "newmark";
+        /**
+         * @description Misalignment of the guide faces: `rms_m` with `seed` (generated), or the tables `a_m` and
+         *     `b_m` (one offset per bunton level, towards the skip's +y, i.e. towards guide A positive).
+         */
+        MisalignmentInput: {
+            /**
+             * Format: double
+             * @description RMS of the independent Gaussian offset of each guide at each bunton level, m (≥ 0).
+             * @example 0.002
+             */
+            rms_m?: number | null;
+            /**
+             * Format: int64
+             * @description Seed of the generator (required with `rms_m`): the same seed gives the same shaft.
+             * @example 7
+             */
+            seed?: number | null;
+            /**
+             * @description Offsets of guide A's face at the levels `first_level ..`, m (see
+             *     [`NormalisedSustained::bunton_levels`] for how many are needed).
+             */
+            a_m?: number[] | null;
+            /** @description Offsets of guide B's face at the same levels, m. */
+            b_m?: number[] | null;
+        };
         /**
          * NewmarkSolverInput
          * @description Numerical choices with method `newmark`: `time_step`, not `tolerance`.
@@ -1524,6 +1666,55 @@ export interface components {
             /** @description Ratio of largest bending moments. */
             max_bending_moment: number[];
         };
+        /** @description Whether the lateral motion decays, stays bounded or grows. */
+        Regime: {
+            /**
+             * @description Lateral kinetic energy of the skip (`½m·ḋ² + ½I_G·θ̇²`; corner `½m_e·ẏ²`) at the end of
+             *     each contact, J.
+             */
+            kinetic_energy_j: number[];
+            /** @description Hoisted distance at the end of each contact, m. */
+            end_height_m: number[];
+            /**
+             * Format: double
+             * @description Growth of the lateral kinetic energy per span: `exp(s) − 1` with `s` the least-squares
+             *     slope of `ln E` against the hoisted distance in spans, over the whole run.
+             */
+            growth_per_span: number;
+            /**
+             * Format: double
+             * @description The same over the last half of the run (by hoisted distance).
+             */
+            last_half_growth_per_span: number;
+            /**
+             * Format: double
+             * @description Mean kinetic energy after the contacts of the last half, J.
+             */
+            last_half_mean_j: number;
+            /**
+             * Format: double
+             * @description Largest kinetic energy after a contact of the last half, J.
+             */
+            last_half_max_j: number;
+            /**
+             * Format: double
+             * @description Largest kinetic energy after any contact, J.
+             */
+            max_j: number;
+            /** @description `"decaying"`, `"bounded"` or `"growing"`. */
+            classification: string;
+            /** @description The rule the classification applied, in words. */
+            criterion: string;
+            /** @description The return map of the impact velocities. */
+            return_map: components["schemas"]["ReturnMap"];
+        };
+        /** @description Impact velocity of contact n+1 against that of contact n. */
+        ReturnMap: {
+            /** @description Impact velocity of contact n, m/s. */
+            impact_velocity_m_s: number[];
+            /** @description Impact velocity of contact n+1, m/s. */
+            next_impact_velocity_m_s: number[];
+        };
         /**
          * @description How histories are sampled.
          * @enum {string}
@@ -1668,6 +1859,17 @@ export interface components {
         };
         /** @description Numerical choices. */
         SolverInput: components["schemas"]["AdaptiveSolverInput"] | components["schemas"]["NewmarkSolverInput"];
+        /** @description Largest bending moment in each span, per guide. */
+        SpanEnvelope: {
+            /** @description Span index (span k lies between levels k and k+1). */
+            span: number[];
+            /** @description Guide A, N·m. */
+            guide_a_max_bending_moment_n_m: number[];
+            /** @description Guide B, N·m. */
+            guide_b_max_bending_moment_n_m: number[];
+            /** @description The larger of the two, N·m. */
+            max_bending_moment_n_m: number[];
+        };
         /**
          * @description The case a study varies: a single-event case without impact position and histories.
          * @example {
@@ -1689,7 +1891,7 @@ export interface components {
          * @description The kind of a study.
          * @enum {string}
          */
-        StudyKind: "impact-sweep" | "worst-case" | "parametric";
+        StudyKind: "impact-sweep" | "worst-case" | "parametric" | "sustained-slamming";
         /** @description The unit-free parameters a study shares over all its rows (the ones it does not vary). */
         StudyParameters: {
             /**
@@ -1860,6 +2062,325 @@ export interface components {
             max_bending_moment_n_m: number[];
             /** @description Largest induced axial tension, N. */
             max_axial_tension_n: number[];
+        };
+        /** @description Numerical effort and accuracy. */
+        SustainedAccuracy: {
+            /** @description The integrator: `"dormand_prince_5_4"` with located contact starts and ends. */
+            method: string;
+            /**
+             * Format: double
+             * @description Local relative tolerance per step.
+             */
+            tolerance: number;
+            /** @description Steps accepted. */
+            steps: number;
+            /** @description Steps rejected by the error control. */
+            rejected_steps: number;
+            /** @description Force-law solves. */
+            force_solves: number;
+            /**
+             * Format: double
+             * @description Sum of the accepted steps' local error estimates relative to the solution's scale.
+             */
+            estimated_relative_error: number;
+            /** @description Whether contact starts, ends and maxima were located between steps (always true). */
+            located_between_steps: boolean;
+        };
+        /** @description Resampled histories over the run, columnar (evenly spaced in time, both ends included). */
+        SustainedHistory: {
+            /** @description Time since the first impact, s. */
+            time_s: number[];
+            /** @description Hoisted distance since the first impact, m. */
+            height_m: number[];
+            /**
+             * @description Lateral displacement of the centre of gravity, towards guide A positive, m (corner: the
+             *     top plate's lateral position).
+             */
+            d_m: number[];
+            /** @description Rotation of the skip, rad (top towards A positive; corner: absent). */
+            theta_rad?: number[] | null;
+            /** @description Lateral position of the top plate, m. */
+            top_plate_y_m: number[];
+            /** @description Gap between the top plate and guide A's (misaligned, unloaded) face, m; negative: contact. */
+            top_gap_a_m: number[];
+            /** @description Gap to guide B, m. */
+            top_gap_b_m: number[];
+            /** @description Contact force of guide A on the top plate, N. */
+            top_force_a_n: number[];
+            /** @description Contact force of guide B on the top plate, N. */
+            top_force_b_n: number[];
+            /** @description Lateral position of the bottom plate, m (rigid skip only). */
+            bottom_plate_y_m?: number[] | null;
+            /** @description Gap between the bottom plate and guide A, m. */
+            bottom_gap_a_m?: number[] | null;
+            /** @description Gap to guide B, m. */
+            bottom_gap_b_m?: number[] | null;
+            /** @description Contact force of guide A on the bottom plate, N. */
+            bottom_force_a_n?: number[] | null;
+            /** @description Contact force of guide B on the bottom plate, N. */
+            bottom_force_b_n?: number[] | null;
+        };
+        /**
+         * @description The two levels of model (sustained.md §3).
+         * @enum {string}
+         */
+        SustainedModel: "corner" | "rigid_skip";
+        /** @description The physical description (SI). The guide part is that of a case. */
+        SustainedPhysicalInput: {
+            skip?: null | components["schemas"]["SustainedSkipInput"];
+            /**
+             * Format: double
+             * @description Guide span = bunton spacing `l`, m (> 0).
+             * @example 6.1
+             */
+            span_m?: number | null;
+            /**
+             * Format: double
+             * @description Young's modulus of the guide, Pa (> 0).
+             * @example 200000000000
+             */
+            youngs_modulus_pa?: number | null;
+            /**
+             * Format: double
+             * @description Cross-section area of the guide, m² (> 0).
+             * @example 0.007213
+             */
+            area_m2?: number | null;
+            /**
+             * Format: double
+             * @description Second moment of area of the guide, m⁴ (> 0).
+             */
+            second_moment_m4?: number | null;
+            /**
+             * Format: double
+             * @description Midspan stiffness `48EI/l³`, N/m, instead of `second_moment_m4` (> 0).
+             * @example 427000
+             */
+            midspan_stiffness_n_per_m?: number | null;
+            /**
+             * Format: double
+             * @description SDRC's continuity factor on the midspan stiffness (default 1); 1 ≤ f ≤ 10.
+             */
+            continuity_factor?: number | null;
+            /**
+             * Format: double
+             * @description Lateral bunton stiffness, N/m (> 0).
+             * @example 26330000
+             */
+            bunton_stiffness_n_per_m?: number | null;
+            /**
+             * Format: double
+             * @description Axial end-spring stiffness, N/m (≥ 0; 0 or absent: none).
+             * @example 49145000
+             */
+            axial_spring_stiffness_n_per_m?: number | null;
+            /**
+             * Format: double
+             * @description Axial compression over the Euler load (−100 ≤ p < 1).
+             * @example 0
+             */
+            axial_load_ratio?: number | null;
+            /**
+             * Format: double
+             * @description Axial compressive force, N, instead of `axial_load_ratio`.
+             */
+            axial_force_n?: number | null;
+            /**
+             * Format: double
+             * @description Hoisting speed, m/s (> 0).
+             * @example 15.24
+             */
+            hoisting_speed_m_s?: number | null;
+            /**
+             * Format: double
+             * @description Lateral velocity of the top plate into guide A at the first impact, m/s (> 0).
+             * @example 1
+             */
+            impact_velocity_m_s?: number | null;
+            /**
+             * Format: double
+             * @description First impact position of the top plate, fraction of the span above the bunton below,
+             *     in [0, 1).
+             * @example 0.5
+             */
+            impact_position?: number | null;
+            /**
+             * Format: double
+             * @description Free play between each plate face and guide A with the skip centred, m (> 0).
+             * @example 0.01
+             */
+            clearance_a_m?: number | null;
+            /**
+             * Format: double
+             * @description Free play between each plate face and guide B with the skip centred, m (> 0).
+             * @example 0.01
+             */
+            clearance_b_m?: number | null;
+        };
+        /**
+         * @description A sustained-slamming run: the datum skip of sustained.md §6 is the example.
+         * @example {
+         *       "model": "rigid_skip",
+         *       "physical": {
+         *         "area_m2": 0.007213,
+         *         "axial_load_ratio": 0,
+         *         "axial_spring_stiffness_n_per_m": 49145000,
+         *         "bunton_stiffness_n_per_m": 26330000,
+         *         "clearance_a_m": 0.01,
+         *         "clearance_b_m": 0.01,
+         *         "hoisting_speed_m_s": 15.24,
+         *         "impact_position": 0.5,
+         *         "impact_velocity_m_s": 1,
+         *         "midspan_stiffness_n_per_m": 427000,
+         *         "skip": {
+         *           "bottom_plate_below_cg_m": 6,
+         *           "inertia_kg_m2": 250000,
+         *           "mass_kg": 20000,
+         *           "top_plate_above_cg_m": 6
+         *         },
+         *         "span_m": 6.1,
+         *         "youngs_modulus_pa": 200000000000
+         *       },
+         *       "spans": 100
+         *     }
+         */
+        SustainedRequest: {
+            physical?: null | components["schemas"]["SustainedPhysicalInput"];
+            model?: null | components["schemas"]["SustainedModel"];
+            /**
+             * Format: double
+             * @description Hoisting distance in spans from the first impact (0 < spans ≤ the service's
+             *     `max_spans`, default limit 1000). Contacts begun within it are followed to their end.
+             * @example 100
+             */
+            spans?: number | null;
+            initial?: null | components["schemas"]["InitialInput"];
+            /**
+             * Format: double
+             * @description Damping ratio ζ of a dashpot in parallel with each contact, `c_d = 2ζ·sqrt(k_g·m_e)`
+             *     (default 0: the thesis' undamped model); 0 ≤ ζ ≤ 10.
+             * @example 0
+             */
+            contact_damping_ratio?: number | null;
+            misalignment?: null | components["schemas"]["MisalignmentInput"];
+            guide_model?: null | components["schemas"]["GuideModelInput"];
+            solver?: null | components["schemas"]["SolverInput"];
+            history?: null | components["schemas"]["HistoryInput"];
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            async?: boolean;
+        };
+        /** @description The result of a sustained-slamming run. */
+        SustainedResult: {
+            /** @description Stable id of the normalised request and engine version. */
+            id: string;
+            /** @description Engine version that computed it. */
+            engine_version: string;
+            /** @description The model level. */
+            model: components["schemas"]["SustainedModel"];
+            /** @description The single-event parameters of the first impact with `m_e`. */
+            parameters: components["schemas"]["DimensionlessParameters"];
+            /** @description SI scales with `m_e`. */
+            scales: components["schemas"]["Scales"];
+            /** @description Numerical settings used. */
+            settings: components["schemas"]["SustainedSettings"];
+            /** @description The largest values. */
+            summary: components["schemas"]["SustainedSummary"];
+            /** @description One row per contact. */
+            contacts: components["schemas"]["ContactTable"];
+            /** @description Envelopes per bunton level and per span. */
+            envelopes: components["schemas"]["Envelopes"];
+            /** @description Energy trend and classification. */
+            regime: components["schemas"]["Regime"];
+            /** @description Adjacent-span sharing of a bunton. */
+            adjacent_span_overlaps: components["schemas"]["AdjacentSpanOverlaps"];
+            history?: null | components["schemas"]["SustainedHistory"];
+            /** @description Effort and accuracy. */
+            accuracy: components["schemas"]["SustainedAccuracy"];
+            /** @description Notes about valid but questionable inputs and approximations met. */
+            warnings: string[];
+        };
+        /** @description Numerical settings and bounds of a run, normalised. */
+        SustainedSettings: {
+            /**
+             * Format: double
+             * @description Local relative tolerance of the integrator.
+             */
+            tolerance: number;
+            /**
+             * Format: double
+             * @description Spans one contact may last.
+             */
+            max_contact_spans: number;
+            /** @description Most contacts. */
+            max_contacts: number;
+            /** @description Most attempted steps. */
+            max_steps: number;
+            /** @description History points over the run (0: none). */
+            history_points: number;
+        };
+        /** @description The skip: mass, inertia and where its plates are. */
+        SustainedSkipInput: {
+            /**
+             * Format: double
+             * @description Mass `m`, kg (> 0).
+             * @example 20000
+             */
+            mass_kg?: number | null;
+            /**
+             * Format: double
+             * @description Moment of inertia about the centre of gravity `I_G`, kg·m² (> 0).
+             * @example 250000
+             */
+            inertia_kg_m2?: number | null;
+            /**
+             * Format: double
+             * @description Height of the top plate above the centre of gravity `l_1`, m (≥ 0).
+             * @example 6
+             */
+            top_plate_above_cg_m?: number | null;
+            /**
+             * Format: double
+             * @description Depth of the bottom plate below the centre of gravity `l_2`, m (> 0 for the rigid skip;
+             *     ignored by `corner`).
+             * @example 6
+             */
+            bottom_plate_below_cg_m?: number | null;
+        };
+        /** @description The largest values of the whole run. */
+        SustainedSummary: {
+            /** @description Number of contacts. */
+            contacts: number;
+            /**
+             * Format: double
+             * @description Largest contact force on the skip, N.
+             */
+            max_skip_force_n: number;
+            /**
+             * Format: double
+             * @description Largest bunton force, N.
+             */
+            max_bunton_force_n: number;
+            /**
+             * Format: double
+             * @description It as a fraction of the skip's weight `m·g` (g = 9.81 m/s²; the thesis quotes field
+             *     values of 0.18 with rollers bottomed out and 0.46 with rollers backed off).
+             */
+            max_bunton_force_over_weight: number;
+            /**
+             * Format: double
+             * @description Largest bending moment, N·m.
+             */
+            max_bending_moment_n_m: number;
+            /**
+             * Format: double
+             * @description Largest impact velocity, m/s.
+             */
+            max_impact_velocity_m_s: number;
+            /**
+             * Format: double
+             * @description Hoisted distance of the run, m (the last contact may end beyond `spans`).
+             */
+            hoisted_distance_m: number;
         };
         /** @description The comparison guide's results of a sweep. */
         SweepComparison: {
@@ -2873,6 +3394,143 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["WorstCaseResult"];
+                    "text/csv": string;
+                };
+            };
+            /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */
+            202: {
+                headers: {
+                    /** @description `/v1/jobs/<job id>`. */
+                    location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobStatus"];
+                };
+            };
+            /** @description Not modified: `If-None-Match` matched. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description The body is not JSON. */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description `Accept` allows neither JSON nor CSV. */
+            406: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body exceeds the server's limit. */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not declared `application/json`. */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /**
+             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events did not
+             *     complete.
+             */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many jobs queued or running; retry after `Retry-After` seconds. */
+            429: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The study failed unexpectedly. */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Busy: every slot for synchronous studies is taken, or the request timed out. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    runSustainedSlamming: {
+        parameters: {
+            query?: {
+                /**
+                 * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
+                 *     The same as `"async": true` at the top level of the body.
+                 */
+                async?: boolean;
+            };
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<id>"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        /** @description The run. Unknown fields are rejected. */
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SustainedRequest"];
+            };
+        };
+        responses: {
+            /** @description The run. */
+            200: {
+                headers: {
+                    /** @description `"<id>"` (`"<id>.csv"` for CSV). */
+                    etag?: string;
+                    /** @description `hit` if answered from the cache, else `miss`. */
+                    "x-cache"?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SustainedResult"];
                     "text/csv": string;
                 };
             };

@@ -506,7 +506,7 @@ async function runStudyBody(kind: StudyKind, body: Record<string, unknown>): Pro
   try {
     // The request types differ per kind; the body was read from the study form (text where a
     // number does not parse, for the server to judge): cast.
-    const { data, error, response } = await api.POST(STUDY_PATHS[kind], { body: body as never });
+    const { data, error, response } = await api.POST(STUDY_PATHS[kind as keyof typeof STUDY_PATHS], { body: body as never });
     if (response.status === 202) {
       const job = data as unknown as JobStatus;
       await followJob(job.id, kind, job);
