@@ -21,6 +21,7 @@ import {
 } from "./form";
 import { clearPlots, format, plots as drawPlots, watchSizes, type PlotSpec, type Series } from "./plot";
 import { PRESETS, type CaseDoc } from "./presets";
+import { initSustained, runSustainedBody, showSustained, writeSustained, type SustainedResult } from "./sustained";
 
 type Schemas = components["schemas"];
 type SimulationResult = Schemas["SimulationResult"];
@@ -310,6 +311,18 @@ async function openFromHash(): Promise<void> {
     await followJob(job, kind);
     return;
   }
+  const sustained = params.get("sustained");
+  if (sustained) {
+    try {
+      const body = JSON.parse(unb64url(sustained)) as Record<string, unknown>;
+      writeSustained(body);
+      $("sustained").scrollIntoView({ block: "start" });
+      await runSustainedBody(body);
+    } catch (e) {
+      $("sustained-status").textContent = `The shared run could not be read: ${String(e)}`;
+    }
+    return;
+  }
   const study = params.get("study") as StudyKind | null;
   const studyBody = params.get("body");
   if (study && studyBody && study in STUDY_PATHS) {
@@ -549,8 +562,13 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
   polling = me;
   current.jobId = id;
   current.studyKind = kind;
-  const status = $("study-status");
-  $("job").hidden = false;
+  const sustained = kind === "sustained-slamming";
+  const status = $(sustained ? "sustained-status" : "study-status");
+  // The page's one progress bar, beside the form that started the job.
+  const box = $("job");
+  if (sustained) $("sustained-job-slot").append(box);
+  else $("study-form").after(box);
+  box.hidden = false;
   $("job-id").textContent = id;
   const progress = $("job-progress") as HTMLProgressElement;
   const url = new URL(location.href);
@@ -575,7 +593,7 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
     $("job-state").textContent = job.state;
     const remaining = p.estimated_remaining_s;
     $("job-text").textContent =
-      `${Math.round(progress.value * 100)} % · ${p.events_done} of ~${p.events_expected} events · ${format(p.elapsed_s)} s elapsed` +
+      `${Math.round(progress.value * 100)} % · ${p.events_done} of ~${p.events_expected} ${sustained ? "units of work" : "events"} · ${format(p.elapsed_s)} s elapsed` +
       (remaining !== null && remaining !== undefined && job.state === "running" ? ` · about ${format(remaining)} s remaining` : "");
     const done = ["succeeded", "failed", "cancelled", "interrupted"].includes(job.state);
     $("job-cancel").hidden = done;
@@ -585,7 +603,8 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
         if (data !== undefined && response.ok) {
           status.textContent = "Job finished.";
           // JSON was asked for; today's type is `result | string` (JSON or CSV).
-          showStudy(data as unknown as StudyResult, kind);
+          if (sustained) showSustained(data as unknown as SustainedResult, undefined, id);
+          else showStudy(data as unknown as StudyResult, kind);
         } else status.textContent = `The job's result could not be read (${response.status}).`;
       } else if (job.error) status.textContent = `Job ${job.state}: ${job.error.title}: ${job.error.detail}`;
       else status.textContent = `Job ${job.state}.`;
@@ -603,7 +622,7 @@ async function cancelJob(): Promise<void> {
   const { data, response } = await api.DELETE("/v1/jobs/{id}", { params: { path: { id } } });
   $("job-state").textContent = data ? `${data.state} (deleted)` : `delete answered ${response.status}`;
   $("job-cancel").hidden = true;
-  $("study-status").textContent = "Job cancelled and deleted.";
+  $(current.studyKind === "sustained-slamming" ? "sustained-status" : "study-status").textContent = "Job cancelled and deleted.";
 }
 
 const QUANTITIES: { key: keyof Schemas["SummaryTable"]; label: string; si?: keyof Schemas["SummaryTableSi"]; unit?: string; scale?: number }[] = [
@@ -759,6 +778,29 @@ async function engineVersion(): Promise<void> {
 function init(): void {
   buildCaseForm();
   buildStudyForm();
+  initSustained({
+    async post(body) {
+      // Read from the form (text where a number does not parse, for the server to judge): cast.
+      const { data, error, response } = await api.POST("/v1/sustained-slamming", { body: body as never });
+      return { status: response.status, data: data ?? error, cache: response.headers.get("x-cache") ?? "" };
+    },
+    followJob: (id, first) => followJob(id, "sustained-slamming", first as JobStatus),
+    reportProblem(problem, code) {
+      reportProblem(problem, { status: code, statusText: "" } as Response, $("sustained-form"), $("sustained-errors"), $("sustained-status"));
+    },
+    csv: (body, jobId) =>
+      jobId
+        ? fetchCsv(`/v1/jobs/${encodeURIComponent(jobId)}/result`)
+        : fetchCsv("/v1/sustained-slamming", { method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(body) }),
+    save,
+    link(body) {
+      const url = new URL(location.href);
+      url.hash = `sustained=${b64url(JSON.stringify(body))}`;
+      return url.href;
+    },
+    reportHref: (jobId) => `${BASE}/v1/jobs/${encodeURIComponent(jobId)}/report`,
+    table,
+  });
   watchSizes();
   const preset = $("preset") as HTMLSelectElement;
   preset.append(new Option("(choose a preset)", ""));

@@ -9,6 +9,10 @@ export interface Series {
   dash?: boolean;
   /** Index into the palette (default: the series' own index), so a comparison can share it. */
   colour?: number;
+  /** `points`: markers only (a scatter); `both`: a line with markers. Default: a line. */
+  marks?: "points" | "both";
+  /** Draw the line across missing values (series joined from several x grids). */
+  spanGaps?: boolean;
 }
 
 const COLOURS = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d68910", "#117a8b", "#7f8c8d", "#a04000", "#273746", "#b03a2e"];
@@ -79,14 +83,19 @@ function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: Plo
     ],
     series: [
       { label: xLabel, value: (_u, v) => fmt(v) },
-      ...series.map((s, i) => ({
-        label: s.label,
-        stroke: COLOURS[(s.colour ?? i) % COLOURS.length],
-        width: 1.5,
-        dash: s.dash ? [6, 4] : undefined,
-        value: (_u: uPlot, v: number | null) => fmt(v),
-        spanGaps: false,
-      })),
+      ...series.map((s, i): uPlot.Series => {
+        const colour = COLOURS[(s.colour ?? i) % COLOURS.length];
+        return {
+          label: s.label,
+          stroke: colour,
+          width: 1.5,
+          dash: s.dash ? [6, 4] : undefined,
+          value: (_u: uPlot, v: number | null) => fmt(v),
+          spanGaps: s.spanGaps ?? false,
+          ...(s.marks === "points" ? { paths: () => null, points: { show: true, size: 7, fill: colour, stroke: colour } } : {}),
+          ...(s.marks === "both" ? { points: { show: true, size: 5, fill: colour, stroke: colour } } : {}),
+        };
+      }),
     ],
   };
   const data = [x, ...series.map((s) => s.values)] as uPlot.AlignedData;

@@ -44,7 +44,7 @@ async function step(name, fn) {
     if (page) {
       await page.screenshot({ path: join(out, `fail-${name}.png`), fullPage: true }).catch(() => undefined);
       const said = await page
-        .evaluate(() => ["run-status", "form-errors", "study-status", "study-errors", "job-text"].map((id) => `${id}: ${document.getElementById(id)?.textContent ?? ""}`).join("\n"))
+        .evaluate(() => ["run-status", "form-errors", "study-status", "study-errors", "job-text", "sustained-status", "sustained-errors"].map((id) => `${id}: ${document.getElementById(id)?.textContent ?? ""}`).join("\n"))
         .catch(() => "");
       console.log(`the page said:\n${said}`);
     }
@@ -375,6 +375,104 @@ try {
     figures.ten_thousand_points_worst_ms = worst;
     // The goal is 100 ms (BENCHMARKS.md); the assertion leaves room for a loaded CI machine.
     assert(worst < 1000, `10 000 points plotted ${worst} ms after the answer`);
+  });
+
+  await step("sustained-datum-skip", async () => {
+    // The datum skip of sustained.md §6 over a few spans, run from its preset by keyboard.
+    await page.selectOption("#sustained-preset", "datum-skip");
+    await page.fill("#u-spans", "4");
+    await page.uncheck("#u-async");
+    await page.focus("#run-sustained");
+    await page.keyboard.press("Enter");
+    await page.waitForFunction(() => !document.getElementById("sustained-result").hidden && document.querySelector('[data-testid="sus-contacts"]'), null, { timeout: T });
+    const shown = await page.evaluate(() => {
+      const at = (key) => document.querySelector(`[data-testid="sus-${key}"]`);
+      return {
+        id: document.getElementById("sustained-id").textContent,
+        contacts: at("contacts").textContent,
+        force: Number(at("max_bunton_force_n").dataset.value),
+        forceText: at("max_bunton_force_n").textContent,
+        regime: at("classification").textContent,
+        rows: document.querySelectorAll("#sustained-contacts tbody tr").length,
+      };
+    });
+    const request = {
+      physical: {
+        skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
+        span_m: 6.1, youngs_modulus_pa: 2.0e11, area_m2: 7.213e-3,
+        midspan_stiffness_n_per_m: 427000, bunton_stiffness_n_per_m: 2.633e7,
+        axial_spring_stiffness_n_per_m: 4.9145e7, axial_load_ratio: 0.0,
+        hoisting_speed_m_s: 15.24, impact_velocity_m_s: 1.0, impact_position: 0.5,
+        clearance_a_m: 0.01, clearance_b_m: 0.01,
+      },
+      model: "rigid_skip",
+      spans: 4,
+    };
+    const { status, json } = await api("/v1/sustained-slamming", request);
+    assert(status === 200, `API answered ${status}: ${JSON.stringify(json).slice(0, 300)}`);
+    assert(shown.id === json.id, `page shows id ${shown.id}, the API ${json.id}`);
+    const n = json.contacts.guide.length;
+    assert(n >= 4 && shown.contacts === String(n) && json.summary.contacts === n, `contacts: page ${shown.contacts}, API ${n}`);
+    assert(shown.force === json.summary.max_bunton_force_n, `largest bunton force: page ${shown.force}, API ${json.summary.max_bunton_force_n}`);
+    assert(close(parseFloat(shown.forceText), json.summary.max_bunton_force_n / 1e3, 6e-6), `largest bunton force shown "${shown.forceText}", API ${json.summary.max_bunton_force_n} N`);
+    assert(shown.regime === json.regime.classification, `regime: page ${shown.regime}, API ${json.regime.classification}`);
+    assert(shown.rows === Math.min(n, 20), `contact table rows ${shown.rows} of ${n}`);
+    figures.sustained = { contacts: n, max_bunton_force_n: shown.force, regime: shown.regime };
+    // Every plot drew: the paths (contacts marked), two envelopes, the return map and the energy.
+    await page.waitForFunction(() => document.querySelectorAll("#sustained-paths canvas").length >= 1 && document.querySelectorAll("#sustained-envelopes canvas").length >= 2 && document.querySelectorAll("#sustained-regime canvas").length >= 2, null, { timeout: T });
+    for (const sel of ["#sustained-paths", "#sustained-envelopes", "#sustained-regime"]) {
+      const drew = await plotsDrew(sel);
+      assert(drew.every((k) => k > 50), `${sel}: coloured pixels ${drew}`);
+    }
+    const legend = await page.evaluate(() => [...document.querySelectorAll("#sustained-paths .u-legend .u-series .u-label")].map((l) => l.textContent));
+    assert(["top plate", "bottom plate", "guide A face", "guide B face", "contacts on A"].every((l) => legend.includes(l)), `paths legend: ${legend}`);
+    await page.locator("#sustained").screenshot({ path: join(out, "sustained-desktop.png") });
+    await page.setViewportSize({ width: 390, height: 844 });
+    await page.waitForFunction(() => document.documentElement.scrollWidth <= 400, null, { timeout: T }).catch(() => undefined);
+    const overflow = await page.evaluate(() => document.documentElement.scrollWidth);
+    await page.locator("#sustained").screenshot({ path: join(out, "sustained-phone.png") });
+    await page.setViewportSize({ width: 1280, height: 900 });
+    assert(overflow <= 392, `at 390 px the page is ${overflow} px wide with the sustained result`);
+  });
+
+  await step("sustained-downloads-and-link", async () => {
+    const id = await page.textContent("#sustained-id");
+    for (const [button, check] of [
+      ["#sustained-json", (text) => JSON.parse(text).id === id],
+      ["#sustained-csv", (text) => text.split("\n").find((l) => !l.startsWith("#"))?.startsWith("guide,plate,start_height_m")],
+    ]) {
+      const [download] = await Promise.all([page.waitForEvent("download", { timeout: T }), page.click(button)]);
+      const text = readFileSync(await download.path(), "utf8");
+      assert(check(text), `${button} saved ${download.suggestedFilename()}: ${text.slice(0, 120)}`);
+    }
+    const link = await page.inputValue("#sustained-link");
+    assert(link.includes("#sustained="), `sustained link ${link}`);
+    const other = await context.newPage();
+    try {
+      await other.goto(link);
+      await other.waitForFunction((id) => document.getElementById("sustained-id")?.textContent === id, id, { timeout: T });
+    } finally {
+      await other.close();
+    }
+  });
+
+  await step("sustained-field-error-and-job", async () => {
+    // A clearance out of range: the service's problem names /physical/clearance_a_m.
+    await page.fill("#u-physical-clearance_a_m", "-0.01");
+    await page.click("#run-sustained");
+    await page.waitForSelector('#u-physical-clearance_a_m[aria-invalid="true"]', { timeout: T });
+    const info = await messagesAt("#u-physical-clearance_a_m");
+    assert(info.messages.length === 1 && info.sameRow && info.focused === "u-physical-clearance_a_m", `message at the field: ${JSON.stringify(info)}`);
+    // As a job: the progress bar beside the sustained form, then its result and report link.
+    await page.fill("#u-physical-clearance_a_m", "0.01");
+    await page.fill("#u-spans", String(3 + (Date.now() % 997) / 1000));
+    await page.check("#u-async");
+    await page.click("#run-sustained");
+    await page.waitForSelector("#sustained-job-slot #job:not([hidden])", { timeout: T });
+    await page.waitForSelector("#sustained-report:not([hidden])", { timeout: 60_000 });
+    const state = await page.textContent("#job-state");
+    assert(state === "succeeded", `sustained job ${state}`);
+    await page.uncheck("#u-async");
   });
 
   await step("no-foreign-requests", async () => {

@@ -1,0 +1,451 @@
+// Sustained slamming (sustained.md, POST /v1/sustained-slamming): the run's form, and its
+// result — summary and regime, the plates' paths across the free play against height with the
+// contacts marked, the envelopes per bunton level and per span, the return map, the energy
+// after each contact, the contact table. Long runs come back as jobs, followed by the page's
+// one progress bar (main.ts).
+
+import type { components } from "./api";
+import { buildFields, clearErrors, getAt, readControls, type FieldDef } from "./form";
+import { clearPlots, format, plots as drawPlots, type PlotSpec, type Series } from "./plot";
+
+type Schemas = components["schemas"];
+export type SustainedResult = Schemas["SustainedResult"];
+
+/** What the sustained page needs of the rest of the page (main.ts). */
+export interface SustainedContext {
+  /** POSTs `body` to /v1/sustained-slamming: the answer's status, document and cache header. */
+  post(body: Record<string, unknown>): Promise<{ status: number; data: unknown; cache: string }>;
+  /** Follows job `id` of a sustained run with the page's progress bar until it ends. */
+  followJob(id: string, first: unknown): Promise<void>;
+  /** Shows a problem answer at the fields of the sustained form. */
+  reportProblem(problem: unknown, status: number): void;
+  /** The contact table as CSV: of the job `jobId`, or of `body` posted again. */
+  csv(body: Record<string, unknown>, jobId?: string): Promise<string>;
+  save(name: string, type: string, text: string): void;
+  /** A link that runs `body` again (from the cache while the service keeps it). */
+  link(body: Record<string, unknown>): string;
+  /** The printable report of a finished job. */
+  reportHref(jobId: string): string;
+  table(caption: string, head: string[], rows: (string | number)[][]): HTMLElement;
+}
+
+/** Palette indices (plot.ts) of the guides, the same in every plot; the plates are 0 and 1. */
+const GUIDE_A = 2;
+const GUIDE_B = 4;
+
+const $ = <T extends HTMLElement = HTMLElement>(id: string): T => document.getElementById(id) as T;
+
+// ---------------------------------------------------------------- the form
+
+const SKIP: FieldDef[] = [
+  { pointer: "/physical/skip/mass_kg", label: "Skip mass m", unit: "kg" },
+  { pointer: "/physical/skip/inertia_kg_m2", label: "Moment of inertia I_G", unit: "kg·m²", help: "about the centre of gravity" },
+  { pointer: "/physical/skip/top_plate_above_cg_m", label: "Top plate above the CG l₁", unit: "m" },
+  { pointer: "/physical/skip/bottom_plate_below_cg_m", label: "Bottom plate below the CG l₂", unit: "m", help: "rigid skip only" },
+];
+
+const PHYSICAL: FieldDef[] = [
+  { pointer: "/physical/span_m", label: "Span l (bunton spacing)", unit: "m" },
+  { pointer: "/physical/youngs_modulus_pa", label: "Young's modulus E", unit: "Pa" },
+  { pointer: "/physical/area_m2", label: "Guide section area A", unit: "m²" },
+  { pointer: "/physical/midspan_stiffness_n_per_m", label: "Guide midspan stiffness k_g", unit: "N/m", help: "or the second moment below" },
+  { pointer: "/physical/second_moment_m4", label: "Second moment I", unit: "m⁴", help: "instead of k_g" },
+  { pointer: "/physical/continuity_factor", label: "Continuity factor", unit: "–", help: "multiplies k_g (default 1)" },
+  { pointer: "/physical/bunton_stiffness_n_per_m", label: "Bunton stiffness k_b", unit: "N/m" },
+  { pointer: "/physical/axial_spring_stiffness_n_per_m", label: "Axial spring stiffness k_a", unit: "N/m", help: "0 or blank: no axial springs" },
+  { pointer: "/physical/axial_load_ratio", label: "Axial load ratio p", unit: "–", help: "−100 ≤ p < 1; or the axial force below" },
+  { pointer: "/physical/axial_force_n", label: "Axial force", unit: "N", help: "instead of p" },
+  { pointer: "/physical/hoisting_speed_m_s", label: "Hoisting speed v_s", unit: "m/s" },
+  { pointer: "/physical/impact_velocity_m_s", label: "Impact velocity u₀", unit: "m/s", help: "of the top plate into guide A" },
+  { pointer: "/physical/impact_position", label: "First impact position ξ0", unit: "spans", help: "from the bunton below, 0 ≤ ξ0 < 1" },
+  { pointer: "/physical/clearance_a_m", label: "Clearance to guide A c_A", unit: "m", help: "free play of each plate face, skip centred" },
+  { pointer: "/physical/clearance_b_m", label: "Clearance to guide B c_B", unit: "m" },
+];
+
+const RUN: FieldDef[] = [
+  { pointer: "/model", label: "Model", kind: "select", options: ["rigid_skip", "corner"], help: "rigid skip: both plates; corner: the top plate with the effective mass" },
+  { pointer: "/spans", label: "Hoisting distance", unit: "spans", help: "from the first impact" },
+  { pointer: "/initial/bottom_plate_offset_m", label: "Bottom plate's initial offset", unit: "m", help: "towards A positive; blank: centred (rigid skip)" },
+  { pointer: "/initial/bottom_plate_velocity_m_s", label: "Bottom plate's initial velocity", unit: "m/s", help: "towards A positive; blank: at rest" },
+  { pointer: "/contact_damping_ratio", label: "Contact damping ratio ζ", unit: "–", help: "0 or blank: the thesis' undamped model" },
+  { pointer: "/async", label: "Run as a job (progress, cancel)", kind: "checkbox" },
+];
+
+const GENERATED: FieldDef[] = [
+  { pointer: "/misalignment/rms_m", label: "RMS offset per level", unit: "m" },
+  { pointer: "/misalignment/seed", label: "Seed", unit: "–", help: "the same seed gives the same shaft" },
+];
+
+const TABLE: FieldDef[] = [
+  { pointer: "/misalignment/a_m", label: "Guide A offsets", unit: "m", kind: "list", help: "one per bunton level, comma-separated" },
+  { pointer: "/misalignment/b_m", label: "Guide B offsets", unit: "m", kind: "list" },
+];
+
+const OPTIONS: FieldDef[] = [
+  { pointer: "/guide_model", label: "Guide model", kind: "select", options: ["", "secondary_stiffening", "linear"] },
+  { pointer: "/solver/fourier_terms", label: "Fourier terms N", kind: "terms", help: "1–1000 or “exact”" },
+  { pointer: "/solver/tolerance", label: "Tolerance", unit: "–", help: "default 1e-10" },
+  { pointer: "/solver/max_spans", label: "Max spans one contact lasts", unit: "spans", help: "default 10" },
+  { pointer: "/history/points", label: "History points", unit: "points", help: "default 1000; 0: no paths" },
+];
+
+/** The datum skip of sustained.md §6 (the datum shaft of model.md §9 with two guides). */
+export const DATUM_SKIP: Record<string, unknown> = {
+  physical: {
+    skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
+    span_m: 6.1,
+    youngs_modulus_pa: 2.0e11,
+    area_m2: 7.213e-3,
+    midspan_stiffness_n_per_m: 427000,
+    bunton_stiffness_n_per_m: 2.633e7,
+    axial_spring_stiffness_n_per_m: 4.9145e7,
+    axial_load_ratio: 0.0,
+    hoisting_speed_m_s: 15.24,
+    impact_velocity_m_s: 1.0,
+    impact_position: 0.5,
+    clearance_a_m: 0.01,
+    clearance_b_m: 0.01,
+  },
+  model: "rigid_skip",
+  spans: 100,
+};
+
+const PRESETS: { id: string; label: string; body: Record<string, unknown> }[] = [
+  { id: "datum-skip", label: "Datum skip (sustained.md §6: rigid skip, p = 0, 100 spans)", body: DATUM_SKIP },
+  {
+    id: "datum-skip-misaligned",
+    label: "Datum skip, p = 0.3, 2 mm RMS misalignment (seed 7)",
+    body: { ...DATUM_SKIP, physical: { ...(DATUM_SKIP.physical as object), axial_load_ratio: 0.3 }, misalignment: { rms_m: 0.002, seed: 7 } },
+  },
+  {
+    id: "datum-corner",
+    label: "Datum skip, corner model (effective mass, one plate)",
+    body: { ...DATUM_SKIP, model: "corner" },
+  },
+];
+
+function misalignmentMode(): "none" | "generated" | "table" {
+  const v = document.querySelector<HTMLInputElement>('input[name="misalignment"]:checked')?.value;
+  return v === "generated" || v === "table" ? v : "none";
+}
+
+function setMisalignmentMode(m: "none" | "generated" | "table"): void {
+  for (const r of document.querySelectorAll<HTMLInputElement>('input[name="misalignment"]')) r.checked = r.value === m;
+  $("misalignment-generated").hidden = m !== "generated";
+  $("misalignment-table").hidden = m !== "table";
+}
+
+/** The request the form describes (text where a number does not parse: the server judges). */
+export function readSustained(): Record<string, unknown> {
+  const body: Record<string, unknown> = {};
+  for (const id of ["sustained-skip", "sustained-physical", "sustained-run", "sustained-option-fields"]) readControls($(id), body);
+  const m = misalignmentMode();
+  if (m !== "none") readControls($(m === "generated" ? "misalignment-generated" : "misalignment-table"), body);
+  return body;
+}
+
+/** Fills the form with `body` (every other field blank). */
+export function writeSustained(body: Record<string, unknown>): void {
+  for (const el of document.querySelectorAll<HTMLInputElement | HTMLSelectElement>("#sustained-form [data-pointer]:is(input, select)")) {
+    const v = getAt(body, el.dataset.pointer!);
+    if (el instanceof HTMLInputElement && el.type === "checkbox") el.checked = v === true;
+    else if (Array.isArray(v)) el.value = v.join(", ");
+    else el.value = v === undefined || v === null ? (el instanceof HTMLSelectElement ? el.options[0]?.value ?? "" : "") : String(v);
+  }
+  const mis = body.misalignment as Record<string, unknown> | undefined;
+  setMisalignmentMode(!mis ? "none" : mis.a_m !== undefined || mis.b_m !== undefined ? "table" : "generated");
+  ($("sustained-options") as HTMLDetailsElement).open = body.solver !== undefined || body.guide_model !== undefined || body.history !== undefined;
+}
+
+// ---------------------------------------------------------------- the result
+
+const current: { result?: SustainedResult; body?: Record<string, unknown>; jobId?: string } = {};
+let ctx: SustainedContext;
+
+/** The sustained form's own pointers: the request's. */
+export function runSustainedBody(body: Record<string, unknown>): Promise<void> {
+  return run(body);
+}
+
+async function run(body: Record<string, unknown>): Promise<void> {
+  const status = $("sustained-status");
+  clearErrors($("sustained-form"), $("sustained-errors"));
+  status.textContent = "Running…";
+  $("run-sustained").setAttribute("aria-busy", "true");
+  try {
+    const { status: code, data, cache } = await ctx.post(body);
+    if (code === 202) {
+      current.body = body;
+      await ctx.followJob((data as { id: string }).id, data);
+      return;
+    }
+    if (code === 200) {
+      status.textContent = `Done (${cache === "hit" ? "from the cache" : "computed now"}).`;
+      showSustained(data as SustainedResult, body, undefined, cache);
+      return;
+    }
+    ctx.reportProblem(data, code);
+  } catch (e) {
+    status.textContent = `The service did not answer: ${String(e)}`;
+  } finally {
+    $("run-sustained").removeAttribute("aria-busy");
+  }
+}
+
+/** Shows a run: `jobId` when it came from a job (its CSV and report are the job's). */
+export function showSustained(r: SustainedResult, body: Record<string, unknown> | undefined, jobId?: string, cache = ""): void {
+  current.result = r;
+  current.body = body ?? current.body;
+  current.jobId = jobId;
+  $("sustained-empty").hidden = true;
+  $("sustained-result").hidden = false;
+  $("sustained-id").textContent = r.id;
+  $("sustained-engine").textContent = r.engine_version;
+  $("engine-version").textContent = r.engine_version;
+  $("sustained-model").textContent = r.model === "corner" ? "corner (effective mass, top plate)" : "rigid skip (top and bottom plates)";
+  $("sustained-cache").textContent = jobId ? `job ${jobId}` : cache === "hit" ? "from the cache" : cache === "miss" ? "computed now" : cache || "–";
+  const link = $("sustained-link") as HTMLInputElement;
+  link.value = current.body ? ctx.link(current.body) : "";
+  if (current.body && !jobId) history.replaceState(null, "", link.value);
+  const report = $("sustained-report") as HTMLAnchorElement;
+  report.hidden = !jobId;
+  if (jobId) report.href = ctx.reportHref(jobId);
+  $("sustained-warnings").replaceChildren(...r.warnings.map((w) => Object.assign(document.createElement("li"), { textContent: w })));
+  renderSummary(r);
+  renderPlots(r);
+  renderContacts(r);
+}
+
+function renderSummary(r: SustainedResult): void {
+  const s = r.summary;
+  const g = r.regime;
+  const o = r.adjacent_span_overlaps;
+  const kN = (v: number) => `${format(v / 1e3)} kN`;
+  const rows: [string, string, string, number?][] = [
+    ["contacts", "Contacts", String(s.contacts), s.contacts],
+    ["max_bunton_force_n", "Largest bunton force", kN(s.max_bunton_force_n), s.max_bunton_force_n],
+    ["max_bunton_force_over_weight", "Largest bunton force over the skip weight m·g", `${format(s.max_bunton_force_over_weight * 100)} %`, s.max_bunton_force_over_weight],
+    ["max_skip_force_n", "Largest contact force on the skip", kN(s.max_skip_force_n), s.max_skip_force_n],
+    ["max_bending_moment_n_m", "Largest bending moment", `${format(s.max_bending_moment_n_m / 1e3)} kN·m`, s.max_bending_moment_n_m],
+    ["max_impact_velocity_m_s", "Largest impact velocity", `${format(s.max_impact_velocity_m_s)} m/s`, s.max_impact_velocity_m_s],
+    ["hoisted_distance_m", "Hoisted distance", `${format(s.hoisted_distance_m)} m`, s.hoisted_distance_m],
+    ["classification", "Regime", g.classification],
+    ["criterion", "Criterion", g.criterion],
+    ["growth_per_span", "Energy growth per span (whole run; last half)", `${format(g.growth_per_span * 100)} %; ${format(g.last_half_growth_per_span * 100)} %`, g.growth_per_span],
+    ["last_half_mean_j", "Lateral energy after contacts, last half: mean; max", `${format(g.last_half_mean_j)} J; ${format(g.last_half_max_j)} J`, g.last_half_mean_j],
+    ["adjacent", "Two plates on adjacent spans of one guide (shared bunton)", `${o.count} times, ${format(o.fraction_of_run * 100)} % of the run`, o.count],
+  ];
+  const body = $("sustained-summary").querySelector("tbody")!;
+  body.replaceChildren();
+  for (const [key, label, text, value] of rows) {
+    const tr = document.createElement("tr");
+    tr.append(Object.assign(document.createElement("th"), { scope: "row", textContent: label }));
+    const td = document.createElement("td");
+    td.textContent = text;
+    td.dataset.testid = `sus-${key}`;
+    if (value !== undefined) td.dataset.value = String(value);
+    if (key === "criterion") td.className = "wrap";
+    if (key === "classification") td.className = `regime regime-${text}`;
+    tr.append(td);
+    body.append(tr);
+  }
+}
+
+/** Linear interpolation of `ys` (at ascending `xs`) at `x`. */
+function interpolate(xs: number[], ys: number[], x: number): number {
+  if (xs.length === 0) return NaN;
+  let lo = 0;
+  let hi = xs.length - 1;
+  if (x <= xs[0]) return ys[0];
+  if (x >= xs[hi]) return ys[hi];
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (xs[mid] <= x) lo = mid;
+    else hi = mid;
+  }
+  const t = (x - xs[lo]) / (xs[hi] - xs[lo] || 1);
+  return ys[lo] + t * (ys[hi] - ys[lo]);
+}
+
+/**
+ * Series on different x grids joined onto the union of their x values (ascending): each
+ * series null where it has no value. `grids[i]` is the x of `columns[i]` (ascending).
+ */
+function join(grids: number[][], columns: (number | null)[][][]): { x: number[]; values: (number | null)[][] } {
+  const x = [...new Set(grids.flat())].sort((a, b) => a - b);
+  const index = new Map(x.map((v, i) => [v, i]));
+  const values: (number | null)[][] = [];
+  grids.forEach((grid, g) => {
+    for (const col of columns[g]) {
+      const out: (number | null)[] = new Array<number | null>(x.length).fill(null);
+      grid.forEach((xv, i) => (out[index.get(xv)!] = col[i]));
+      values.push(out);
+    }
+  });
+  return { x, values };
+}
+
+function renderPlots(r: SustainedResult): void {
+  const paths = $("sustained-paths");
+  const envelopes = $("sustained-envelopes");
+  const regime = $("sustained-regime");
+  for (const p of [paths, envelopes, regime]) clearPlots(p);
+  const mm = (a: number[]) => a.map((v) => v * 1e3);
+  const c = r.contacts;
+  const h = r.history;
+  if (h && h.height_m.length > 0) {
+    // The guide faces as the top plate meets them (the plate's position plus its gap): ±c for
+    // straight guides, moving with a misalignment.
+    const faceA = h.top_plate_y_m.map((y, i) => y + h.top_gap_a_m[i]);
+    const faceB = h.top_plate_y_m.map((y, i) => y - h.top_gap_b_m[i]);
+    const lines: (number | null)[][] = [mm(h.top_plate_y_m)];
+    const labels: Series[] = [{ label: "top plate", values: [], spanGaps: true }];
+    if (h.bottom_plate_y_m) {
+      lines.push(mm(h.bottom_plate_y_m));
+      labels.push({ label: "bottom plate", values: [], spanGaps: true });
+    }
+    lines.push(mm(faceA), mm(faceB));
+    labels.push({ label: "guide A face", values: [], dash: true, spanGaps: true, colour: 6 }, { label: "guide B face", values: [], dash: true, spanGaps: true, colour: 6 });
+    // The contacts as points where they start, at the face they strike (one series per guide).
+    const marks: Series[] = [];
+    const grids: number[][] = [h.height_m];
+    const columns: (number | null)[][][] = [lines];
+    for (const [guide, face, colour] of [["A", faceA, GUIDE_A], ["B", faceB, GUIDE_B]] as const) {
+      const at = c.start_height_m.map((z, i) => (c.guide[i] === guide ? z : NaN)).filter((z) => Number.isFinite(z));
+      // Heights of one contact series must be distinct and ascending for the join.
+      const xs = [...new Set(at)].sort((a, b) => a - b);
+      if (!xs.length) continue;
+      grids.push(xs);
+      columns.push([xs.map((z) => interpolate(h.height_m, face, z) * 1e3)]);
+      marks.push({ label: `contacts on ${guide}`, values: [], marks: "points", colour });
+    }
+    const joined = join(grids, columns);
+    const series = [...labels, ...marks].map((s, i) => ({ ...s, values: joined.values[i] }));
+    drawPlots(paths, [{ title: "Plates' lateral positions across the free play against height (contacts marked)", xLabel: "height hoisted since the first impact [m]", yLabel: "towards guide A [mm]", x: joined.x, series }]);
+  } else {
+    paths.textContent = "No paths (history points 0).";
+  }
+
+  const specs: PlotSpec[] = [];
+  const b = r.envelopes.buntons;
+  if (b.level.length) {
+    specs.push({
+      title: "Largest bunton force per bunton level",
+      xLabel: "height of the bunton level [m]",
+      yLabel: "kN",
+      x: b.height_m,
+      series: [
+        { label: "guide A", values: b.guide_a_max_bunton_force_n.map((v) => v / 1e3), marks: "both", colour: GUIDE_A },
+        { label: "guide B", values: b.guide_b_max_bunton_force_n.map((v) => v / 1e3), marks: "both", colour: GUIDE_B },
+      ],
+    });
+  }
+  const sp = r.envelopes.spans;
+  if (sp.span.length) {
+    specs.push({
+      title: "Largest bending moment per span",
+      xLabel: "span (0: the span of the first impact)",
+      yLabel: "kN·m",
+      x: sp.span,
+      series: [
+        { label: "guide A", values: sp.guide_a_max_bending_moment_n_m.map((v) => v / 1e3), marks: "both", colour: GUIDE_A },
+        { label: "guide B", values: sp.guide_b_max_bending_moment_n_m.map((v) => v / 1e3), marks: "both", colour: GUIDE_B },
+      ],
+    });
+  }
+  if (specs.length) drawPlots(envelopes, specs);
+  else envelopes.textContent = "No contacts.";
+
+  const g = r.regime;
+  const regimeSpecs: PlotSpec[] = [];
+  const rm = g.return_map;
+  if (rm.impact_velocity_m_s.length) {
+    // uPlot wants ascending x: the pairs sorted by contact n's velocity (a scatter either way).
+    const order = rm.impact_velocity_m_s.map((_, i) => i).sort((i, j) => rm.impact_velocity_m_s[i] - rm.impact_velocity_m_s[j]);
+    const x = order.map((i) => rm.impact_velocity_m_s[i]);
+    regimeSpecs.push({
+      title: "Return map: impact velocity of contact n+1 against contact n",
+      xLabel: "impact velocity of contact n [m/s]",
+      yLabel: "contact n+1 [m/s]",
+      x,
+      series: [
+        { label: "contacts", values: order.map((i) => rm.next_impact_velocity_m_s[i]), marks: "points" },
+        { label: "n+1 = n", values: x, dash: true, colour: 6 },
+      ],
+    });
+  }
+  if (g.kinetic_energy_j.length) {
+    regimeSpecs.push({
+      title: `Lateral kinetic energy after each contact (${g.classification})`,
+      xLabel: "height at the contact's end [m]",
+      yLabel: "J",
+      x: g.end_height_m,
+      series: [{ label: "energy", values: g.kinetic_energy_j, marks: "both" }],
+    });
+  }
+  if (regimeSpecs.length) drawPlots(regime, regimeSpecs);
+  else regime.textContent = "No contacts.";
+}
+
+/** Rows of the contact table shown on the page (all of them in the downloads). */
+const CONTACT_ROWS = 20;
+
+function renderContacts(r: SustainedResult): void {
+  const c = r.contacts;
+  const n = c.guide.length;
+  const rows: (string | number)[][] = [];
+  for (let i = 0; i < Math.min(n, CONTACT_ROWS); i++) {
+    rows.push([
+      String(i + 1), c.guide[i], c.plate[i], c.start_height_m[i], c.end_height_m[i], String(c.span[i]),
+      c.impact_velocity_m_s[i], c.rebound_velocity_m_s[i], c.max_skip_force_n[i] / 1e3, c.max_bunton_force_n[i] / 1e3,
+      String(c.bunton_level[i]), c.max_bending_moment_n_m[i] / 1e3, c.max_penetration_m[i] * 1e3, c.contact_time_s[i] * 1e3,
+    ]);
+  }
+  const caption = n > CONTACT_ROWS ? `The first ${CONTACT_ROWS} of ${n} contacts (all of them in the downloads)` : `${n} contact${n === 1 ? "" : "s"}`;
+  $("sustained-contacts").replaceChildren(
+    ctx.table(caption, ["#", "guide", "plate", "start [m]", "end [m]", "span", "impact [m/s]", "rebound [m/s]", "skip force [kN]", "bunton force [kN]", "bunton level", "bending moment [kN·m]", "penetration [mm]", "contact time [ms]"], rows),
+  );
+}
+
+async function downloadCsv(): Promise<void> {
+  const r = current.result;
+  if (!r || (!current.body && !current.jobId)) return;
+  try {
+    ctx.save(`shaftslam-sustained-${r.id}.csv`, "text/csv", await ctx.csv(current.body ?? {}, current.jobId));
+  } catch (e) {
+    $("sustained-status").textContent = `CSV failed: ${String(e)}`;
+  }
+}
+
+// ---------------------------------------------------------------- start
+
+export function initSustained(context: SustainedContext): void {
+  ctx = context;
+  buildFields($("sustained-skip"), SKIP, "u");
+  buildFields($("sustained-physical"), PHYSICAL, "u");
+  buildFields($("sustained-run"), RUN, "u");
+  buildFields($("misalignment-generated"), GENERATED, "u");
+  buildFields($("misalignment-table"), TABLE, "u");
+  buildFields($("sustained-option-fields"), OPTIONS, "u");
+  const preset = $("sustained-preset") as HTMLSelectElement;
+  preset.append(new Option("(choose a preset)", ""));
+  for (const p of PRESETS) preset.append(new Option(p.label, p.id));
+  preset.addEventListener("change", () => {
+    const p = PRESETS.find((x) => x.id === preset.value);
+    if (p) writeSustained(structuredClone(p.body));
+  });
+  for (const r of document.querySelectorAll<HTMLInputElement>('input[name="misalignment"]')) r.addEventListener("change", () => setMisalignmentMode(misalignmentMode()));
+  $("sustained-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    void run(readSustained());
+  });
+  $("sustained-copy").addEventListener("click", () => {
+    const input = $("sustained-link") as HTMLInputElement;
+    input.select();
+    void navigator.clipboard?.writeText(input.value).catch(() => undefined);
+  });
+  $("sustained-json").addEventListener("click", () => { if (current.result) ctx.save(`shaftslam-sustained-${current.result.id}.json`, "application/json", JSON.stringify(current.result, null, 2)); });
+  $("sustained-csv").addEventListener("click", () => void downloadCsv());
+  preset.value = PRESETS[0].id;
+  writeSustained(structuredClone(PRESETS[0].body));
+}
