@@ -321,7 +321,7 @@ function renderPlots(r: SustainedResult): void {
     }
     const joined = join(grids, columns);
     const series = [...labels, ...marks].map((s, i) => ({ ...s, values: joined.values[i] }));
-    drawPlots(paths, [{ title: "Plates' lateral positions across the free play against height (contacts marked)", xLabel: "height hoisted since the first impact [m]", yLabel: "towards guide A [mm]", x: joined.x, series }]);
+    drawPlots(paths, [{ title: "Plates' lateral positions (towards guide A positive) across the free play against height, contacts marked", xLabel: "height hoisted since the first impact [m]", yLabel: "mm", x: joined.x, series }]);
   } else {
     paths.textContent = "No paths (history points 0).";
   }
@@ -375,12 +375,14 @@ function renderPlots(r: SustainedResult): void {
     });
   }
   if (g.kinetic_energy_j.length) {
+    // In order of the contacts' ends (overlapping contacts end out of their start order).
+    const order = g.end_height_m.map((_, i) => i).sort((i, j) => g.end_height_m[i] - g.end_height_m[j]);
     regimeSpecs.push({
       title: `Lateral kinetic energy after each contact (${g.classification})`,
       xLabel: "height at the contact's end [m]",
       yLabel: "J",
-      x: g.end_height_m,
-      series: [{ label: "energy", values: g.kinetic_energy_j, marks: "both" }],
+      x: order.map((i) => g.end_height_m[i]),
+      series: [{ label: "energy", values: order.map((i) => g.kinetic_energy_j[i]), marks: "both" }],
     });
   }
   if (regimeSpecs.length) drawPlots(regime, regimeSpecs);
