@@ -41,7 +41,7 @@ const api = createClient<paths>({ baseUrl: BASE });
 const $ = <T extends HTMLElement = HTMLElement>(id: string): T => document.getElementById(id) as T;
 
 /** What the page shows now, for downloads and links. */
-const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult; studyBody?: Record<string, unknown>; studyKind?: StudyKind; jobId?: string } = {};
+const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult; studyBody?: Record<string, unknown>; studyKind?: StudyKind; studyJobId?: string; jobId?: string; jobKind?: StudyKind } = {};
 
 /** What a test or a person timing the page can read. */
 interface Timings {
@@ -406,8 +406,8 @@ async function downloadStudyCsv(): Promise<void> {
   const s = current.study;
   if (!s) return;
   try {
-    const csv = current.jobId
-      ? await fetchCsv(`/v1/jobs/${encodeURIComponent(current.jobId)}/result`)
+    const csv = current.studyJobId
+      ? await fetchCsv(`/v1/jobs/${encodeURIComponent(current.studyJobId)}/result`)
       : await fetchCsv(`/v1/studies/${current.studyKind}`, { method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(current.studyBody) });
     save(`shaftslam-study-${s.id}.csv`, "text/csv", csv);
   } catch (e) {
@@ -526,7 +526,7 @@ async function runStudyBody(kind: StudyKind, body: Record<string, unknown>): Pro
       return;
     }
     if (data !== undefined && response.ok) {
-      current.jobId = undefined;
+      current.studyJobId = undefined;
       current.studyBody = body;
       current.studyKind = kind;
       status.textContent = `Done (${response.headers.get("x-cache") === "hit" ? "from the cache" : "computed now"}).`;
@@ -560,8 +560,13 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
   if (polling) polling.stop = true;
   const me = { id, stop: false };
   polling = me;
+  // The job the progress bar follows (and cancels); a study's job is also the study shown's.
   current.jobId = id;
-  current.studyKind = kind;
+  current.jobKind = kind;
+  if (kind !== "sustained-slamming") {
+    current.studyJobId = id;
+    current.studyKind = kind;
+  }
   const sustained = kind === "sustained-slamming";
   const status = $(sustained ? "sustained-status" : "study-status");
   // The page's one progress bar, beside the form that started the job.
@@ -622,7 +627,7 @@ async function cancelJob(): Promise<void> {
   const { data, response } = await api.DELETE("/v1/jobs/{id}", { params: { path: { id } } });
   $("job-state").textContent = data ? `${data.state} (deleted)` : `delete answered ${response.status}`;
   $("job-cancel").hidden = true;
-  $(current.studyKind === "sustained-slamming" ? "sustained-status" : "study-status").textContent = "Job cancelled and deleted.";
+  $(current.jobKind === "sustained-slamming" ? "sustained-status" : "study-status").textContent = "Job cancelled and deleted.";
 }
 
 const QUANTITIES: { key: keyof Schemas["SummaryTable"]; label: string; si?: keyof Schemas["SummaryTableSi"]; unit?: string; scale?: number }[] = [
@@ -670,8 +675,8 @@ function showStudy(s: StudyResult, kind: StudyKind): void {
   $("engine-version").textContent = s.engine_version;
   $("study-events").textContent = String(s.events);
   const report = $("study-report") as HTMLAnchorElement;
-  report.hidden = !current.jobId;
-  if (current.jobId) report.href = `${BASE}/v1/jobs/${encodeURIComponent(current.jobId)}/report`;
+  report.hidden = !current.studyJobId;
+  if (current.studyJobId) report.href = `${BASE}/v1/jobs/${encodeURIComponent(current.studyJobId)}/report`;
   $("study-warnings").replaceChildren(...s.warnings.map((w) => Object.assign(document.createElement("li"), { textContent: w })));
   const controls = $("study-controls");
   controls.replaceChildren();
