@@ -475,6 +475,42 @@ try {
     await page.uncheck("#u-async");
   });
 
+  await step("sustained-misalignment", async () => {
+    // Generated from its preset: the page's request is the API's (the same id).
+    await page.selectOption("#sustained-preset", "datum-skip-misaligned");
+    await page.fill("#u-spans", "3");
+    await page.uncheck("#u-async");
+    assert(await page.isChecked('input[name="misalignment"][value="generated"]'), "the misaligned preset chose generated");
+    const before = await page.textContent("#sustained-id");
+    await page.click("#run-sustained");
+    await page.waitForFunction((before) => document.getElementById("sustained-id").textContent !== before, before, { timeout: T });
+    const { status, json } = await api("/v1/sustained-slamming", {
+      physical: {
+        skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
+        span_m: 6.1, youngs_modulus_pa: 2.0e11, area_m2: 7.213e-3,
+        midspan_stiffness_n_per_m: 427000, bunton_stiffness_n_per_m: 2.633e7,
+        axial_spring_stiffness_n_per_m: 4.9145e7, axial_load_ratio: 0.3,
+        hoisting_speed_m_s: 15.24, impact_velocity_m_s: 1.0, impact_position: 0.5,
+        clearance_a_m: 0.01, clearance_b_m: 0.01,
+      },
+      model: "rigid_skip",
+      spans: 3,
+      misalignment: { rms_m: 0.002, seed: 7 },
+    });
+    assert(status === 200, `API answered ${status}`);
+    const shown = await page.textContent("#sustained-id");
+    assert(shown === json.id, `page shows id ${shown}, the API ${json.id}`);
+    // A table of the wrong length: the problem, which says how many entries, at its field.
+    await page.check('input[name="misalignment"][value="table"]');
+    await page.fill("#u-misalignment-a_m", "0, 0.001");
+    await page.fill("#u-misalignment-b_m", "0, 0");
+    await page.click("#run-sustained");
+    await page.waitForSelector('#u-misalignment-a_m[aria-invalid="true"]', { timeout: T });
+    const info = await messagesAt("#u-misalignment-a_m");
+    assert(info.messages.length === 1 && info.sameRow && info.messages[0].includes("entries"), `table problem at the field: ${JSON.stringify(info)}`);
+    await page.selectOption("#sustained-preset", "datum-skip");
+  });
+
   await step("no-foreign-requests", async () => {
     assert(foreign.length === 0, `requests to other hosts: ${foreign.join(", ")}`);
     assert(consoleErrors.length === 0, `page errors: ${consoleErrors.join("; ")}`);
