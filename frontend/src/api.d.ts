@@ -136,6 +136,31 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/v1/jobs/{id}/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A printable report of a finished job.
+         * @description One self-contained HTML document laid out for A4. For a study: the shared parameters
+         *     and settings, families of curves per axial load ratio `p` (inline SVG), the tables; for a
+         *     sustained-slamming run: its inputs, the plates' paths across the free play with the
+         *     contacts marked, the envelope per bunton level, the return map, the contact table and the
+         *     regime; for a Monte Carlo study the distribution over seeds. Always the model's
+         *     assumptions, engine version, ids and date. 409 while the job has no result.
+         */
+        get: operations["getJobReport"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/v1/jobs/{id}/result": {
         parameters: {
             query?: never;
@@ -143,8 +168,35 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** The result of a succeeded job: the study's result document (`Accept: text/csv` for CSV). */
+        /**
+         * The result of a succeeded job: the study's result document.
+         * @description CSV: `GET /v1/jobs/{id}/result/csv`; a printable report: `GET /v1/jobs/{id}/report`.
+         *     `Accept: text/csv` here still answers the CSV (for curl users), but this operation
+         *     documents its JSON answer only, so that a generated client types it as the document.
+         */
         get: operations["getJobResult"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/jobs/{id}/result/csv": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * The result of a succeeded job as CSV.
+         * @description The study's table as CSV, one row per table row (`p` major), SI columns too for a physical
+         *     base. The same as `Accept: text/csv` on `GET /v1/jobs/{id}/result`, as an operation of its
+         *     own so that every operation has one representation.
+         */
+        get: operations["getJobResultCsv"];
         put?: never;
         post?: never;
         delete?: never;
@@ -170,8 +222,12 @@ export interface paths {
          *     cached under it (`x-cache: hit|miss`, `ETag` = `"<id>"`). Identical requests that arrive
          *     while the first is computing wait for it and share its answer.
          *
-         *     `Accept: text/csv` answers the history as CSV (one row per point; SI columns too for
-         *     physical cases; a summary-only case gives one summary row).
+         *     CSV: `GET /v1/simulations/{id}/csv` (the `Location` of this answer + `/csv`) answers the
+         *     history as CSV (one row per point; SI columns too for physical cases; a summary-only case
+         *     gives one summary row); a printable HTML report is at `…/{id}/report`. `Accept: text/csv`
+         *     on this request still answers CSV at once (for curl users; `ETag` `"<id>.csv"`), but this
+         *     operation documents its JSON answer only, so that a generated client types its 200 as the
+         *     result document.
          */
         post: operations["runSimulation"];
         delete?: never;
@@ -191,9 +247,60 @@ export interface paths {
          * A result computed earlier, by its id.
          * @description Results live in a bounded in-memory cache: an id that was never computed by this server, or
          *     whose result was evicted (or lost in a restart), answers 404; POST the case again to
-         *     recompute it (same case, same id).
+         *     recompute it (same case, same id). `Accept: text/csv` answers the CSV of
+         *     `GET /v1/simulations/{id}/csv` (for curl users; documented there).
          */
         get: operations["getSimulation"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/simulations/{id}/csv": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A result computed earlier, as CSV.
+         * @description The histories as CSV: one row per history point, a column per quantity (dimensionless
+         *     `tau`, `xi`, …, and for physical cases the SI columns `time_s`, `position_m`, …); a
+         *     summary-only result gives one summary row. The same as `Accept: text/csv` on
+         *     `GET /v1/simulations/{id}` or `POST /v1/simulations` (kept for curl users), as an
+         *     operation of its own so that every operation has one representation.
+         */
+        get: operations["getSimulationCsv"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/simulations/{id}/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A printable report of a result computed earlier.
+         * @description One self-contained HTML document (inline style and SVG plots; it references nothing
+         *     outside itself), laid out for A4: the inputs with their units, the derived dimensionless
+         *     parameters and scales, the summary (dimensionless and SI, where each maximum occurs), the
+         *     accuracy achieved, the model's assumptions, and plots of displacement, skip force, bunton
+         *     forces, bending moment and axial tension against position and time (thesis figs 3.3–3.6).
+         *     Print it, or save it as PDF from the browser's print dialogue. 404 when the result is not
+         *     held (POST the case again: same case, same id).
+         */
+        get: operations["getSimulationReport"];
         put?: never;
         post?: never;
         delete?: never;
@@ -221,7 +328,10 @@ export interface paths {
          *     (figs 4.12–4.19).
          *
          *     The example is the thesis' datum-shaft sweep: 80 events, answered in milliseconds.
-         *     See the description of the API for the study limits, caching and jobs.
+         *     See the description of the API for the study limits, caching and jobs. CSV and a
+         *     printable report of the answer: `GET /v1/studies/{id}/csv`, `…/report` (with the answer's
+         *     `id`); `Accept: text/csv` here answers the CSV at once (for curl users; not in this
+         *     operation's documented answers, so that a generated client types its 200 as the document).
          */
         post: operations["runImpactSweep"];
         delete?: never;
@@ -249,9 +359,36 @@ export interface paths {
          *
          *     The example: the datum shaft with skip masses 3 to 12 t (20 values) at p = 0, 0.3, 0.6,
          *     0.9, worst bunton force, with amplification factors: about 3 700 events (fewer than
-         *     `studies.max_sync_events` expected, so answered at once, in well under a second).
+         *     `studies.max_sync_events` expected, so answered at once, in well under a second). CSV and
+         *     report: `GET /v1/studies/{id}/csv`, `…/report`; `Accept: text/csv` here answers CSV too.
          */
         post: operations["runParametric"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/studies/sustained-monte-carlo": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Run sustained slamming over many misalignment seeds (Monte Carlo).
+         * @description The same shaft and run (`run`, without its own `misalignment`) with a generated
+         *     misalignment of RMS `rms_m` for each seed (`seeds`: a count, the seeds `0..count`, or a
+         *     list): the distribution of the largest bunton force of each run (quantiles, histogram) and
+         *     the fraction of runs whose lateral energy grows. One seed is one unit of work, so a job's
+         *     seeds are spread over every replica's job pool in a shared deployment. Its size is counted
+         *     in single events' worth of work against `studies.max_events` and `studies.max_sync_events`
+         *     like any study; `Accept: text/csv` gives one line per seed.
+         */
+        post: operations["runSustainedMonteCarlo"];
         delete?: never;
         options?: never;
         head?: never;
@@ -276,9 +413,75 @@ export interface paths {
          *     Reports the maximising `ξ0`, the value and the whole event summary there.
          *
          *     The example: the datum shaft's worst bunton force and rebound velocity at p = 0, 0.3,
-         *     0.6, 0.9 with amplification factors (thesis tables 4.1–4.5).
+         *     0.6, 0.9 with amplification factors (thesis tables 4.1–4.5). CSV and report:
+         *     `GET /v1/studies/{id}/csv`, `…/report`; `Accept: text/csv` here answers CSV too.
          */
         post: operations["runWorstCase"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/studies/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A study result computed earlier, by its id.
+         * @description Any study — synchronous or run as a job — is cached under its `id` like a single case;
+         *     404 when not held (never computed here, or evicted): POST the study again. `Accept:
+         *     text/csv` answers the CSV of `GET /v1/studies/{id}/csv` (for curl users).
+         */
+        get: operations["getStudy"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/studies/{id}/csv": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A study result computed earlier, as CSV.
+         * @description The study's table, one row per table row (`p` major), SI columns too for a physical base.
+         *     The same as `Accept: text/csv` on the study's POST or on `GET /v1/studies/{id}`.
+         */
+        get: operations["getStudyCsv"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/v1/studies/{id}/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * A printable report of a study result computed earlier.
+         * @description The same report as `GET /v1/jobs/{id}/report`, for a study answered at once (or any study
+         *     still in the cache): families of curves per `p`, tables, model, ids and date, one
+         *     self-contained HTML document for A4. 404 when not held: POST the study again.
+         */
+        get: operations["getStudyReport"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -365,8 +568,6 @@ export interface components {
              * @enum {string|null}
              */
             method?: "adaptive" | null;
-            /** @description Absent (or `null`): `time_step` applies to method `newmark` only. */
-            time_step?: null;
             /**
              * Format: double
              * @description Adaptive local relative tolerance (default 6e-8; 1e-13 ≤ tol ≤ 1e-3). Adaptive only.
@@ -498,9 +699,46 @@ export interface components {
          */
         DimensionlessCase: {
             /** @description The six dimensionless parameters of model.md §3; all but `k_bar` required. */
-            dimensionless: components["schemas"]["DimensionlessInput"] & unknown;
-            /** @description Absent (or `null`): `dimensionless` is given. */
-            physical?: null;
+            dimensionless: {
+                /**
+                 * Format: double
+                 * @description Bunton to guide stiffness `k_b/k_g`; 1e-6 ≤ r ≤ 1e6.
+                 * @example 61.663
+                 */
+                r: number;
+                /**
+                 * Format: double
+                 * @description Axial stiffness of guide to end springs `EA/(k_a l)`; 0 < k_bar ≤ 1e12. `null` or
+                 *     absent: no axial springs (no secondary stiffening).
+                 * @example 4.812
+                 */
+                k_bar?: number | null;
+                /**
+                 * Format: double
+                 * @description Axial compression ratio `P/P_cr`; −100 ≤ p < 1 (negative: tension).
+                 * @example 0.5
+                 */
+                p: number;
+                /**
+                 * Format: double
+                 * @description Hoisting speed `v_s/(ω l)`; 0 < v_bar ≤ 100.
+                 * @example 0.3187
+                 */
+                v_bar: number;
+                /**
+                 * Format: double
+                 * @description Impact position in spans above the bunton below; 0 ≤ xi0 < 1.
+                 * @example 0.5
+                 */
+                xi0: number;
+                /**
+                 * Format: double
+                 * @description Impact velocity `(u0/ω)·sqrt(A/I)`; 1e-100 ≤ y_dot0 ≤ 1e4 (model.md asks only > 0; below
+                 *     ~1e-290 the floating-point scale of the displacement has no digits left).
+                 * @example 3.41
+                 */
+                y_dot0: number;
+            } & unknown;
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
@@ -621,8 +859,6 @@ export interface components {
                  * @example 0.3187
                  */
                 v_bar?: number | null;
-                /** @description Absent (or `null`): the study sets the impact position. */
-                xi0?: null;
                 /**
                  * Format: double
                  * @description Impact velocity `(u0/ω)·sqrt(A/I)`; 1e-100 ≤ y_dot0 ≤ 1e4 (model.md asks only > 0; below
@@ -631,8 +867,6 @@ export interface components {
                  */
                 y_dot0?: number | null;
             } & unknown;
-            /** @description Absent (or `null`): `dimensionless` is given. */
-            physical?: null;
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
         };
@@ -681,8 +915,6 @@ export interface components {
         ForceDeflectionDimensionless: {
             /** @description The guide, dimensionless; `r` and `p` required. */
             dimensionless: components["schemas"]["GuideDimensionless"] & unknown;
-            /** @description Absent (or `null`): `dimensionless` is given. */
-            physical?: null;
             /**
              * Format: double
              * @description Load position within the span, 0 ≤ xi ≤ 1 (default 0.5, midspan, as the thesis).
@@ -714,8 +946,6 @@ export interface components {
          * @description Static curves of a guide given in SI units (`dimensionless` absent).
          */
         ForceDeflectionPhysical: {
-            /** @description Absent (or `null`): `physical` is given. */
-            dimensionless?: null;
             /** @description The guide, physical: span, E, A and buntons required, exactly one of second moment or midspan stiffness and one of axial load ratio or force; skip, speed and impact members are not used. */
             physical: components["schemas"]["PhysicalInput"] & unknown & (unknown | unknown) & (unknown | unknown);
             /**
@@ -782,6 +1012,11 @@ export interface components {
         };
         /** @description Number of Fourier terms (1 ≤ N ≤ 1000), or `"exact"` for the closed form. */
         FourierTermsInput: number | components["schemas"]["ExactKeyword"];
+        /**
+         * @description One of the two guide strings.
+         * @enum {string}
+         */
+        Guide: "A" | "B";
         /** @description The guide in dimensionless form: only what the static curve needs. */
         GuideDimensionless: {
             /**
@@ -833,6 +1068,13 @@ export interface components {
              *     `unreachable`. Absent for a single process.
              */
             shared_store?: string | null;
+        };
+        /** @description A histogram: `counts[i]` runs in `[edges[i], edges[i+1])` (the last bin closed). */
+        Histogram: {
+            /** @description Bin edges, N. */
+            edges_n: number[];
+            /** @description Runs per bin. */
+            counts: number[];
         };
         /** @description Columnar histories over the contact, dimensionless; every array has the same length. */
         History: {
@@ -1177,6 +1419,36 @@ export interface components {
          * @enum {string}
          */
         MethodInput: "adaptive" | "newmark";
+        /** @description Misalignment, normalised. */
+        Misalignment: {
+            /** @enum {string} */
+            kind: "none";
+        } | {
+            /**
+             * Format: double
+             * @description RMS, m.
+             */
+            rms_m: number;
+            /**
+             * Format: int64
+             * @description Seed.
+             */
+            seed: number;
+            /** @enum {string} */
+            kind: "generated";
+        } | {
+            /**
+             * Format: int64
+             * @description Bunton level of the first entries.
+             */
+            first_level: number;
+            /** @description Guide A. */
+            a_m: number[];
+            /** @description Guide B. */
+            b_m: number[];
+            /** @enum {string} */
+            kind: "table";
+        };
         /**
          * @description Misalignment of the guide faces: `rms_m` with `seed` (generated), or the tables `a_m` and
          *     `b_m` (one offset per bunton level, towards the skip's +y, i.e. towards guide A positive).
@@ -1202,6 +1474,54 @@ export interface components {
             /** @description Offsets of guide B's face at the same levels, m. */
             b_m?: number[] | null;
         };
+        /** @description The same shaft over many misalignment seeds. */
+        MonteCarloRequest: {
+            run?: null | components["schemas"]["SustainedRequest"];
+            seeds?: null | components["schemas"]["SeedsInput"];
+            /**
+             * Format: double
+             * @description RMS of the generated misalignment, m.
+             * @example 0.002
+             */
+            rms_m?: number | null;
+            /**
+             * Format: int64
+             * @description Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
+             */
+            histogram_bins?: number | null;
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            async?: boolean;
+        };
+        /** @description The distribution of the largest bunton force over the seeds. */
+        MonteCarloResult: {
+            /** @description Stable id of the normalised study. */
+            id: string;
+            /** @description Engine version. */
+            engine_version: string;
+            /** @description The seeds run, in order. */
+            seeds: number[];
+            /** @description Each seed's largest bunton force, N (in the order of `seeds`). */
+            max_bunton_force_n: number[];
+            /** @description Each seed's regime classification. */
+            classification: string[];
+            /**
+             * @description Quantiles of the largest bunton force: probabilities and values (N), linear
+             *     interpolation between order statistics.
+             */
+            quantiles: components["schemas"]["Quantiles"];
+            /** @description Histogram of the largest bunton force. */
+            histogram: components["schemas"]["Histogram"];
+            /**
+             * Format: double
+             * @description Fraction of the runs classified `growing`.
+             */
+            fraction_growing: number;
+            /**
+             * Format: double
+             * @description Mean of the largest bunton force, N.
+             */
+            mean_max_bunton_force_n: number;
+        };
         /**
          * NewmarkSolverInput
          * @description Numerical choices with method `newmark`: `time_step`, not `tolerance`.
@@ -1219,8 +1539,6 @@ export interface components {
              * @example 0.01
              */
             time_step?: number | null;
-            /** @description Absent (or `null`): `tolerance` applies to method `adaptive` only. */
-            tolerance?: null;
             /**
              * Format: double
              * @description Spans the corner may travel in contact before the event is reported as not ended
@@ -1409,8 +1727,6 @@ export interface components {
          * @description A case given by its physical description in SI units (`dimensionless` absent).
          */
         PhysicalCase: {
-            /** @description Absent (or `null`): `physical` is given. */
-            dimensionless?: null;
             /** @description A physical description in SI units: span, E, A, buntons and speeds required; exactly one of each pair of alternatives (effective mass or skip, second moment or midspan stiffness, axial load ratio or force, impact position or height). */
             physical: components["schemas"]["PhysicalInput"] & unknown & (unknown | unknown) & (unknown | unknown) & (unknown | unknown) & (unknown | unknown);
             guide_model?: null | components["schemas"]["GuideModelInput"];
@@ -1517,8 +1833,6 @@ export interface components {
          * @description A study base given by its physical description in SI units (`dimensionless` absent).
          */
         PhysicalStudyBase: {
-            /** @description Absent (or `null`): `physical` is given. */
-            dimensionless?: null;
             /** @description A physical description as in a case, without impact position or height: span, E, A, buntons and speeds required; exactly one of effective mass or skip and of second moment or midspan stiffness; at most one of axial load ratio or force (none when the study has `p_values`). */
             physical: {
                 /**
@@ -1601,10 +1915,6 @@ export interface components {
                  * @example 1
                  */
                 impact_velocity_m_s?: number | null;
-                /** @description Absent (or `null`): the study sets the impact position. */
-                impact_position?: null;
-                /** @description Absent (or `null`): the study sets the impact position. */
-                impact_height_m?: null;
             } & unknown & (unknown | unknown) & (unknown | unknown);
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
@@ -1646,6 +1956,13 @@ export interface components {
              *     and the allowed range.
              */
             errors?: components["schemas"]["FieldError"][] | null;
+        };
+        /** @description Quantiles. */
+        Quantiles: {
+            /** @description Probabilities. */
+            probability: number[];
+            /** @description Values, N. */
+            value_n: number[];
         };
         /**
          * @description Ratios of the responses of two tables row by row (numerator over denominator): the
@@ -1815,6 +2132,8 @@ export interface components {
              */
             tolerance: number;
         };
+        /** @description Seeds: a count (the seeds `0..count`) or an explicit list. */
+        SeedsInput: number | number[];
         /** @description The result of one simulation. */
         SimulationResult: {
             /**
@@ -1838,6 +2157,7 @@ export interface components {
             accuracy: components["schemas"]["Accuracy"];
             /** @description Notes about valid but questionable inputs. */
             warnings: string[];
+            inputs?: null | components["schemas"]["Case"];
         };
         /** @description The skip as a rigid body. */
         SkipInput: {
@@ -1891,7 +2211,7 @@ export interface components {
          * @description The kind of a study.
          * @enum {string}
          */
-        StudyKind: "impact-sweep" | "worst-case" | "parametric" | "sustained-slamming";
+        StudyKind: "impact-sweep" | "worst-case" | "parametric" | "sustained-slamming" | "sustained-monte-carlo";
         /** @description The unit-free parameters a study shares over all its rows (the ones it does not vary). */
         StudyParameters: {
             /**
@@ -2121,6 +2441,79 @@ export interface components {
             bottom_force_b_n?: number[] | null;
         };
         /**
+         * @description The run's inputs in SI, as normalised (defaults filled in): what a report prints beside the
+         *     results, so that a result document says what it is the result of.
+         */
+        SustainedInputs: {
+            /**
+             * Format: double
+             * @description Skip mass, kg.
+             */
+            mass_kg: number;
+            /**
+             * Format: double
+             * @description Skip moment of inertia about its centre of gravity, kg·m².
+             */
+            inertia_kg_m2: number;
+            /**
+             * Format: double
+             * @description Top slipper plate above the centre of gravity, m.
+             */
+            top_plate_above_cg_m: number;
+            /**
+             * Format: double
+             * @description Bottom slipper plate below the centre of gravity, m.
+             */
+            bottom_plate_below_cg_m: number;
+            /**
+             * Format: double
+             * @description Effective mass at the top plate `m·I_G/(I_G + m·l_1²)`, kg.
+             */
+            effective_mass_kg: number;
+            /**
+             * Format: double
+             * @description Free play to guide A, m.
+             */
+            clearance_a_m: number;
+            /**
+             * Format: double
+             * @description Free play to guide B, m.
+             */
+            clearance_b_m: number;
+            /**
+             * Format: double
+             * @description Hoisting speed, m/s.
+             */
+            hoisting_speed_m_s: number;
+            /**
+             * Format: double
+             * @description Impact velocity of the top plate into its first guide, m/s.
+             */
+            impact_velocity_m_s: number;
+            /**
+             * Format: double
+             * @description Hoisting distance asked for, spans.
+             */
+            spans: number;
+            /**
+             * Format: double
+             * @description Bottom plate offset from the middle of its free play at the start, m.
+             */
+            bottom_plate_offset_m: number;
+            /**
+             * Format: double
+             * @description Bottom plate lateral velocity at the start, m/s.
+             */
+            bottom_plate_velocity_m_s: number;
+            /**
+             * Format: double
+             * @description Contact damping ratio ζ (0: the thesis' undamped model).
+             */
+            contact_damping_ratio: number;
+            /** @description Guide misalignment. */
+            misalignment: components["schemas"]["Misalignment"];
+        };
+        /**
          * @description The two levels of model (sustained.md §3).
          * @enum {string}
          */
@@ -2254,6 +2647,7 @@ export interface components {
              * @example 100
              */
             spans?: number | null;
+            first_impact_guide?: null | components["schemas"]["Guide"];
             initial?: null | components["schemas"]["InitialInput"];
             /**
              * Format: double
@@ -2266,8 +2660,6 @@ export interface components {
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
-            async?: boolean;
         };
         /** @description The result of a sustained-slamming run. */
         SustainedResult: {
@@ -2277,6 +2669,8 @@ export interface components {
             engine_version: string;
             /** @description The model level. */
             model: components["schemas"]["SustainedModel"];
+            /** @description The inputs, SI, defaults filled in. */
+            inputs: components["schemas"]["SustainedInputs"];
             /** @description The single-event parameters of the first impact with `m_e`. */
             parameters: components["schemas"]["DimensionlessParameters"];
             /** @description SI scales with `m_e`. */
@@ -2829,6 +3223,79 @@ export interface operations {
             };
         };
     };
+    getJobReport: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`W/"<study id>.html"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The job id. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The report, HTML. */
+            200: {
+                headers: {
+                    /** @description `W/"<study id>.html"` (weak: the report prints the date it was made). */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No such job. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The job has no result (yet): it is queued, running, failed, cancelled or interrupted; poll `/v1/jobs/{id}`. */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The id has the form of a job id this service issues, but the job is no longer held. */
+            410: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The shared store is unreachable, or the server is busy; retry after `Retry-After` seconds. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
     getJobResult: {
         parameters: {
             query?: never;
@@ -2853,7 +3320,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["StudyResultDocument"];
-                    "text/csv": string;
                 };
             };
             /** @description Not modified. */
@@ -2891,6 +3357,79 @@ export interface operations {
                 };
             };
             /** @description Jobs live in the shared store (Redis) of a multi-replica deployment, and this replica cannot reach it now; retry after `Retry-After` seconds. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getJobResultCsv: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<study id>.csv"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The job id. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The result as CSV (`header=present`). */
+            200: {
+                headers: {
+                    /** @description `"<study id>.csv"`. */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/csv": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No such job. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The job has no result (yet): it is queued, running, failed, cancelled or interrupted. */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The id has the form of a job id this service issues, but the job is no longer held. */
+            410: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The shared store is unreachable, or the server is busy; retry after `Retry-After` seconds. */
             503: {
                 headers: {
                     /** @description Seconds to wait before retrying. */
@@ -2953,7 +3492,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["SimulationResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Not modified: `If-None-Match` matched the result's entity tag. */
@@ -2972,7 +3510,7 @@ export interface operations {
                     "application/problem+json": components["schemas"]["Problem"];
                 };
             };
-            /** @description `Accept` allows neither JSON nor CSV. */
+            /** @description `Accept` allows neither JSON nor CSV (`Accept: text/csv` answers the CSV of `GET /v1/simulations/{id}/csv`). */
             406: {
                 headers: {
                     [name: string]: unknown;
@@ -3056,7 +3594,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["SimulationResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Not modified. */
@@ -3078,6 +3615,105 @@ export interface operations {
             /** @description `Accept` allows neither JSON nor CSV. */
             406: {
                 headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getSimulationCsv: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<id>.csv"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The result id returned by `POST /v1/simulations`. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The result as CSV (`header=present`). */
+            200: {
+                headers: {
+                    /** @description `"<id>.csv"`. */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/csv": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No result with this id is held (never computed here, or evicted): POST the case again. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getSimulationReport: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`W/"<id>.html"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The result id returned by `POST /v1/simulations`. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The report, HTML. */
+            200: {
+                headers: {
+                    /** @description `W/"<id>.html"` (weak: the report prints the date it was made). */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No result with this id is held (never computed here, or evicted): POST the case again to recompute it, then ask for the report. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Busy: all simulation threads and the wait queue are full; retry after `Retry-After` seconds. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
                     [name: string]: unknown;
                 };
                 content: {
@@ -3120,7 +3756,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ImpactSweepResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */
@@ -3257,6 +3892,142 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ParametricResult"];
+                };
+            };
+            /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */
+            202: {
+                headers: {
+                    /** @description `/v1/jobs/<job id>`. */
+                    location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobStatus"];
+                };
+            };
+            /** @description Not modified: `If-None-Match` matched. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description The body is not JSON. */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description `Accept` allows neither JSON nor CSV. */
+            406: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body exceeds the server's limit. */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The body is not declared `application/json`. */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /**
+             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events did not
+             *     complete.
+             */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Too many jobs queued or running; retry after `Retry-After` seconds. */
+            429: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description The study failed unexpectedly. */
+            500: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Busy: every slot for synchronous studies is taken, or the request timed out. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    runSustainedMonteCarlo: {
+        parameters: {
+            query?: {
+                /**
+                 * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
+                 *     The same as `"async": true` at the top level of the body.
+                 */
+                async?: boolean;
+            };
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<id>"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        /** @description The study. Unknown fields are rejected. */
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["MonteCarloRequest"];
+            };
+        };
+        responses: {
+            /** @description The distribution over seeds. */
+            200: {
+                headers: {
+                    /** @description `"<id>"` (`"<id>.csv"` for CSV). */
+                    etag?: string;
+                    /** @description `hit` if answered from the cache, else `miss`. */
+                    "x-cache"?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MonteCarloResult"];
                     "text/csv": string;
                 };
             };
@@ -3394,7 +4165,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["WorstCaseResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */
@@ -3485,6 +4255,158 @@ export interface operations {
                 };
             };
             /** @description Busy: every slot for synchronous studies is taken, or the request timed out. */
+            503: {
+                headers: {
+                    /** @description Seconds to wait before retrying. */
+                    "retry-after"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getStudy: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<id>"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The `id` of a study's result. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The result: an impact sweep, worst-case or parametric result. */
+            200: {
+                headers: {
+                    /** @description `"<id>"`. */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyResultDocument"];
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No study result with this id is held: POST the study again. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description `Accept` allows neither JSON nor CSV. */
+            406: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getStudyCsv: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`"<id>"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The `id` of a study's result. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The result as CSV (`header=present`). */
+            200: {
+                headers: {
+                    /** @description `"<id>.csv"`. */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/csv": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No study result with this id is held: POST the study again. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+        };
+    };
+    getStudyReport: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description Entity tag(s) the client holds (`W/"<id>.html"`); when one matches, 304. */
+                "if-none-match"?: string | null;
+            };
+            path: {
+                /** @description The `id` of a study's result. */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description The report, HTML. */
+            200: {
+                headers: {
+                    /** @description `W/"<id>.html"` (weak: the report prints the date it was made). */
+                    etag?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": string;
+                };
+            };
+            /** @description Not modified. */
+            304: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description No study result with this id is held: POST the study again, then ask for the report. */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/problem+json": components["schemas"]["Problem"];
+                };
+            };
+            /** @description Busy; retry after `Retry-After` seconds. */
             503: {
                 headers: {
                     /** @description Seconds to wait before retrying. */

@@ -215,8 +215,9 @@ try {
     const href = await page.getAttribute("#report-link", "href");
     assert(href && href.includes(`/v1/simulations/${pageSummary.id}/report`), `report link ${href}`);
     const res = await fetch(new URL(href, base));
-    if (res.status === 404) return "GET /v1/simulations/{id}/report answers 404 on this branch (another engineer's route)";
     assert(res.status === 200 && res.headers.get("content-type")?.startsWith("text/html"), `report answered ${res.status} ${res.headers.get("content-type")}`);
+    const html = await res.text();
+    assert(html.includes(pageSummary.id) && (html.match(/<svg/g) || []).length >= 10, "the report names the result and has its plots");
     await page.click("#report-link");
     await page.waitForURL(/\/report$/, { timeout: T });
     await page.goBack();
@@ -320,7 +321,6 @@ try {
     const id = await page.textContent("#job-id");
     assert(href.endsWith(`/v1/jobs/${id}/report`), `job report link ${href}`);
     const res = await fetch(new URL(href, base));
-    if (res.status === 404) return "GET /v1/jobs/{id}/report answers 404 on this branch (another engineer's route)";
     assert(res.status === 200 && res.headers.get("content-type")?.startsWith("text/html"), `job report answered ${res.status}`);
   });
 
@@ -472,6 +472,8 @@ try {
     await page.waitForSelector("#sustained-report:not([hidden])", { timeout: 60_000 });
     const state = await page.textContent("#job-state");
     assert(state === "succeeded", `sustained job ${state}`);
+    const report = await fetch(new URL(await page.getAttribute("#sustained-report", "href"), base));
+    assert(report.status === 200 && (await report.text()).includes("Sustained slamming report"), `sustained report ${report.status}`);
     await page.uncheck("#u-async");
   });
 
