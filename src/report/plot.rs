@@ -136,7 +136,7 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
         let points =
             s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
         let drawn = chart.draw_series(LineSeries::new(points, colour.stroke_width(2))).map_err(|x| e(&x))?;
-        if labelled {
+        if labelled && !s.label.is_empty() {
             drawn
                 .label(s.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
@@ -148,7 +148,7 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
             s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
         let drawn =
             chart.draw_series(points.map(|p| Circle::new(p, 2, colour.filled()))).map_err(|x| e(&x))?;
-        if labelled {
+        if labelled && !s.label.is_empty() {
             drawn.label(s.label.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 3, colour.filled()));
         }
     }
