@@ -95,14 +95,11 @@ async function runCase(doc: CaseDoc): Promise<void> {
   try {
     // The form sends what the person typed (text where a number does not parse) so that the
     // server's problem names the field; the document type cannot say that, hence the cast.
-    // `never`, not `Case`: today's generated body type (openapi-fetch's view of the document's
-    // `oneOf`s) rejects even a plain case literal; the lead tightens this after the merge.
     // As text: the plot timing starts when the whole answer has arrived, before it is parsed.
-    const { data, error, response } = await api.POST("/v1/simulations", { body: doc as Case as never, parseAs: "text" });
+    const { data, error, response } = await api.POST("/v1/simulations", { body: doc as Case, parseAs: "text" });
     if (data !== undefined && response.ok) {
       answeredAt = performance.now();
-      // JSON was asked for (openapi-fetch's default Accept), so it is the result document
-      // (today's document also lists CSV for this 200).
+      // Read as text (see above), so typed string: it is the JSON result document.
       const result = JSON.parse(data) as SimulationResult;
       status.textContent = `Computed (${response.headers.get("x-cache") === "hit" ? "from the cache" : "new"}).`;
       await showResult(result, doc, response.headers.get("x-cache") ?? "");
@@ -236,9 +233,8 @@ async function renderForceDeflection(doc: CaseDoc): Promise<void> {
     : { dimensionless: { r: dimensionless?.r, k_bar: dimensionless?.k_bar ?? null, p: dimensionless?.p } };
   if (Number.isFinite(xi) && xi >= 0 && xi <= 1) body.xi = xi;
   if (terms !== undefined) body.fourier_terms = terms;
-  // Built from the form's case (already accepted by the service). `never`: today's generated
-  // body type rejects a plain request literal (its `oneOf`s); tightened after the merge.
-  const { data, error } = await api.POST("/v1/force-deflection", { body: body as Schemas["ForceDeflectionRequest"] as never });
+  // Built from the form's case (already accepted by the service).
+  const { data, error } = await api.POST("/v1/force-deflection", { body: body as Schemas["ForceDeflectionRequest"] });
   if (!data) {
     parent.textContent = isProblem(error) ? problemText(error) : "The static curves could not be computed.";
     return;
@@ -786,7 +782,9 @@ function init(): void {
   initSustained({
     async post(body) {
       // Read from the form (text where a number does not parse, for the server to judge): cast.
-      const { data, error, response } = await api.POST("/v1/sustained-slamming", { body: body as never });
+      const { data, error, response } = await api.POST("/v1/sustained-slamming", {
+        body: body as Schemas["SustainedRequest"],
+      });
       return { status: response.status, data: data ?? error, cache: response.headers.get("x-cache") ?? "" };
     },
     followJob: (id, first) => followJob(id, "sustained-slamming", first as JobStatus),
