@@ -14,8 +14,9 @@
 //! a fresh profile directory; the script aborts and reports any request to another host.
 //! On a failed step it saves a screenshot under `target/frontend-browser/`.
 //!
-//! Needs `/usr/bin/chromium` (Debian's `chromium`; `.ci/run` installs it) and
-//! `frontend/node_modules` (`scripts/frontend-build.sh`, or `npm ci` in `frontend/`).
+//! Needs `/usr/bin/chromium` (Debian's `chromium`; `.ci/run` installs it) and Node.js; when
+//! `frontend/node_modules` is missing the test runs `npm ci` there itself (the pinned lock,
+//! from the npm registry), so `cargo test --release` needs no front-end set-up of its own.
 
 mod api_support;
 
@@ -43,11 +44,21 @@ fn chromium() -> PathBuf {
     path
 }
 
+/// The browser driver installed in `frontend/node_modules`, by `npm ci` if it is not yet.
 fn check_node_modules() {
     let driver = repo().join("frontend/node_modules/playwright-core/package.json");
+    if driver.exists() {
+        return;
+    }
+    let status = Command::new("npm")
+        .args(["ci", "--no-audit", "--no-fund"])
+        .current_dir(repo().join("frontend"))
+        .stdin(Stdio::null())
+        .status();
     assert!(
-        driver.exists(),
-        "frontend/node_modules/playwright-core is missing: run scripts/frontend-build.sh (npm ci in frontend/) first"
+        matches!(&status, Ok(s) if s.success()) && driver.exists(),
+        "frontend/node_modules/playwright-core is missing and `npm ci` in frontend/ did not install it \
+         ({status:?}): the browser test needs Node.js and npm (apt-get install nodejs npm)"
     );
 }
 
