@@ -2236,10 +2236,11 @@ export interface components {
             y_dot0: number;
         };
         /**
-         * @description The schema of a job's result: one of the three study results (the job's `kind` says
-         *     which). Only for the OpenAPI document; the handler serves the stored bytes.
+         * @description The schema of a job's result: one of the study results, a sustained-slamming run or its
+         *     Monte Carlo study (the job's `kind` says which). Only for the OpenAPI document; the
+         *     handler serves the stored bytes.
          */
-        StudyResultDocument: components["schemas"]["ImpactSweepResult"] | components["schemas"]["WorstCaseResult"] | components["schemas"]["ParametricResult"];
+        StudyResultDocument: components["schemas"]["ImpactSweepResult"] | components["schemas"]["WorstCaseResult"] | components["schemas"]["ParametricResult"] | components["schemas"]["SustainedResult"] | components["schemas"]["MonteCarloResult"];
         /** @description The summary of the event, dimensionless (model.md §3, §7). */
         Summary: {
             /**
@@ -3311,7 +3312,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description The result: an impact sweep, worst-case or parametric result as the job's `kind` says. */
+            /** @description The result: an impact sweep, worst-case, parametric, sustained-slamming or Monte Carlo result as the job's `kind` says. */
             200: {
                 headers: {
                     /** @description `"<study id>"` (`"<study id>.csv"` for CSV). */
@@ -4282,7 +4283,7 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description The result: an impact sweep, worst-case or parametric result. */
+            /** @description The result: an impact sweep, worst-case, parametric, sustained-slamming or Monte Carlo result. */
             200: {
                 headers: {
                     /** @description `"<id>"`. */

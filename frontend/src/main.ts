@@ -27,7 +27,8 @@ type Schemas = components["schemas"];
 type SimulationResult = Schemas["SimulationResult"];
 type Problem = Schemas["Problem"];
 type JobStatus = Schemas["JobStatus"];
-type StudyResult = Schemas["StudyResultDocument"];
+// The chapter-4 study results (a job's result document may also be a sustained run or its Monte Carlo).
+type StudyResult = Schemas["ImpactSweepResult"] | Schemas["WorstCaseResult"] | Schemas["ParametricResult"];
 type Case = Schemas["Case"];
 type StudyKind = Schemas["StudyKind"];
 

@@ -102,8 +102,9 @@ pub async fn delete(
     Ok(status_response(&last, StatusCode::OK))
 }
 
-/// The schema of a job's result: one of the three study results (the job's `kind` says
-/// which). Only for the OpenAPI document; the handler serves the stored bytes.
+/// The schema of a job's result: one of the study results, a sustained-slamming run or its
+/// Monte Carlo study (the job's `kind` says which). Only for the OpenAPI document; the
+/// handler serves the stored bytes.
 #[derive(serde::Serialize, utoipa::ToSchema)]
 #[serde(untagged)]
 #[allow(dead_code)]
@@ -114,6 +115,10 @@ pub enum StudyResultDocument {
     WorstCase(crate::studies::WorstCaseResult),
     /// `kind: parametric`.
     Parametric(crate::studies::ParametricResult),
+    /// `kind: sustained-slamming`.
+    SustainedSlamming(crate::sustained::SustainedResult),
+    /// `kind: sustained-monte-carlo`.
+    SustainedMonteCarlo(crate::sustained::MonteCarloResult),
 }
 
 /// The result of a succeeded job: the study's result document.
@@ -131,7 +136,7 @@ pub enum StudyResultDocument {
         ("if-none-match" = Option<String>, Header, description = "Entity tag(s) the client holds; when one matches, 304."),
     ),
     responses(
-        (status = 200, description = "The result: an impact sweep, worst-case or parametric result as the job's `kind` says.",
+        (status = 200, description = "The result: an impact sweep, worst-case, parametric, sustained-slamming or Monte Carlo result as the job's `kind` says.",
          headers(("etag" = String, description = "`\"<study id>\"` (`\"<study id>.csv\"` for CSV).")),
          body = StudyResultDocument, content_type = "application/json"),
         (status = 304, description = "Not modified."),

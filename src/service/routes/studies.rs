@@ -450,7 +450,7 @@ async fn cached(state: &AppState, id: &str) -> Result<(Bytes, StudyKind), ApiErr
         IfNoneMatch,
     ),
     responses(
-        (status = 200, description = "The result: an impact sweep, worst-case or parametric result.",
+        (status = 200, description = "The result: an impact sweep, worst-case, parametric, sustained-slamming or Monte Carlo result.",
          headers(("etag" = String, description = "`\"<id>\"`.")),
          body = super::jobs::StudyResultDocument, content_type = "application/json"),
         (status = 304, description = "Not modified."),
