@@ -246,3 +246,35 @@ async fn runs_and_monte_carlo_studies_have_printable_reports() {
     assert!(html.contains("Monte Carlo report") && html.contains("Quantiles"), "{}", &html[..200]);
     assert_eq!(html.matches("<svg").count(), 2);
 }
+
+/// The result cache holds simulations, studies and runs under one key space; each resource
+/// answers only for its own documents. A run has a `summary` and an `accuracy` like a single
+/// event, and schemathesis once found `GET /v1/simulations/{run id}/report` answering 500
+/// (the run's document parsed as a simulation's): every such cross lookup is a 404 problem.
+#[tokio::test]
+async fn a_runs_id_is_unknown_to_the_simulation_resource_and_a_cases_to_the_study_resource() {
+    let s = start(settings()).await;
+    let run: Value =
+        s.post_json("/v1/sustained-slamming", &datum_skip(3.0)).send().await.unwrap().json().await.unwrap();
+    let run_id = run["id"].as_str().unwrap();
+    let event: Value =
+        s.post_json("/v1/simulations", &case(0.0, 20)).send().await.unwrap().json().await.unwrap();
+    let event_id = event["id"].as_str().unwrap();
+
+    for path in [
+        format!("/v1/simulations/{run_id}"),
+        format!("/v1/simulations/{run_id}/csv"),
+        format!("/v1/simulations/{run_id}/report"),
+        format!("/v1/studies/{event_id}"),
+        format!("/v1/studies/{event_id}/csv"),
+        format!("/v1/studies/{event_id}/report"),
+    ] {
+        let res = s.client.get(s.url(&path)).send().await.unwrap();
+        assert_eq!(res.status(), 404, "{path}");
+        assert_eq!(res.headers()["content-type"], "application/problem+json", "{path}");
+    }
+    // And each under its own resource.
+    for path in [format!("/v1/studies/{run_id}/report"), format!("/v1/simulations/{event_id}/report")] {
+        assert_eq!(s.client.get(s.url(&path)).send().await.unwrap().status(), 200, "{path}");
+    }
+}

@@ -75,6 +75,58 @@ impl StudyKind {
     }
 }
 
+/// What a document held in the result cache is. The cache is shared by simulations, studies
+/// and sustained runs (every id is a hash of its normalised request, so ids never collide),
+/// and each resource answers only for its own documents: `GET /v1/simulations/{id}` with a
+/// sustained run's id is a 404, not a parse failure. Told by shape — the members only that
+/// kind of document has — without building the document (`IgnoredAny`). The one place the
+/// shapes are told apart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CachedDocument {
+    /// A single event's [`crate::result::SimulationResult`].
+    Simulation,
+    /// A study's or sustained run's result.
+    Study(StudyKind),
+}
+
+impl CachedDocument {
+    /// The kind of cached `json`; `None` for anything that is none of them.
+    pub fn of(json: &[u8]) -> Option<CachedDocument> {
+        #[derive(Deserialize)]
+        struct Shape {
+            p_values: Option<serde::de::IgnoredAny>,
+            parameter: Option<serde::de::IgnoredAny>,
+            xi0_values: Option<serde::de::IgnoredAny>,
+            search: Option<serde::de::IgnoredAny>,
+            contacts: Option<serde::de::IgnoredAny>,
+            fraction_growing: Option<serde::de::IgnoredAny>,
+            summary: Option<serde::de::IgnoredAny>,
+            accuracy: Option<serde::de::IgnoredAny>,
+        }
+        let shape: Shape = serde_json::from_slice(json).ok()?;
+        let kind = if shape.p_values.is_some() {
+            match (shape.parameter.is_some(), shape.xi0_values.is_some(), shape.search.is_some()) {
+                (true, _, _) => StudyKind::Parametric,
+                (false, true, _) => StudyKind::ImpactSweep,
+                (false, false, true) => StudyKind::WorstCase,
+                _ => return None,
+            }
+        } else {
+            // Sustained slamming: a run has its contact table, a Monte Carlo study its fraction;
+            // a single event has neither, but a summary and an accuracy (so has a run).
+            match (shape.contacts.is_some(), shape.fraction_growing.is_some()) {
+                (true, false) => StudyKind::SustainedSlamming,
+                (false, true) => StudyKind::SustainedMonteCarlo,
+                (false, false) if shape.summary.is_some() && shape.accuracy.is_some() => {
+                    return Some(CachedDocument::Simulation)
+                }
+                _ => return None,
+            }
+        };
+        Some(CachedDocument::Study(kind))
+    }
+}
+
 impl StudyKind {
     /// The printable report of a result of this kind from its JSON.
     pub fn report(self) -> fn(&[u8], &str) -> Result<String, String> {

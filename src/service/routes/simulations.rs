@@ -15,6 +15,7 @@ use crate::service::metrics::OutcomeLabels;
 use crate::service::negotiate;
 use crate::service::problem::{ApiError, Problem};
 use crate::service::state::AppState;
+use crate::service::studies::CachedDocument;
 
 use super::{csv_answer, decorate, etag, not_modified, pool_error, report_answer, represent};
 
@@ -150,20 +151,26 @@ pub async fn get(
 
 /// The cached result JSON of simulation `id`, or the 404 problem saying how to recompute it.
 async fn cached(state: &AppState, id: &str) -> Result<Bytes, ApiError> {
-    // The cache is shared with studies (their ids are hashes too): only a simulation result
-    // is one here, anything else under this id is unknown to this resource.
-    state.results.cache().get(id).await.filter(|json| is_simulation_result(json)).ok_or_else(|| {
-        ApiError::new(
-            StatusCode::NOT_FOUND,
-            "unknown-result",
-            "Unknown result",
-            format!(
-                "no result with id {id:?} is held: it was never computed by this server, or it \
+    // The cache is shared with studies and sustained runs: only a simulation result is one
+    // here, anything else under this id is unknown to this resource.
+    state
+        .results
+        .cache()
+        .get(id)
+        .await
+        .filter(|json| CachedDocument::of(json) == Some(CachedDocument::Simulation))
+        .ok_or_else(|| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                "unknown-result",
+                "Unknown result",
+                format!(
+                    "no result with id {id:?} is held: it was never computed by this server, or it \
                  was evicted from the bounded in-memory cache (or lost in a restart). POST the \
                  case to /v1/simulations to compute it again; it gets the same id."
-            ),
-        )
-    })
+                ),
+            )
+        })
 }
 
 /// A result computed earlier, as CSV.
@@ -246,20 +253,6 @@ pub async fn report(
         Ok(crate::report::simulation(&result, generated))
     })
     .await
-}
-
-/// Whether cached JSON is a [`SimulationResult`] rather than a study's result: only a
-/// simulation result has both `summary` and `accuracy` objects at the top level. Checked
-/// without building the document (`IgnoredAny`).
-fn is_simulation_result(json: &[u8]) -> bool {
-    #[derive(serde::Deserialize)]
-    struct Shape {
-        #[allow(dead_code)]
-        summary: serde::de::IgnoredAny,
-        #[allow(dead_code)]
-        accuracy: serde::de::IgnoredAny,
-    }
-    serde_json::from_slice::<Shape>(json).is_ok()
 }
 
 /// The result JSON for a case: from the cache, or computed once however many ask at once.

@@ -28,7 +28,7 @@ use crate::studies::{
 };
 
 use super::{csv_answer, decorate, etag, not_modified, report_answer, represent};
-use crate::service::studies::StudyKind;
+use crate::service::studies::{CachedDocument, StudyKind};
 
 /// The `If-None-Match` header of the study routes.
 #[derive(utoipa::IntoParams)]
@@ -385,39 +385,13 @@ fn accepted(status: &JobStatus) -> Response<Body> {
     res
 }
 
-/// The kind of the study result `json` by its shape (as `report::StudyDocument::from_json`
-/// tells it), without building it; `None` for a simulation result or anything else.
-fn kind_of(json: &[u8]) -> Option<StudyKind> {
-    #[derive(Deserialize)]
-    struct Shape {
-        p_values: Option<serde::de::IgnoredAny>,
-        parameter: Option<serde::de::IgnoredAny>,
-        xi0_values: Option<serde::de::IgnoredAny>,
-        search: Option<serde::de::IgnoredAny>,
-        contacts: Option<serde::de::IgnoredAny>,
-        fraction_growing: Option<serde::de::IgnoredAny>,
-    }
-    let shape: Shape = serde_json::from_slice(json).ok()?;
-    if shape.p_values.is_none() {
-        // Sustained slamming: a run has its contact table, a Monte Carlo study its fraction.
-        return match (shape.contacts.is_some(), shape.fraction_growing.is_some()) {
-            (true, false) => Some(StudyKind::SustainedSlamming),
-            (false, true) => Some(StudyKind::SustainedMonteCarlo),
-            _ => None,
-        };
-    }
-    match (shape.parameter.is_some(), shape.xi0_values.is_some(), shape.search.is_some()) {
-        (true, _, _) => Some(StudyKind::Parametric),
-        (false, true, _) => Some(StudyKind::ImpactSweep),
-        (false, false, true) => Some(StudyKind::WorstCase),
-        _ => None,
-    }
-}
-
 /// The cached result JSON of study `id` and its kind, or the 404 problem saying how to
 /// recompute it.
 async fn cached(state: &AppState, id: &str) -> Result<(Bytes, StudyKind), ApiError> {
-    let found = state.results.cache().get(id).await.and_then(|json| kind_of(&json).map(|kind| (json, kind)));
+    let found = state.results.cache().get(id).await.and_then(|json| match CachedDocument::of(&json) {
+        Some(CachedDocument::Study(kind)) => Some((json, kind)),
+        _ => None,
+    });
     found.ok_or_else(|| {
         ApiError::new(
             StatusCode::NOT_FOUND,
