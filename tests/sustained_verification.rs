@@ -249,9 +249,17 @@ fn results_converge_as_the_tolerance_shrinks() {
             })
             .fold(0.0f64, f64::max)
     };
-    let (loose, default, tight) = (error(&at(1e-7)), error(&at(1e-10)), error(&at(1e-12)));
+    // Two decades either side of the default (the errors scale with the tolerance, ~0.3×
+    // it on these contacts: 1e-8 leaves ~1e-9 here).
+    let default_tolerance = shaftslam::sustained::request::DEFAULT_SUSTAINED_TOLERANCE;
+    let (loose, default, tight) = (
+        error(&at(default_tolerance * 100.0)),
+        error(&at(default_tolerance)),
+        error(&at(default_tolerance / 100.0)),
+    );
     assert!(loose > default && default > tight, "errors {loose:e} > {default:e} > {tight:e}");
-    assert!(default <= 1e-7, "the default tolerance's error {default:e}");
+    // Two decades below the 1e-6 the reference comparisons hold.
+    assert!(default <= 1e-8, "the default tolerance's error {default:e}");
 }
 
 #[test]
@@ -270,5 +278,88 @@ fn the_same_request_gives_bit_identical_results_on_any_thread() {
         .collect();
     for t in threads {
         assert_eq!(t.join().unwrap(), here);
+    }
+}
+
+/// Each contact's maxima (force, penetration, and per span the bunton forces and the bending
+/// moment) are located between the nodes from their rates, with Brent's method where there
+/// are none (a damped contact's force, the exact guide). Whatever the search, a reported
+/// maximum must be the largest value along the computed path — no point of it, sampled
+/// densely, is above it by more than the searches' own resolution (1e-9 relative; they stop at
+/// a correction of 1e-8 of the value, their abscissa at 1e-9 of a window) — and it must be a
+/// value the path takes (the load read back at the reported instant).
+#[test]
+fn every_reported_maximum_is_the_largest_value_along_the_path() {
+    for (model, p, damping, misaligned, guide) in [
+        ("rigid_skip", 0.3, 0.0, false, "secondary_stiffening"),
+        ("rigid_skip", 0.9, 0.0, true, "secondary_stiffening"),
+        ("rigid_skip", 0.6, 0.05, true, "secondary_stiffening"),
+        ("corner", 0.3, 0.0, true, "linear"),
+    ] {
+        let mut document = datum_json(model, p, 0.01, 8.0);
+        document["contact_damping_ratio"] = damping.into();
+        document["guide_model"] = guide.into();
+        if misaligned {
+            document["misalignment"] = json!({ "rms_m": 0.002, "seed": 5 });
+        }
+        let run = run(&normalised(document), &|_| true).unwrap();
+        let what = format!("{model} p = {p} ζ = {damping} misaligned {misaligned} {guide}");
+        assert!(run.contacts.len() > 10, "{what}");
+        for (n, c) in run.contacts.iter().enumerate() {
+            let j = c.face.plate.index();
+            // Sampled maxima: the whole contact's force and penetration, per span the rest.
+            let (mut force, mut penetration) = (0.0f64, f64::NEG_INFINITY);
+            let mut per_span: Vec<(i64, [f64; 3])> = Vec::new();
+            for s in c.segments.clone() {
+                let segment = &run.segments[s];
+                let span = segment.span[j];
+                if per_span.last().is_none_or(|p| p.0 != span) {
+                    per_span.push((span, [0.0; 3]));
+                }
+                let values = &mut per_span.last_mut().unwrap().1;
+                for i in 0..=32 {
+                    let tau = segment.tau[0] + (segment.tau[1] - segment.tau[0]) * i as f64 / 32.0;
+                    let load = run.load_at(s, c.face, tau);
+                    force = force.max(load.force);
+                    penetration = penetration.max(load.kinematics.penetration);
+                    for (value, of) in
+                        values.iter_mut().zip([load.bunton_below, load.bunton_above, load.bending_moment])
+                    {
+                        *value = value.max(of);
+                    }
+                }
+            }
+            let scale = c.max_skip_force.value.abs().max(1e-12);
+            let not_exceeded = |reported: f64, sampled: f64, name: &str| {
+                assert!(
+                    sampled <= reported + 1e-9 * scale,
+                    "{what}: contact {n} {name}: sampled {sampled} above the reported maximum {reported}"
+                );
+                // Attained: 33 samples a step come within ~1e-5 of a smooth maximum.
+                assert!(
+                    reported <= sampled + 1e-3 * scale,
+                    "{what}: contact {n} {name}: reported {reported} far above every sample {sampled}"
+                );
+            };
+            not_exceeded(c.max_skip_force.value, force, "force");
+            not_exceeded(c.max_penetration.value, penetration, "penetration");
+            assert_eq!(c.pieces.len(), per_span.len(), "{what}: contact {n} one piece per span");
+            for (piece, (span, sampled)) in c.pieces.iter().zip(&per_span) {
+                assert_eq!(piece.span, *span);
+                not_exceeded(piece.bunton_below.value, sampled[0], "bunton below");
+                not_exceeded(piece.bunton_above.value, sampled[1], "bunton above");
+                not_exceeded(piece.bending_moment.value, sampled[2], "bending moment");
+            }
+            // The force maximum read back where it is reported.
+            let s = c.segments.clone().find(|&s| run.segments[s].tau[1] >= c.max_skip_force.tau).unwrap();
+            let read = run.load_at(s, c.face, c.max_skip_force.tau).force;
+            close(
+                &format!("{what}: contact {n} force at its maximum"),
+                read,
+                c.max_skip_force.value,
+                1e-8,
+                1e-12,
+            );
+        }
     }
 }

@@ -316,7 +316,7 @@ impl<'a> Dynamics<'a> {
 /// weights as its row, so it is evaluated at the new node itself and its force is the node's
 /// acceleration (first same as last): five force solves per step, against Dormand–Prince
 /// 5(4)'s six on the first-order system.
-mod rkn6 {
+pub(crate) mod rkn6 {
     /// Index of the last of the six stages: the new node (c = 1).
     pub const LAST: usize = 5;
     /// Stage abscissae.
@@ -358,7 +358,7 @@ mod rkn6 {
 /// the admissible step shrinks steadily; with Hairer's 0.9 (and his PI exponents 0.17/0.04)
 /// Dormand–Prince 5(4) had one step in six rejected, 0.85 one in twenty. For this pair 0.85
 /// is again the best of 0.8, 0.85 and 0.9 over the design-space cases (BENCHMARKS.md).
-const STEP_SAFETY: f64 = 0.85;
+pub(crate) const STEP_SAFETY: f64 = 0.85;
 
 /// `x^(−1/5)` for the step-size controller, `x` clamped into `[1e-10, 1e10]` (the factor is
 /// clamped far inside that range anyway). `powf` is a general library call that cost ~3 % of
@@ -367,7 +367,7 @@ const STEP_SAFETY: f64 = 0.85;
 /// `y ← y·(6 − x·y⁵)/5`, which need no division and square the relative error each time (×3):
 /// 12 % → 4e-2 → 6e-3 → 1e-4 → 3e-8.
 #[inline]
-fn inverse_fifth_root(x: f64) -> f64 {
+pub(crate) fn inverse_fifth_root(x: f64) -> f64 {
     let x = x.clamp(1e-10, 1e10);
     // log2(y) = −log2(x)/5 on the biased-exponent bit pattern: bits(y) ≈ 6/5·bits(1) − bits(x)/5.
     const ONE: u64 = 0x3FF0_0000_0000_0000;

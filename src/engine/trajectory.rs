@@ -100,6 +100,37 @@ pub(crate) fn fractional(xi: f64) -> f64 {
     }
 }
 
+/// The weights of the quintic Hermite of a step at the fraction `s` of it, for the position:
+/// of `y0`, `h·v0`, `h²·a0`, `y1`, `h·v1`, `h²·a1` (left end 0, right end 1).
+#[inline(always)]
+pub(crate) fn quintic_position_weights(s: f64) -> [f64; 6] {
+    let (s2, s3) = (s * s, s * s * s);
+    let (s4, s5) = (s3 * s, s3 * s2);
+    [
+        1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5,
+        s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5,
+        0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
+        10.0 * s3 - 15.0 * s4 + 6.0 * s5,
+        -4.0 * s3 + 7.0 * s4 - 3.0 * s5,
+        0.5 * s3 - s4 + 0.5 * s5,
+    ]
+}
+
+/// The same for the velocity, `d/ds` of the position weights: of `y0/h`, `v0`, `h·a0`, `v1`,
+/// `h·a1` (the weight of `y1/h` is minus the first).
+#[inline(always)]
+pub(crate) fn quintic_velocity_weights(s: f64) -> [f64; 5] {
+    let (s2, s3) = (s * s, s * s * s);
+    let s4 = s3 * s;
+    [
+        -30.0 * s2 + 60.0 * s3 - 30.0 * s4,
+        1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4,
+        s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4,
+        -12.0 * s2 + 28.0 * s3 - 15.0 * s4,
+        1.5 * s2 - 4.0 * s3 + 2.5 * s4,
+    ]
+}
+
 /// Quintic Hermite interpolation of displacement and velocity on one step.
 #[inline]
 pub(crate) fn hermite(left: &Node, right: &Node, tau: f64) -> (f64, f64) {
@@ -108,19 +139,8 @@ pub(crate) fn hermite(left: &Node, right: &Node, tau: f64) -> (f64, f64) {
         return (right.displacement, right.velocity);
     }
     let s = ((tau - left.tau) / h).clamp(0.0, 1.0);
-    let (s2, s3) = (s * s, s * s * s);
-    let (s4, s5) = (s3 * s, s3 * s2);
-    let h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
-    let h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
-    let h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
-    let h3 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
-    let h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
-    let h5 = 0.5 * s3 - s4 + 0.5 * s5;
-    let d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
-    let d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
-    let d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
-    let d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
-    let d5 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
+    let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(s);
+    let [d0, d1, d2, d4, d5] = quintic_velocity_weights(s);
     let y = left.displacement * h0
         + h * left.velocity * h1
         + h * h * left.acceleration * h2

@@ -11,7 +11,8 @@
 //!
 //! Map: [`request`] (the document, validation, reduction through the case's own physical
 //! reduction, id, cost) → [`shaft`] (guide face offsets per bunton level) → [`run`] (the
-//! integrator: Dormand–Prince 5(4) in contact, exact free flight, located events, peaks) →
+//! integrator: RKN6(4) or, with a dashpot, Dormand–Prince 5(4) in contact, exact free flight,
+//! located events) → [`maxima`] (each contact's maxima between nodes, from their rates) →
 //! [`result`] (the SI document: contact table, envelopes, regime, histories).
 //!
 //! Two levels of model: `corner` (one degree of freedom with the effective mass
@@ -19,6 +20,7 @@
 //! (translation and rotation; the top and bottom plates, each with a face towards A and B).
 
 pub mod assemble;
+mod maxima;
 pub mod monte_carlo;
 pub mod request;
 pub mod result;

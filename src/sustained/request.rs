@@ -240,9 +240,12 @@ impl Default for SustainedLimits {
     }
 }
 
-/// The default local tolerance of the sustained integrator (Dormand–Prince 5(4)): with it the
-/// first contact agrees with the single event to ~1e-8 (tested to 1e-6).
-pub const DEFAULT_SUSTAINED_TOLERANCE: f64 = 1e-10;
+/// The default local tolerance of the sustained integrator. With the RKN6(4) pair of undamped
+/// contacts, against a run at 1e-13: the datum skip's first four contacts agree to ~3e-9 and
+/// the first twelve to ~2e-8 (p = 0.3, c = 15 mm; sustained.md §7 asks ~1e-6, and the tests
+/// hold 1e-6). 1e-7 leaves 4e-7 by the twelfth contact, too close; 1e-10 costs 2.4× the
+/// steps for errors nobody can use (BENCHMARKS.md, "Sustained slamming").
+pub const DEFAULT_SUSTAINED_TOLERANCE: f64 = 1e-8;
 /// Default history points of a run.
 pub const DEFAULT_HISTORY_POINTS: usize = 1000;
 /// Default bound of spans one contact may last.

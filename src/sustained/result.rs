@@ -178,7 +178,9 @@ pub struct AdjacentSpanOverlaps {
 /// Numerical effort and accuracy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SustainedAccuracy {
-    /// The integrator: `"dormand_prince_5_4"` with located contact starts and ends.
+    /// The integrator in contact: `"rkn6_4"` (the Runge–Kutta–Nyström pair RKN6(4)6FM of the
+    /// single event, for undamped contacts) or `"dormand_prince_5_4"` (with a dashpot, whose
+    /// force depends on the velocity), with located contact starts and ends; free flight is exact.
     pub method: String,
     /// Local relative tolerance per step.
     pub tolerance: f64,

@@ -22,9 +22,13 @@
 //! ## Integration
 //! In free flight the motion is exact (straight lines), and since each guide face is straight
 //! between bunton levels every penetration is piecewise linear in time: the next contact start
-//! is found exactly, piece by piece. In contact the state is stepped by Dormand–Prince 5(4)
-//! with error control, its steps landing on every bunton crossing of a plate in contact (the
-//! kink of the force law in ξ, and of a misaligned face); every step is spanned by the quintic
+//! is found exactly, piece by piece. In contact the state is stepped with error control by
+//! the single-event engine's Runge–Kutta–Nyström pair RKN6(4)6FM (undamped: the forces
+//! depend on positions and time only) or by Dormand–Prince 5(4) on the first-order system
+//! (with a dashpot, whose force depends on the velocity), its steps landing on every bunton
+//! crossing of a plate in contact (the kink of the force law in ξ, and of a misaligned face).
+//! The last stage of a step is its end, solved with the force law's slopes: the node from
+//! which each contact's maxima are located ([`super::maxima`]) costs no solve. Every step is spanned by the quintic
 //! Hermite of position, velocity and acceleration at its ends. A step in which a face would
 //! start or end a contact has the event located on that interpolant (Illinois' regula falsi)
 //! and is taken again from its start with the length that lands on it, so that the state at
@@ -43,6 +47,7 @@
 //! run with [`SustainedError::TwoPlatesOnOneSpan`]. A grazing contact that starts and ends
 //! within one step between the checked points (quarter steps) is not seen.
 
+use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
 use super::SustainedError;
@@ -50,8 +55,8 @@ use crate::engine::compliance::Station;
 use crate::engine::force::{
     ContactState, ForceLaw, Stop, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE,
 };
-use crate::engine::integrate::evaluation_cost;
-use crate::engine::peaks::brent_maximum;
+use crate::engine::integrate::{evaluation_cost, inverse_fifth_root, STEP_SAFETY};
+use crate::engine::trajectory::{quintic_position_weights, quintic_velocity_weights};
 
 /// One of the two guide strings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
@@ -141,6 +146,22 @@ pub struct Segment {
 }
 
 impl Segment {
+    /// Positions of the plates at `tau`, as [`Segment::state_at`] gives them (the event
+    /// checks of undamped contacts need no velocity).
+    pub fn positions_at(&self, tau: f64) -> [f64; 2] {
+        let h = self.tau[1] - self.tau[0];
+        if h <= 0.0 {
+            return self.y[1];
+        }
+        let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(((tau - self.tau[0]) / h).clamp(0.0, 1.0));
+        std::array::from_fn(|j| {
+            let (y0, y1) = (self.y[0][j], self.y[1][j]);
+            let (v0, v1) = (self.v[0][j], self.v[1][j]);
+            let (a0, a1) = (self.a[0][j], self.a[1][j]);
+            y0 * h0 + h * v0 * h1 + h * h * a0 * h2 + y1 * h3 + h * v1 * h4 + h * h * a1 * h5
+        })
+    }
+
     /// Positions and velocities of the plates at `tau` (quintic Hermite; exact for free flight).
     pub fn state_at(&self, tau: f64) -> ([f64; 2], [f64; 2]) {
         let h = self.tau[1] - self.tau[0];
@@ -148,28 +169,14 @@ impl Segment {
             return (self.y[1], self.v[1]);
         }
         let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
-        let (s2, s3) = (s * s, s * s * s);
-        let (s4, s5) = (s3 * s, s3 * s2);
-        let h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
-        let h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
-        let h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
-        let h3 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
-        let h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
-        let h5 = 0.5 * s3 - s4 + 0.5 * s5;
-        let d0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
-        let d1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
-        let d2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
-        let d4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
-        let d5 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
-        let mut y = [0.0; 2];
-        let mut v = [0.0; 2];
-        for j in 0..2 {
+        let [d0, d1, d2, d4, d5] = quintic_velocity_weights(s);
+        let y = self.positions_at(tau);
+        let v = std::array::from_fn(|j| {
             let (y0, y1) = (self.y[0][j], self.y[1][j]);
             let (v0, v1) = (self.v[0][j], self.v[1][j]);
             let (a0, a1) = (self.a[0][j], self.a[1][j]);
-            y[j] = y0 * h0 + h * v0 * h1 + h * h * a0 * h2 + y1 * h3 + h * v1 * h4 + h * h * a1 * h5;
-            v[j] = (y1 - y0) * (-d0) / h + v0 * d1 + v1 * d4 + h * (a0 * d2 + a1 * d5);
-        }
+            (y1 - y0) * (-d0) / h + v0 * d1 + v1 * d4 + h * (a0 * d2 + a1 * d5)
+        });
         (y, v)
     }
 }
@@ -305,6 +312,20 @@ pub struct FaceLoad {
     pub bunton_above: f64,
 }
 
+impl FaceLoad {
+    /// No load: the face is clear of its guide (`δ ≤ 0`).
+    pub fn none(kinematics: FaceKinematics) -> FaceLoad {
+        FaceLoad {
+            kinematics,
+            force: 0.0,
+            elastic_force: 0.0,
+            bending_moment: 0.0,
+            bunton_below: 0.0,
+            bunton_above: 0.0,
+        }
+    }
+}
+
 impl Run {
     /// The segment holding `tau` (the last one whose start is ≤ `tau`).
     pub fn segment_of(&self, tau: f64) -> usize {
@@ -382,27 +403,11 @@ fn kinematics(
 
 fn load(law: &ForceLaw, dashpot: f64, k: FaceKinematics) -> FaceLoad {
     if k.penetration <= 0.0 {
-        return FaceLoad {
-            kinematics: k,
-            force: 0.0,
-            elastic_force: 0.0,
-            bending_moment: 0.0,
-            bunton_below: 0.0,
-            bunton_above: 0.0,
-        };
+        return FaceLoad::none(k);
     }
     let mut hint = 0.0;
     let state = law.solve(&Station::new(k.xi_in_span), k.penetration, &mut hint);
-    let force = (state.skip_force + dashpot * k.penetration_rate).max(0.0);
-    let x = k.xi_in_span;
-    FaceLoad {
-        kinematics: k,
-        force,
-        elastic_force: state.skip_force,
-        bending_moment: law.bending_moment(x, &state) + x * (1.0 - x) * (force - state.skip_force),
-        bunton_below: (1.0 - x) * force,
-        bunton_above: x * force,
-    }
+    maxima::load_from(law, dashpot, k, &state)
 }
 
 /// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*, II.5).
@@ -447,7 +452,15 @@ struct Integrator<'a> {
 
 impl Integrator<'_> {
     /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`.
-    fn acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
+    /// With `SLOPES` the solves carry the force law's ξ-slopes: the nodes' solves, whose
+    /// states the maxima's searches read their rates from (see [`maxima`]).
+    fn acceleration<const SLOPES: bool>(
+        &mut self,
+        tau: f64,
+        z: &State,
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> [f64; 2] {
         let mut plate_force = [0.0; 2];
         for (f, face) in FACES.iter().enumerate() {
             if !active[f] {
@@ -472,7 +485,7 @@ impl Integrator<'_> {
             }
             // The stages only pass their force on: they stop once q or the force is within 1e-9
             // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
-            let (state, evaluations) = self.law.solve_counted::<false>(
+            let (state, evaluations) = self.law.solve_counted::<SLOPES>(
                 &Station::new(k.xi_in_span),
                 k.penetration,
                 &mut self.hints[f],
@@ -500,6 +513,34 @@ impl Integrator<'_> {
         a
     }
 
+    /// Appends the node at `tau` (state `z`, plates on `spans`) to the current piece of
+    /// every open contact that has none there yet, from the state the last right-hand side
+    /// solved at `tau` (the step's last stage, or the node's own evaluation): no solve.
+    fn record_nodes(&self, open: &mut [Option<Open>; 4], z: &State, tau: f64, spans: &[i64; 2]) {
+        for (f, o) in open.iter_mut().enumerate() {
+            let Some(o) = o else { continue };
+            let piece = o.pieces.last_mut().expect("a contact has a piece");
+            if piece.nodes.last().is_some_and(|n| n.tau >= tau) {
+                continue;
+            }
+            let face = FACES[f];
+            let j = face.plate.index();
+            let k = kinematics(
+                self.shaft,
+                self.xi0,
+                self.v_bar,
+                self.clearance,
+                face,
+                z[j],
+                z[2 + j],
+                tau,
+                Some(spans[j]),
+            );
+            let state = self.last_states[f].expect("an open contact's face is solved at every node");
+            piece.nodes.push(maxima::node(&self.law, self.dashpot, self.v_bar, tau, k, &state));
+        }
+    }
+
     /// One Dormand–Prince step of length `h` from `(tau, z)` with acceleration `a0` there.
     /// Returns the end state, its acceleration, and the error estimate per component.
     fn step(
@@ -523,7 +564,12 @@ impl Integrator<'_> {
                 }
                 *zi += h * sum;
             }
-            let a = self.acceleration(tau + C[stage] * h, &zs, active, span);
+            // Stage 7 is the step's end: a node (see `acceleration`).
+            let a = if stage == 6 {
+                self.acceleration::<true>(tau + C[stage] * h, &zs, active, span)
+            } else {
+                self.acceleration::<false>(tau + C[stage] * h, &zs, active, span)
+            };
             k[stage] = derivative(&zs, a);
         }
         // Stage 7 is evaluated at the 5th-order solution itself (FSAL).
@@ -544,6 +590,80 @@ impl Integrator<'_> {
             *e = h * sum;
         }
         (end, [k[6][2], k[6][3]], error)
+    }
+}
+
+impl Integrator<'_> {
+    /// One step of the single-event engine's Runge–Kutta–Nyström pair RKN6(4)6FM (see
+    /// [`crate::engine::integrate`]) of length `h` from `(tau, z)`, acceleration `a0` there;
+    /// the same answer as [`Integrator::step`]. Only for undamped contacts: the pair is for
+    /// `Y'' = f(τ, Y)`, and without a dashpot the forces depend on the plates' positions and
+    /// the time alone (the velocity a stage is given is the step's start's, which nothing
+    /// reads). Five force solves per step against Dormand–Prince's six, and a sixth-order
+    /// solution: on the datum skip it took 16 % fewer steps than Dormand–Prince at the same
+    /// tolerance and erred ~1000× less, so the default tolerance could be loosened 100× for
+    /// still smaller errors (see [`super::request::DEFAULT_SUSTAINED_TOLERANCE`]).
+    fn nystrom_step(
+        &mut self,
+        tau: f64,
+        z: &State,
+        a0: [f64; 2],
+        h: f64,
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> (State, [f64; 2], State) {
+        use crate::engine::integrate::rkn6::{A, BP, C, E, EP, LAST};
+        let mut k = [[0.0; 2]; LAST + 1];
+        k[0] = a0;
+        let mut stage_state = *z;
+        for stage in 1..LAST + 1 {
+            for j in 0..2 {
+                let mut sum = 0.0;
+                for (previous, weight) in A[stage].iter().enumerate().take(stage) {
+                    sum += weight * k[previous][j];
+                }
+                stage_state[j] = z[j] + h * (C[stage] * z[2 + j] + h * sum);
+            }
+            // The last stage is the step's end: a node (see `acceleration`).
+            k[stage] = if stage == LAST {
+                self.acceleration::<true>(tau + C[stage] * h, &stage_state, active, span)
+            } else {
+                self.acceleration::<false>(tau + C[stage] * h, &stage_state, active, span)
+            };
+        }
+        let mut end = stage_state;
+        let mut error = [0.0; 4];
+        for j in 0..2 {
+            let (mut velocity, mut position_error, mut velocity_error) = (0.0, 0.0, 0.0);
+            for stage in 0..LAST + 1 {
+                velocity += BP[stage] * k[stage][j];
+                position_error += E[stage] * k[stage][j];
+                velocity_error += EP[stage] * k[stage][j];
+            }
+            end[2 + j] = z[2 + j] + h * velocity;
+            error[j] = h * h * position_error;
+            error[2 + j] = h * velocity_error;
+        }
+        (end, k[LAST], error)
+    }
+
+    /// One step by the method for these contacts: [`Integrator::nystrom_step`] without a
+    /// dashpot, [`Integrator::step`] (Dormand–Prince on the first-order system) with one.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(
+        &mut self,
+        tau: f64,
+        z: &State,
+        a0: [f64; 2],
+        h: f64,
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> (State, [f64; 2], State) {
+        if self.dashpot == 0.0 {
+            self.nystrom_step(tau, z, a0, h, active, span)
+        } else {
+            self.step(tau, z, a0, h, active, span)
+        }
     }
 }
 
@@ -596,21 +716,23 @@ fn root(
 /// A contact being followed.
 struct Open {
     contact: usize,
-    /// Best node values (value, τ, segment index of the node's segment end).
-    skip_force: (f64, f64, usize),
-    penetration: (f64, f64, usize),
-    /// Per span: (span, first segment, best below (value, seg), above, moment).
+    /// Per span crossed: its nodes (see [`maxima`]).
     pieces: Vec<OpenPiece>,
     velocity_scale: f64,
 }
 
-#[derive(Clone, Copy)]
+/// A contact's stay on one span: the first segment on it, and its nodes (the first at the
+/// start of that segment, then one at the end of each).
 struct OpenPiece {
     span: i64,
     segments_from: usize,
-    below: (f64, usize),
-    above: (f64, usize),
-    moment: (f64, usize),
+    nodes: Vec<Node>,
+}
+
+impl OpenPiece {
+    fn new(span: i64, segments_from: usize) -> OpenPiece {
+        OpenPiece { span, segments_from, nodes: Vec::with_capacity(64) }
+    }
 }
 
 /// Runs `case`. See the module documentation.
@@ -772,22 +894,15 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         });
         open[f] = Some(Open {
             contact: contacts.len() - 1,
-            skip_force: (f64::NEG_INFINITY, tau, segments_len),
-            penetration: (f64::NEG_INFINITY, tau, segments_len),
-            pieces: vec![OpenPiece {
-                span: spans[j],
-                segments_from: segments_len,
-                below: (f64::NEG_INFINITY, segments_len),
-                above: (f64::NEG_INFINITY, segments_len),
-                moment: (f64::NEG_INFINITY, segments_len),
-            }],
+            pieces: vec![OpenPiece::new(spans[j], segments_len)],
             velocity_scale: impact.abs().max(1e-6 * y_dot0),
         });
         Ok(())
     };
 
     start_contact(first_face, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
-    let mut a = integrator.acceleration(tau, &z, &active, &span_of(&next_crossing));
+    let mut a = integrator.acceleration::<true>(tau, &z, &active, &span_of(&next_crossing));
+    integrator.record_nodes(&mut open, &z, tau, &span_of(&next_crossing));
 
     let check_same_span =
         |active: &[bool; 4], spans: &[i64; 2], tau: f64| -> Result<[bool; 2], SustainedError> {
@@ -876,7 +991,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     let spans = span_of(&next_crossing);
                     adjacent_now = check_same_span(&active, &spans, tau)?;
                     start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
-                    a = integrator.acceleration(tau, &z, &active, &spans);
+                    a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+                    integrator.record_nodes(&mut open, &z, tau, &spans);
                     h = fresh_step;
                 }
             }
@@ -925,16 +1041,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 for o in open.iter_mut().flatten() {
                     let c = &contacts[o.contact];
                     if c.face.plate.index() == j {
-                        o.pieces.push(OpenPiece {
-                            span: spans[j],
-                            segments_from: segments.len(),
-                            below: (f64::NEG_INFINITY, segments.len()),
-                            above: (f64::NEG_INFINITY, segments.len()),
-                            moment: (f64::NEG_INFINITY, segments.len()),
-                        });
+                        o.pieces.push(OpenPiece::new(spans[j], segments.len()));
                     }
                 }
-                a = integrator.acceleration(tau, &z, &active, &spans);
+                a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+                integrator.record_nodes(&mut open, &z, tau, &spans);
                 continue;
             }
         }
@@ -946,7 +1057,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 landing = Some(j);
             }
         }
-        let (mut end, mut end_a, error) = integrator.step(tau, &z, a, length, &active, &spans);
+        let (mut end, mut end_a, error) = integrator.advance(tau, &z, a, length, &active, &spans);
         let velocity_scale = open.iter().flatten().map(|o| o.velocity_scale).fold(1e-300, f64::max);
         let displacement_scale = velocity_scale * period_scale;
         let mut norm = 0.0f64;
@@ -954,7 +1065,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             norm = norm.max(error[j].abs() / (tolerance * displacement_scale));
             norm = norm.max(error[2 + j].abs() / (tolerance * velocity_scale));
         }
-        let proposal = if norm.is_finite() { (0.9 * norm.powf(-0.2)).clamp(0.2, 5.0) } else { 0.2 };
+        // The single-event engine's controller (both pairs' estimates scale like h⁵; its safety
+        // factor 0.85 rejects fewer steps than Hairer's 0.9 as a plate rides towards a bunton).
+        let proposal =
+            if norm.is_finite() { (STEP_SAFETY * inverse_fifth_root(norm)).clamp(0.2, 5.0) } else { 0.2 };
         if !norm.is_finite() || norm > 1.0 {
             effort.rejected_steps += 1;
             h = length * proposal.min(1.0);
@@ -971,9 +1085,25 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         };
         let end_forces = integrator.last_forces;
         let mut event: Option<(f64, usize)> = None;
+        // The checked points (start, quarter steps, end) and the plates' positions there,
+        // interpolated once for every face.
+        let checked_tau: [f64; 5] =
+            std::array::from_fn(|q| if q == 0 { tau } else { tau + 0.25 * q as f64 * length });
+        let checked_y: [[f64; 2]; 5] = std::array::from_fn(|q| match q {
+            0 => [z[0], z[1]],
+            4 => [end[0], end[1]],
+            _ => candidate.positions_at(checked_tau[q]),
+        });
         for f in 0..2 * plates {
             let face = FACES[f];
             let j = face.plate.index();
+            // The penetration at checked point `q` (the event function of an undamped contact
+            // and of a face not in contact; no velocity needed).
+            let checked_penetration = |q: usize| {
+                let span = if active[f] { Some(spans[j]) } else { None };
+                kinematics(&shaft, xi0, v_bar, clearance, face, checked_y[q][j], 0.0, checked_tau[q], span)
+                    .penetration
+            };
             let event_value = |t: f64, integrator: &mut Integrator<'_>| -> f64 {
                 let (y, v) = candidate.state_at(t);
                 let span = if active[f] { Some(spans[j]) } else { None };
@@ -994,14 +1124,13 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             };
             if active[f] {
                 // The end: the event function (δ, or F̄ with a dashpot) reaches 0.
-                let at_end =
-                    if dashpot > 0.0 { end_forces[f] } else { event_value(tau + length, &mut integrator) };
+                let at_end = if dashpot > 0.0 { end_forces[f] } else { checked_penetration(4) };
                 let mut previous = (tau, f64::INFINITY);
                 let mut found = None;
-                let checks: &[f64] = if dashpot > 0.0 { &[1.0] } else { &[0.25, 0.5, 0.75, 1.0] };
-                for &s in checks {
-                    let t = tau + s * length;
-                    let value = if s == 1.0 { at_end } else { event_value(t, &mut integrator) };
+                let checks: &[usize] = if dashpot > 0.0 { &[4] } else { &[1, 2, 3, 4] };
+                for &q in checks {
+                    let t = checked_tau[q];
+                    let value = if q == 4 { at_end } else { checked_penetration(q) };
                     if value <= 0.0 {
                         found = Some((previous, (t, value)));
                         break;
@@ -1020,13 +1149,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     }
                 }
             } else if armed[f] {
-                let mut previous = (tau, event_value(tau, &mut integrator));
-                for s in [0.25, 0.5, 0.75, 1.0] {
-                    let t = tau + s * length;
+                let mut previous = (tau, checked_penetration(0));
+                for (q, &t) in checked_tau.iter().enumerate().skip(1) {
                     if t > tau_distance {
                         break;
                     }
-                    let value = event_value(t, &mut integrator);
+                    let value = checked_penetration(q);
                     if value > 0.0 {
                         let (ta, fa) = previous;
                         let start = if fa >= 0.0 {
@@ -1052,7 +1180,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 step_length = event_length;
                 landing = None;
                 if event_length > 0.0 {
-                    let (e, ea, _) = integrator.step(tau, &z, a, event_length, &active, &spans);
+                    let (e, ea, _) = integrator.advance(tau, &z, a, event_length, &active, &spans);
                     end = e;
                     end_a = ea;
                 } else {
@@ -1077,42 +1205,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 span: spans,
                 active,
             });
-            let segment = segments.len() - 1;
             if adjacent_now.iter().any(|&x| x) {
                 adjacent_overlap_tau += end_tau - tau;
             }
-            // Node values of the open contacts at the step's end.
-            for (f, o) in open.iter_mut().enumerate() {
-                let Some(o) = o else { continue };
-                let l = load_of(
-                    &integrator.law,
-                    dashpot,
-                    &shaft,
-                    xi0,
-                    v_bar,
-                    clearance,
-                    &segments[segment],
-                    f,
-                    end_tau,
-                );
-                integrator.solves += 1;
-                if l.force > o.skip_force.0 {
-                    o.skip_force = (l.force, end_tau, segment);
-                }
-                if l.kinematics.penetration > o.penetration.0 {
-                    o.penetration = (l.kinematics.penetration, end_tau, segment);
-                }
-                let piece = o.pieces.last_mut().expect("a contact has a piece");
-                if l.bunton_below > piece.below.0 {
-                    piece.below = (l.bunton_below, segment);
-                }
-                if l.bunton_above > piece.above.0 {
-                    piece.above = (l.bunton_above, segment);
-                }
-                if l.bending_moment > piece.moment.0 {
-                    piece.moment = (l.bending_moment, segment);
-                }
-            }
+            // The step's end is a node of the open contacts.
+            integrator.record_nodes(&mut open, &end, end_tau, &spans);
         }
         tau = end_tau;
         // Plates clear of both guides: their span follows their position.
@@ -1131,16 +1228,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             adjacent_now = check_same_span(&active, &spans, tau)?;
             for o in open.iter_mut().flatten() {
                 if contacts[o.contact].face.plate.index() == j {
-                    o.pieces.push(OpenPiece {
-                        span: spans[j],
-                        segments_from: segments.len(),
-                        below: (f64::NEG_INFINITY, segments.len()),
-                        above: (f64::NEG_INFINITY, segments.len()),
-                        moment: (f64::NEG_INFINITY, segments.len()),
-                    });
+                    o.pieces.push(OpenPiece::new(spans[j], segments.len()));
                 }
             }
-            a = integrator.acceleration(tau, &z, &active, &spans);
+            a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+            integrator.record_nodes(&mut open, &z, tau, &spans);
         }
         // Arm the faces that have come clear of their guides.
         for f in 0..2 * plates {
@@ -1187,7 +1279,6 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     &segments,
                     f,
                     o,
-                    tau,
                     &mut integrator.solves,
                 );
                 let c = &mut contacts[closed.0];
@@ -1215,7 +1306,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 }
                 start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
             }
-            a = integrator.acceleration(tau, &z, &active, &spans);
+            a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+            integrator.record_nodes(&mut open, &z, tau, &spans);
         }
     }
     // Done: the caller sees the whole distance covered (a cancellation now changes nothing).
@@ -1241,26 +1333,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn load_of(
-    law: &ForceLaw,
-    dashpot: f64,
-    shaft: &Shaft,
-    xi0: [f64; 2],
-    v_bar: f64,
-    clearance: [f64; 2],
-    segment: &Segment,
-    f: usize,
-    tau: f64,
-) -> FaceLoad {
-    let face = FACES[f];
-    let j = face.plate.index();
-    let (y, v) = segment.state_at(tau);
-    let k = kinematics(shaft, xi0, v_bar, clearance, face, y[j], v[j], tau, Some(segment.span[j]));
-    load(law, dashpot, k)
-}
-
-/// The refined maxima of a closing contact: (contact index, skip force, penetration, pieces).
+/// The maxima of a closing contact, located between its nodes (see [`maxima`]): (contact
+/// index, skip force, penetration, pieces). Each span's piece is searched on its own (the
+/// force law has a kink at a bunton); the contact's skip force and penetration are the
+/// largest of its pieces'.
 #[allow(clippy::too_many_arguments)]
 fn close_contact(
     law: &ForceLaw,
@@ -1272,64 +1348,53 @@ fn close_contact(
     segments: &[Segment],
     f: usize,
     open: Open,
-    tau_end: f64,
     solves: &mut usize,
 ) -> (usize, Maximum, Maximum, Vec<SpanPiece>) {
-    let load_at = |tau: f64, range: (usize, usize)| -> FaceLoad {
-        // The segment of the contact holding τ, within `range`.
-        let (from, to) = range;
-        let slice = &segments[from..to];
-        let i = slice.partition_point(|s| s.tau[0] <= tau).saturating_sub(1);
-        load_of(
-            law,
-            dashpot,
-            shaft,
-            xi0,
-            v_bar,
-            clearance,
-            &slice[i.min(slice.len().saturating_sub(1))],
-            f,
-            tau,
-        )
-    };
-    let first = open.pieces.first().map_or(segments.len(), |p| p.segments_from);
-    let count = std::cell::Cell::new(0usize);
-    // Brent over the two segments around the best node (the node ends segment `s`), inside
-    // the window [from, to) of segments.
-    let refine =
-        |best: (f64, usize), window: (usize, usize), quantity: &dyn Fn(&FaceLoad) -> f64| -> Maximum {
-            let (from, to) = window;
-            if to <= from || !best.0.is_finite() {
-                return Maximum { value: 0.0, tau: segments.get(from).map_or(tau_end, |s| s.tau[0]) };
-            }
-            let s = best.1.clamp(from, to - 1);
-            let a = segments[s].tau[0];
-            let b = if s + 1 < to { segments[s + 1].tau[1] } else { segments[s].tau[1] };
-            let (x, value) = brent_maximum(a, b, 1e-9 * (b - a).max(1e-300), |t| {
-                count.set(count.get() + 1);
-                quantity(&load_at(t, window))
-            });
-            if value >= best.0 {
-                Maximum { value, tau: x }
-            } else {
-                Maximum { value: best.0, tau: segments[s].tau[1] }
-            }
-        };
-    let whole = (first, segments.len());
-    let skip_force = refine((open.skip_force.0, open.skip_force.2), whole, &|l| l.force);
-    let penetration = refine((open.penetration.0, open.penetration.2), whole, &|l| l.kinematics.penetration);
+    let face = FACES[f];
+    let j = face.plate.index();
+    let mut skip_force = Maximum { value: f64::NEG_INFINITY, tau: 0.0 };
+    let mut penetration = skip_force;
     let mut pieces = Vec::with_capacity(open.pieces.len());
     for (i, p) in open.pieces.iter().enumerate() {
         let to = open.pieces.get(i + 1).map_or(segments.len(), |n| n.segments_from);
-        let window = (p.segments_from, to);
+        let span = p.span;
+        let kinematics = move |tau: f64, y: [f64; 2], v: [f64; 2]| {
+            kinematics(shaft, xi0, v_bar, clearance, face, y[j], v[j], tau, Some(span))
+        };
+        // A piece's nodes are its segments' ends; a contact that ended (or crossed) at the
+        // instant a piece began has a piece of one node and no segment.
+        debug_assert_eq!(p.nodes.len(), to - p.segments_from + 1, "a node at each segment's end");
+        let count = p.nodes.len().min(to - p.segments_from + 1);
+        if count == 0 {
+            continue;
+        }
+        let piece = maxima::Piece {
+            nodes: &p.nodes[..count],
+            segments: &segments[p.segments_from..p.segments_from + count - 1],
+            kinematics: &kinematics,
+            law,
+            dashpot,
+            v_bar,
+        };
+        let found = piece.maxima(solves);
+        for (best, quantity) in [(&mut skip_force, maxima::FORCE), (&mut penetration, maxima::PENETRATION)] {
+            if found[quantity].value > best.value {
+                *best = found[quantity];
+            }
+        }
         pieces.push(SpanPiece {
-            span: p.span,
-            bunton_below: refine(p.below, window, &|l| l.bunton_below),
-            bunton_above: refine(p.above, window, &|l| l.bunton_above),
-            bending_moment: refine(p.moment, window, &|l| l.bending_moment),
+            span,
+            bunton_below: found[maxima::BUNTON_BELOW],
+            bunton_above: found[maxima::BUNTON_ABOVE],
+            bending_moment: found[maxima::BENDING_MOMENT],
         });
     }
-    *solves += count.get();
+    let start = segments.get(open.pieces.first().map_or(0, |p| p.segments_from)).map_or(0.0, |s| s.tau[0]);
+    for best in [&mut skip_force, &mut penetration] {
+        if !best.value.is_finite() {
+            *best = Maximum { value: 0.0, tau: start };
+        }
+    }
     (open.contact, skip_force, penetration, pieces)
 }
 
