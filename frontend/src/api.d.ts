@@ -2386,7 +2386,11 @@ export interface components {
         };
         /** @description Numerical effort and accuracy. */
         SustainedAccuracy: {
-            /** @description The integrator: `"dormand_prince_5_4"` with located contact starts and ends. */
+            /**
+             * @description The integrator in contact: `"rkn6_4"` (the Runge–Kutta–Nyström pair RKN6(4)6FM of the
+             *     single event, for undamped contacts) or `"dormand_prince_5_4"` (with a dashpot, whose
+             *     force depends on the velocity), with located contact starts and ends; free flight is exact.
+             */
             method: string;
             /**
              * Format: double
