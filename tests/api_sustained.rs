@@ -186,6 +186,16 @@ async fn a_monte_carlo_study_is_the_librarys_and_bounded_like_a_study() {
     assert_eq!(lines.len(), 3, "{csv}");
     assert!(lines[1].starts_with("5,") && lines[2].starts_with("6,"), "{csv}");
 
+    // The Monte Carlo, 1000 seeds of 100 spans, is within the default bounds: a job
+    // (202), cancelled here by DELETE.
+    let mut thousand = request.clone();
+    thousand["seeds"] = json!(1000);
+    thousand["run"]["spans"] = json!(100);
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &thousand).send().await.unwrap();
+    assert_eq!(res.status(), 202, "{}", res.text().await.unwrap());
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    assert_eq!(s.client.delete(s.url(&location)).send().await.unwrap().status(), 200);
+
     // More work than studies.max_events: refused before any work, pointer "".
     let mut huge = request.clone();
     huge["seeds"] = json!(100_000);

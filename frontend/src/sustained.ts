@@ -84,7 +84,7 @@ const TABLE: FieldDef[] = [
 const OPTIONS: FieldDef[] = [
   { pointer: "/guide_model", label: "Guide model", kind: "select", options: ["", "secondary_stiffening", "linear"] },
   { pointer: "/solver/fourier_terms", label: "Fourier terms N", kind: "terms", help: "1–1000 or “exact”" },
-  { pointer: "/solver/tolerance", label: "Tolerance", unit: "–", help: "default 1e-10" },
+  { pointer: "/solver/tolerance", label: "Tolerance", unit: "–", help: "default 1e-8" },
   { pointer: "/solver/max_spans", label: "Max spans one contact lasts", unit: "spans", help: "default 10" },
   { pointer: "/history/points", label: "History points", unit: "points", help: "default 1000; 0: no paths" },
 ];

@@ -56,8 +56,9 @@ pub use worst_case::{
 pub struct StudyLimits {
     /// The limits of each constituent event.
     pub case: Limits,
-    /// Most events one study may need (its [`StudyCost::max_events`]). At ~50 µs per event on
-    /// one core the default, 400 000, is about 20 s of one core.
+    /// Most events one study may need (its [`StudyCost::max_events`]). At 20–50 µs per event
+    /// on one core the default, 1 000 000, is 20–50 s of one core: room for a 1000-seed
+    /// sustained-slamming Monte Carlo of 100 spans (~630 000 events' worth).
     pub max_events: usize,
     /// Most values in a `p` family.
     pub max_p_values: usize,
@@ -73,7 +74,7 @@ impl Default for StudyLimits {
     fn default() -> Self {
         StudyLimits {
             case: Limits::default(),
-            max_events: 400_000,
+            max_events: 1_000_000,
             max_p_values: 32,
             max_grid_points: 10_001,
             max_parameter_values: 200,

@@ -63,7 +63,7 @@ pub struct SustainedRequest {
     /// Axial behaviour of the guide, as for a case.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guide_model: Option<GuideModelInput>,
-    /// Numerical choices, as for a case: `fourier_terms`, `tolerance` (default 1e-10 here),
+    /// Numerical choices, as for a case: `fourier_terms`, `tolerance` (default 1e-8 here),
     /// `max_spans` (spans one contact may last, default 10). Only the adaptive method.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverInput>,
@@ -391,10 +391,13 @@ pub struct SustainedCost {
     pub events: usize,
 }
 
-/// Force-law solves per span and plate of a run: measured on the datum skip (BENCHMARKS.md,
-/// "Sustained slamming": 401 259 solves for 100 spans with both plates at the default
-/// tolerance, ~6 contacts per span).
-pub const SOLVES_PER_SPAN_AND_PLATE: f64 = 2000.0;
+/// Force-law solves per span and plate of a run, an estimate: the datum skip takes ~520 at the
+/// default tolerance (103 460 solves for its 100 spans with both plates, ~3.4 contacts per
+/// span), misaligned or at p = 0.3 the same, the corner model ~410, p = 0.9 at 5 mm ~830, and
+/// a slow hoist (5 m/s, ~14 contacts per span) ~1 400 (BENCHMARKS.md, "Sustained slamming").
+/// The estimate decides whether a run is answered at once or as a job and counts against a
+/// study's bound; the hard bounds of a run are its contacts and steps.
+pub const SOLVES_PER_SPAN_AND_PLATE: f64 = 600.0;
 /// Force-law solves of one single event of the datum shaft (155 in its steps, ~35 more
 /// locating its maxima); a solve costs about the same in both.
 pub const SOLVES_PER_EVENT: f64 = 190.0;
