@@ -65,6 +65,9 @@ pub struct Station {
 }
 
 impl Station {
+    /// The station on the bunton (`Station::new(0.0)`), for positions no solve will use.
+    pub const BUNTON: Station = Station { xi: 0.0, sin1: 0.0, cos1: 1.0 };
+
     /// A station at fractional position `xi` (clamped into `[0, 1]`).
     ///
     /// A position within `XI_ON_BUNTON` of the bunton is the bunton itself: there the guide's

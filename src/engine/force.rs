@@ -154,6 +154,59 @@ struct Tension {
     evaluations: usize,
 }
 
+/// A step of the tension iteration from one evaluation (see [`ForceLaw::tension_step`]).
+struct TensionStep {
+    candidate: f64,
+    /// The step's error bound times `d²` (`d = q + 1 − p`), and `d²`.
+    error_bound_times_gap2: f64,
+    gap2: f64,
+    /// `1/F'` at the evaluation.
+    inv_slope: f64,
+}
+
+/// Whether the step to `q` from `evaluation` meets `stop`.
+#[inline(always)]
+fn tension_converged(stop: Stop, evaluation: &Evaluation, step: &TensionStep, q: f64) -> bool {
+    match stop {
+        Stop::Tension(tolerance) => step.error_bound_times_gap2 <= tolerance * q * step.gap2,
+        Stop::TensionOrForce(tolerance) => {
+            // δT̄/T̄ = sensitivity·δq; within tolerance of q or of 1/sensitivity.
+            let sensitivity = PI4_OVER_NINETY_SIX * evaluation.compliance.h * evaluation.inv_total;
+            step.error_bound_times_gap2 * sensitivity <= tolerance * (q * sensitivity).max(1.0) * step.gap2
+        }
+    }
+}
+
+/// The converged step `change` to `q`, accepted with a second-order Taylor update of g, h and
+/// 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the order of the
+/// step's own error. (1/F' is first-order only: it feeds derivatives, the tangent stiffness
+/// and the predictor's slopes, never the force.)
+#[inline(always)]
+fn accept_tension(
+    evaluation: &Evaluation,
+    step: &TensionStep,
+    change: f64,
+    q: f64,
+    evaluations: usize,
+) -> Tension {
+    let Evaluation { curvature, compliance: c, inv_total, .. } = *evaluation;
+    let half_step2 = 0.5 * change * change;
+    let dg = -PI4_OVER_NINETY_SIX * (c.h * change + c.dh_dq * half_step2);
+    // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
+    let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
+    let dh = c.dh_dq * change + curvature_term;
+    let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
+    let relative_change = dg * inv_total;
+    let slope_change = if curvature.is_finite() { curvature * change } else { 0.0 };
+    Tension {
+        q,
+        compliance: corrected,
+        inv_total: inv_total * (1.0 - relative_change + relative_change * relative_change),
+        inv_slope: step.inv_slope * (1.0 - slope_change * step.inv_slope),
+        evaluations,
+    }
+}
+
 /// The largest number of tension iterations. From a predicted start one or two suffice;
 /// bisection on the bracket needs at most ~1100 halvings of the whole f64 range, so this bound
 /// is never the one that stops a healthy solve, only a guard against an infinite loop.
@@ -307,37 +360,104 @@ impl ForceLaw {
     /// axis at `q ≤ p − 1` (the poles `λ_n = 0` and the zeros of `c_b + g`, which interlace them), so
     /// the Taylor coefficients of `F` about `q` shrink like `d^{−k}` with `d = q + 1 − p`,
     /// and a Halley step `δ` leaves an error of about `(x² + (δ/d)²)·|δ|` with `x = δF''/2F'`.
+    ///
+    /// From a warm start (every integrator stage has one) the first step almost always meets
+    /// the stop: that step is written out here, inlined into the callers, and only a start that
+    /// does not converge at once goes to [`ForceLaw::solve_tension_iterated`], which begins
+    /// again from the same start and takes the same first step. The answer is the same to the
+    /// bit either way; the integrators' stage solves no longer pay for the bracket's
+    /// bookkeeping, the loop and the moves of its state (a third of a stage solve's
+    /// instructions).
+    #[inline(always)]
     fn solve_tension(&self, station: &Station, c_b: f64, y: f64, hint: f64, stop: Stop) -> Tension {
-        let beta_y2 = self.beta * y * y;
-        let evaluate = |q: f64| {
-            let c = self.series.compliance(station, self.p, q);
-            let inv = 1.0 / (c_b + c.g);
-            let inv2 = inv * inv;
-            let phi = c.h * inv2;
-            let fixed_point = beta_y2 * phi;
-            let residual = q - fixed_point;
-            // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
-            // φ'  = h'/C² − 2h·g'/C³,
-            // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
-            let dg = -c.h * PI4_OVER_NINETY_SIX;
-            let d2g = -c.dh_dq * PI4_OVER_NINETY_SIX;
-            let inv3 = inv2 * inv;
-            let dphi = c.dh_dq * inv2 - 2.0 * c.h * dg * inv3;
-            let d2phi = c.d2h_dq2 * inv2 - (4.0 * c.dh_dq * dg + 2.0 * c.h * d2g) * inv3
-                + 6.0 * c.h * dg * dg * inv3 * inv;
-            let slope = 1.0 - beta_y2 * dphi;
-            let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
-            Evaluation { residual, slope, curvature, compliance: c, inv_total: inv, fixed_point }
-        };
+        if hint.is_finite() && hint > 0.0 {
+            let beta_y2 = self.beta * y * y;
+            let q = hint;
+            let evaluation = self.tension_equation(station, c_b, beta_y2, q);
+            if evaluation.residual != 0.0 {
+                // The bracket after this evaluation: [q, ∞) or [0, q].
+                let (lo, hi) = if evaluation.residual < 0.0 { (q, f64::INFINITY) } else { (0.0, q) };
+                let step = self.tension_step(&evaluation, q);
+                let inside = evaluation.slope > 0.0 && step.candidate > lo && step.candidate < hi;
+                let next = step.candidate;
+                if inside && next > 0.0 && tension_converged(stop, &evaluation, &step, next) {
+                    return accept_tension(&evaluation, &step, next - q, next, 1);
+                }
+            }
+        }
+        self.solve_tension_iterated(station, c_b, y, hint, stop)
+    }
+
+    /// `F(q)` with its first two derivatives and what the step needs of the compliance there.
+    #[inline(always)]
+    fn tension_equation(&self, station: &Station, c_b: f64, beta_y2: f64, q: f64) -> Evaluation {
+        let c = self.series.compliance(station, self.p, q);
+        let inv = 1.0 / (c_b + c.g);
+        let inv2 = inv * inv;
+        let phi = c.h * inv2;
+        let fixed_point = beta_y2 * phi;
+        let residual = q - fixed_point;
+        // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
+        // φ'  = h'/C² − 2h·g'/C³,
+        // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
+        let dg = -c.h * PI4_OVER_NINETY_SIX;
+        let d2g = -c.dh_dq * PI4_OVER_NINETY_SIX;
+        let inv3 = inv2 * inv;
+        let dphi = c.dh_dq * inv2 - 2.0 * c.h * dg * inv3;
+        let d2phi = c.d2h_dq2 * inv2 - (4.0 * c.dh_dq * dg + 2.0 * c.h * d2g) * inv3
+            + 6.0 * c.h * dg * dg * inv3 * inv;
+        let slope = 1.0 - beta_y2 * dphi;
+        let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
+        Evaluation { residual, slope, curvature, compliance: c, inv_total: inv, fixed_point }
+    }
+
+    /// The Halley step from an evaluation at `q` (Newton's where `F''` is unknown), with its
+    /// error bound.
+    #[inline(always)]
+    fn tension_step(&self, evaluation: &Evaluation, q: f64) -> TensionStep {
+        let Evaluation { residual, slope, curvature, .. } = *evaluation;
         let singularity_gap = 1.0 - self.p; // d = q + (1 − p)
-                                            // Bracket: F(lo) ≤ 0 < F(hi). hi unknown (∞) until a positive residual is seen.
+        let inv_slope = 1.0 / slope;
+        let newton_step = -residual * inv_slope;
+        if curvature.is_finite() {
+            // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'), written −2FF'/(2F'² − FF'') so
+            // that the next point waits on one division, not on 1/F' and then the
+            // products (1/F' and x, for the error bound, are computed beside it).
+            let x = 0.5 * newton_step * curvature * inv_slope;
+            let step = -2.0 * residual * slope / (2.0 * slope * slope - residual * curvature);
+            // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
+            let gap = q + singularity_gap;
+            let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
+            TensionStep {
+                candidate: q + step,
+                error_bound_times_gap2: bound_times_gap2,
+                gap2: gap * gap,
+                inv_slope,
+            }
+        } else {
+            // Newton: the step leaves an error of about |δ|²/d (times d²: |δ|²·d).
+            let gap = q + singularity_gap;
+            TensionStep {
+                candidate: q + newton_step,
+                error_bound_times_gap2: newton_step * newton_step * gap,
+                gap2: gap * gap,
+                inv_slope,
+            }
+        }
+    }
+
+    /// [`ForceLaw::solve_tension`] from any start: the bracketed iteration.
+    #[inline(never)]
+    fn solve_tension_iterated(&self, station: &Station, c_b: f64, y: f64, hint: f64, stop: Stop) -> Tension {
+        let beta_y2 = self.beta * y * y;
+        // Bracket: F(lo) ≤ 0 < F(hi). hi unknown (∞) until a positive residual is seen.
         let mut lo = 0.0f64;
         let mut hi = f64::INFINITY;
         let mut q = if hint.is_finite() && hint > 0.0 { hint } else { 0.0 };
-        let mut last = evaluate(q);
+        let mut last = self.tension_equation(station, c_b, beta_y2, q);
         let mut evaluations = 1;
         for _ in 0..MAX_TENSION_ITERATIONS {
-            let Evaluation { residual, slope, curvature, compliance: c, inv_total, fixed_point } = last;
+            let Evaluation { residual, slope, compliance: c, inv_total, fixed_point, .. } = last;
             if residual == 0.0 {
                 return Tension { q, compliance: c, inv_total, inv_slope: 1.0 / slope, evaluations };
             }
@@ -346,29 +466,13 @@ impl ForceLaw {
             } else {
                 hi = hi.min(q);
             }
-            let inv_slope = 1.0 / slope;
-            let newton_step = -residual * inv_slope;
-            let (candidate, error_bound_times_gap2, gap2) = if curvature.is_finite() {
-                // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'), written −2FF'/(2F'² − FF'') so
-                // that the next point waits on one division, not on 1/F' and then the
-                // products (1/F' and x, for the error bound, are computed beside it).
-                let x = 0.5 * newton_step * curvature * inv_slope;
-                let step = -2.0 * residual * slope / (2.0 * slope * slope - residual * curvature);
-                // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
-                let gap = q + singularity_gap;
-                let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
-                (q + step, bound_times_gap2, gap * gap)
-            } else {
-                // Newton: the step leaves an error of about |δ|²/d (times d²: |δ|²·d).
-                let gap = q + singularity_gap;
-                (q + newton_step, newton_step * newton_step * gap, gap * gap)
-            };
+            let step = self.tension_step(&last, q);
             // The fixed-point value β·Y²·φ(q) = q − F(q) is never negative: when the step
             // leaves the bracket from a hint far above a tiny root (a nearly unloaded guide),
             // it is a far better next point than halving towards zero.
-            let inside = slope > 0.0 && candidate > lo && candidate < hi;
+            let inside = slope > 0.0 && step.candidate > lo && step.candidate < hi;
             let next = if inside {
-                candidate
+                step.candidate
             } else if residual > 0.0 && fixed_point >= lo && fixed_point < hi {
                 fixed_point
             } else if hi.is_finite() {
@@ -377,38 +481,12 @@ impl ForceLaw {
                 // No upper bound yet: expand geometrically from the largest known-low point.
                 2.0 * lo.max(q) + 1.0
             };
-            let step = next - q;
+            let change = next - q;
             q = next;
-            // A converged step is accepted with a second-order Taylor update of g, h and
-            // 1/(c_b + g) instead of one more evaluation: their error is then O(δ³), the
-            // order of the step's own error. (1/F' is first-order only: it feeds derivatives,
-            // the tangent stiffness and the predictor's slopes, never the force.)
-            let converged = match stop {
-                Stop::Tension(tolerance) => error_bound_times_gap2 <= tolerance * q * gap2,
-                Stop::TensionOrForce(tolerance) => {
-                    // δT̄/T̄ = sensitivity·δq; within tolerance of q or of 1/sensitivity.
-                    let sensitivity = PI4_OVER_NINETY_SIX * c.h * inv_total;
-                    error_bound_times_gap2 * sensitivity <= tolerance * (q * sensitivity).max(1.0) * gap2
-                }
-            };
-            if inside && converged && q > 0.0 {
-                let half_step2 = 0.5 * step * step;
-                let dg = -PI4_OVER_NINETY_SIX * (c.h * step + c.dh_dq * half_step2);
-                // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
-                let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
-                let dh = c.dh_dq * step + curvature_term;
-                let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
-                let relative_change = dg * inv_total;
-                let slope_change = if curvature.is_finite() { curvature * step } else { 0.0 };
-                return Tension {
-                    q,
-                    compliance: corrected,
-                    inv_total: inv_total * (1.0 - relative_change + relative_change * relative_change),
-                    inv_slope: inv_slope * (1.0 - slope_change * inv_slope),
-                    evaluations,
-                };
+            if inside && q > 0.0 && tension_converged(stop, &last, &step, q) {
+                return accept_tension(&last, &step, change, q, evaluations);
             }
-            last = evaluate(q);
+            last = self.tension_equation(station, c_b, beta_y2, q);
             evaluations += 1;
             if hi.is_finite() && hi - lo <= 4.0 * f64::EPSILON * hi {
                 let Evaluation { compliance, inv_total, slope, .. } = last;

@@ -162,6 +162,22 @@ impl Segment {
         })
     }
 
+    /// A bound on how far plate `j` moves from its start along the segment: the sum of the
+    /// magnitudes of the quintic's power-basis coefficients in `s = (τ − τ0)/h` (exact
+    /// arithmetic; the caller allows for rounding).
+    pub fn excursion_bound(&self, j: usize) -> f64 {
+        let h = self.tau[1] - self.tau[0];
+        let (y0, v0, a0) = (self.y[0][j], h * self.v[0][j], h * h * self.a[0][j]);
+        let (y1, v1, a1) = (self.y[1][j], h * self.v[1][j], h * h * self.a[1][j]);
+        // y(s) = y0 + v0·s + ½a0·s² + c3·s³ + c4·s⁴ + c5·s⁵ with D = y1 − y0 − v0 − ½a0,
+        // E = v1 − v0 − a0, F = a1 − a0 (the step's quintic Hermite).
+        let (d, e, f) = (y1 - y0 - v0 - 0.5 * a0, v1 - v0 - a0, a1 - a0);
+        let c3 = 10.0 * d - 4.0 * e + 0.5 * f;
+        let c4 = -15.0 * d + 7.0 * e - f;
+        let c5 = 6.0 * d - 3.0 * e + 0.5 * f;
+        v0.abs() + 0.5 * a0.abs() + c3.abs() + c4.abs() + c5.abs()
+    }
+
     /// Positions and velocities of the plates at `tau` (quintic Hermite; exact for free flight).
     pub fn state_at(&self, tau: f64) -> ([f64; 2], [f64; 2]) {
         let h = self.tau[1] - self.tau[0];
@@ -439,9 +455,10 @@ struct Integrator<'a> {
     clearance: [f64; 2],
     dashpot: f64,
     /// Warm starts of each face's tension solve: the last solved `q`, and the tangent plane of
-    /// `q(|δ|, ξ)` there, which predicts the next stage's `q` far better.
+    /// `q(|δ|, ξ)` there, which predicts the next stage's `q` far better (a face not solved
+    /// yet has the default, which predicts 0).
     hints: [f64; 4],
-    predictors: [Option<TensionPredictor>; 4],
+    predictors: [TensionPredictor; 4],
     solves: usize,
     work: u64,
     evaluation_cost: u64,
@@ -450,54 +467,120 @@ struct Integrator<'a> {
     last_states: [Option<ContactState>; 4],
 }
 
+/// The faces in contact along a step, in index order: the list every stage's right-hand side
+/// walks (instead of testing all four faces at each stage).
+#[derive(Clone, Copy)]
+struct Contacts {
+    faces: [usize; 4],
+    count: usize,
+    /// Whether a face of plate `j` is among them (its load position is needed).
+    plate_loaded: [bool; 2],
+}
+
+impl Contacts {
+    fn of(active: &[bool; 4]) -> Contacts {
+        let mut contacts = Contacts { faces: [0; 4], count: 0, plate_loaded: [false; 2] };
+        for (f, &on) in active.iter().enumerate() {
+            if on {
+                contacts.faces[contacts.count] = f;
+                contacts.count += 1;
+                contacts.plate_loaded[FACES[f].plate.index()] = true;
+            }
+        }
+        contacts
+    }
+
+    fn faces(&self) -> &[usize] {
+        &self.faces[..self.count]
+    }
+}
+
+/// A plate's load position at one instant: its unwrapped `ξ` and the [`Station`] of its
+/// fractional position in the span, which every solve there shares.
+///
+/// A step's stage instants are known when it starts, so their stations (a sine and cosine
+/// each) are computed together before the stages: independent of each other and of the
+/// forces, they then overlap in the processor instead of sitting on the chain of stages, each
+/// of which waits on the force of the one before (as the single-event integrator does).
+#[derive(Clone, Copy)]
+struct PlateInstant {
+    xi: f64,
+    station: Station,
+}
+
 impl Integrator<'_> {
-    /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`.
-    /// With `SLOPES` the solves carry the force law's ξ-slopes: the nodes' solves, whose
-    /// states the maxima's searches read their rates from (see [`maxima`]).
+    /// The load positions of the loaded plates at `tau`, on `span` (the others are not used).
+    #[inline(always)]
+    fn instants(&self, tau: f64, contacts: &Contacts, span: &[i64; 2]) -> [PlateInstant; 2] {
+        std::array::from_fn(|j| {
+            let xi = self.xi0[j] + self.v_bar * tau;
+            let station = if contacts.plate_loaded[j] {
+                Station::new((xi - span[j] as f64).clamp(0.0, 1.0))
+            } else {
+                Station::BUNTON
+            };
+            PlateInstant { xi, station }
+        })
+    }
+
+    /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`: the nodes' right-hand
+    /// side, with the force law's ξ-slopes (the states the maxima's searches read their rates
+    /// from, see [`maxima`]).
+    fn node_acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
+        let contacts = Contacts::of(active);
+        let instants = self.instants(tau, &contacts, span);
+        for (f, state) in self.last_states.iter_mut().enumerate() {
+            if !active[f] {
+                *state = None;
+            }
+        }
+        self.acceleration::<true>(tau, z, &contacts, &instants, span)
+    }
+
+    /// Accelerations at `(tau, z)` with `contacts` at the plates' `instants`, on `span`.
+    /// With `SLOPES` the solves carry the force law's ξ-slopes and are kept in `last_states`:
+    /// the nodes' solves (see [`maxima`]).
     fn acceleration<const SLOPES: bool>(
         &mut self,
         tau: f64,
         z: &State,
-        active: &[bool; 4],
+        contacts: &Contacts,
+        instants: &[PlateInstant; 2],
         span: &[i64; 2],
     ) -> [f64; 2] {
         let mut plate_force = [0.0; 2];
-        for (f, face) in FACES.iter().enumerate() {
-            if !active[f] {
-                self.last_forces[f] = 0.0;
-                self.last_states[f] = None;
-                continue;
-            }
+        for &f in contacts.faces() {
+            let face = FACES[f];
             let j = face.plate.index();
             let k = kinematics(
                 self.shaft,
                 self.xi0,
                 self.v_bar,
                 self.clearance,
-                *face,
+                face,
                 z[j],
                 z[2 + j],
                 tau,
                 Some(span[j]),
             );
-            if let Some(predictor) = &self.predictors[f] {
-                self.hints[f] = predictor.predict(k.penetration, k.xi);
-            }
+            self.hints[f] = self.predictors[f].predict(k.penetration, instants[j].xi);
             // The stages only pass their force on: they stop once q or the force is within 1e-9
             // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
             let (state, evaluations) = self.law.solve_counted::<SLOPES>(
-                &Station::new(k.xi_in_span),
+                &instants[j].station,
                 k.penetration,
                 &mut self.hints[f],
                 Stop::TensionOrForce(STAGE_TENSION_TOLERANCE),
             );
-            self.predictors[f] = Some(TensionPredictor::new(k.penetration, k.xi, &state));
+            self.predictors[f] = TensionPredictor::new(k.penetration, instants[j].xi, &state);
             self.solves += 1;
             self.work += evaluations as u64 * self.evaluation_cost;
             // The odd continuation: smooth through δ = 0 (the end is located, never stepped over).
             let force = state.skip_force + self.dashpot * k.penetration_rate;
             self.last_forces[f] = force;
-            self.last_states[f] = Some(state);
+            if SLOPES {
+                self.last_states[f] = Some(state);
+            }
             let sign = match face.guide {
                 Guide::A => -1.0,
                 Guide::B => 1.0,
@@ -553,6 +636,14 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         let derivative = |z: &State, a: [f64; 2]| -> State { [z[2], z[3], a[0], a[1]] };
+        let contacts = Contacts::of(active);
+        let instants: [[PlateInstant; 2]; 6] =
+            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
+        for (f, state) in self.last_states.iter_mut().enumerate() {
+            if !active[f] {
+                *state = None;
+            }
+        }
         let mut k: [State; 7] = [[0.0; 4]; 7];
         k[0] = derivative(z, a0);
         for stage in 1..7 {
@@ -566,9 +657,9 @@ impl Integrator<'_> {
             }
             // Stage 7 is the step's end: a node (see `acceleration`).
             let a = if stage == 6 {
-                self.acceleration::<true>(tau + C[stage] * h, &zs, active, span)
+                self.acceleration::<true>(tau + C[stage] * h, &zs, &contacts, &instants[stage - 1], span)
             } else {
-                self.acceleration::<false>(tau + C[stage] * h, &zs, active, span)
+                self.acceleration::<false>(tau + C[stage] * h, &zs, &contacts, &instants[stage - 1], span)
             };
             k[stage] = derivative(&zs, a);
         }
@@ -613,6 +704,15 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         use crate::engine::integrate::rkn6::{A, BP, C, E, EP, LAST};
+        let contacts = Contacts::of(active);
+        // (Stage 0 is the step's start, whose acceleration is given.)
+        let instants: [[PlateInstant; 2]; LAST] =
+            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
+        for (f, state) in self.last_states.iter_mut().enumerate() {
+            if !active[f] {
+                *state = None;
+            }
+        }
         let mut k = [[0.0; 2]; LAST + 1];
         k[0] = a0;
         let mut stage_state = *z;
@@ -626,9 +726,21 @@ impl Integrator<'_> {
             }
             // The last stage is the step's end: a node (see `acceleration`).
             k[stage] = if stage == LAST {
-                self.acceleration::<true>(tau + C[stage] * h, &stage_state, active, span)
+                self.acceleration::<true>(
+                    tau + C[stage] * h,
+                    &stage_state,
+                    &contacts,
+                    &instants[stage - 1],
+                    span,
+                )
             } else {
-                self.acceleration::<false>(tau + C[stage] * h, &stage_state, active, span)
+                self.acceleration::<false>(
+                    tau + C[stage] * h,
+                    &stage_state,
+                    &contacts,
+                    &instants[stage - 1],
+                    span,
+                )
             };
         }
         let mut end = stage_state;
@@ -793,7 +905,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         clearance,
         dashpot,
         hints: [0.0; 4],
-        predictors: [None; 4],
+        predictors: [TensionPredictor::default(); 4],
         solves: 0,
         work: 0,
         evaluation_cost: evaluation_cost(law.series),
@@ -901,7 +1013,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     };
 
     start_contact(first_face, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
-    let mut a = integrator.acceleration::<true>(tau, &z, &active, &span_of(&next_crossing));
+    let mut a = integrator.node_acceleration(tau, &z, &active, &span_of(&next_crossing));
     integrator.record_nodes(&mut open, &z, tau, &span_of(&next_crossing));
 
     let check_same_span =
@@ -991,7 +1103,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     let spans = span_of(&next_crossing);
                     adjacent_now = check_same_span(&active, &spans, tau)?;
                     start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
-                    a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+                    a = integrator.node_acceleration(tau, &z, &active, &spans);
                     integrator.record_nodes(&mut open, &z, tau, &spans);
                     h = fresh_step;
                 }
@@ -1044,7 +1156,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         o.pieces.push(OpenPiece::new(spans[j], segments.len()));
                     }
                 }
-                a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+                a = integrator.node_acceleration(tau, &z, &active, &spans);
                 integrator.record_nodes(&mut open, &z, tau, &spans);
                 continue;
             }
@@ -1085,16 +1197,57 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         };
         let end_forces = integrator.last_forces;
         let mut event: Option<(f64, usize)> = None;
+        // Which faces could start or end a contact within the step. A face whose penetration
+        // at the start is farther from 0 than its plate can move along the step (the bound of
+        // the step's quintic, `Segment::excursion_bound`) plus what its guide's face can drift
+        // (misalignment) cannot change sign at any checked point, so its checks are skipped:
+        // the same events as checking it, without interpolating the plates (most steps, whose
+        // faces are deep in contact or well clear).
+        let excursion: [f64; 2] =
+            std::array::from_fn(|j| if j < plates { candidate.excursion_bound(j) } else { 0.0 });
+        let mut checked_faces = [false; 4];
+        for (f, checked) in checked_faces.iter_mut().enumerate().take(2 * plates) {
+            let undamped_contact = active[f] && dashpot == 0.0;
+            let clear = !active[f] && armed[f];
+            if !(undamped_contact || clear) {
+                // A damped contact's single check is its end force, which costs nothing.
+                *checked = active[f];
+                continue;
+            }
+            let face = FACES[f];
+            let j = face.plate.index();
+            let span = if active[f] { Some(spans[j]) } else { None };
+            let start = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], 0.0, tau, span);
+            let last_span =
+                if active[f] { spans[j] } else { (xi0[j] + v_bar * (tau + length)).floor() as i64 };
+            let drift = shaft.slope_bound(face.guide, start.span, last_span) * v_bar * length;
+            let reach = excursion[j] + drift;
+            let slack = 1e-9
+                * (z[j].abs()
+                    + reach
+                    + clearance[usize::from(face.guide == Guide::B)]
+                    + start.penetration.abs());
+            *checked = if undamped_contact {
+                start.penetration - reach <= slack
+            } else {
+                start.penetration + reach >= -slack
+            };
+        }
         // The checked points (start, quarter steps, end) and the plates' positions there,
         // interpolated once for every face.
         let checked_tau: [f64; 5] =
             std::array::from_fn(|q| if q == 0 { tau } else { tau + 0.25 * q as f64 * length });
+        let any_checked = checked_faces.iter().any(|&c| c);
         let checked_y: [[f64; 2]; 5] = std::array::from_fn(|q| match q {
             0 => [z[0], z[1]],
             4 => [end[0], end[1]],
-            _ => candidate.positions_at(checked_tau[q]),
+            _ if any_checked => candidate.positions_at(checked_tau[q]),
+            _ => [f64::NAN; 2],
         });
         for f in 0..2 * plates {
+            if !checked_faces[f] {
+                continue;
+            }
             let face = FACES[f];
             let j = face.plate.index();
             // The penetration at checked point `q` (the event function of an undamped contact
@@ -1231,7 +1384,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     o.pieces.push(OpenPiece::new(spans[j], segments.len()));
                 }
             }
-            a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+            a = integrator.node_acceleration(tau, &z, &active, &spans);
             integrator.record_nodes(&mut open, &z, tau, &spans);
         }
         // Arm the faces that have come clear of their guides.
@@ -1306,7 +1459,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 }
                 start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
             }
-            a = integrator.acceleration::<true>(tau, &z, &active, &spans);
+            a = integrator.node_acceleration(tau, &z, &active, &spans);
             integrator.record_nodes(&mut open, &z, tau, &spans);
         }
     }

@@ -98,6 +98,20 @@ impl Shaft {
         (below + slope * (xi - span as f64), slope)
     }
 
+    /// The largest `|de/dξ|` of `guide` over spans `first..=last` (0 for straight guides;
+    /// infinite for more than a few spans, which no bound is wanted for).
+    pub fn slope_bound(&self, guide: Guide, first: i64, last: i64) -> f64 {
+        if self.a.is_empty() {
+            return 0.0;
+        }
+        if last < first || last - first > 4 {
+            return f64::INFINITY;
+        }
+        (first..=last)
+            .map(|span| (self.at_level(guide, span + 1) - self.at_level(guide, span)).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// The offset at `xi` on the span containing it.
     #[inline]
     pub fn at(&self, guide: Guide, xi: f64) -> (f64, f64) {
