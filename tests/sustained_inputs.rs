@@ -99,6 +99,41 @@ fn ids_are_stable_and_distinguish_requests() {
 }
 
 #[test]
+fn a_hoisting_time_is_the_run_of_that_distance() {
+    // sustained.md §3: "Run for a given hoisting distance (spans) or time".
+    let mut by_time = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    by_time.as_object_mut().unwrap().remove("spans");
+    let duration = 2.5;
+    by_time["duration_s"] = duration.into();
+    let (speed, span) = (by_time["physical"]["hoisting_speed_m_s"].as_f64().unwrap(), 6.1);
+    assert_eq!(by_time["physical"]["span_m"].as_f64(), Some(span));
+    let by_distance = datum_json("rigid_skip", 0.3, 0.01, duration * speed / span);
+    let (time_run, distance_run) = (normalised(by_time.clone()), normalised(by_distance));
+    assert_eq!(time_run.id(), distance_run.id(), "the same run, the same id");
+    let (a, b) = (simulate(&time_run, &|_| true).unwrap(), simulate(&distance_run, &|_| true).unwrap());
+    assert_eq!(serde_json::to_value(&a).unwrap(), serde_json::to_value(&b).unwrap());
+    assert!(a.contacts.start_height_m.iter().all(|&h| h <= duration * speed), "contacts start within v_s·t");
+
+    // Both, neither, or a time beyond max_spans at this speed: the field and its range.
+    let mut both = by_time.clone();
+    both["spans"] = 10.0.into();
+    let errors = problems(both);
+    assert!(errors.iter().any(|e| e.pointer == "/duration_s" && e.allowed.contains("exactly one")), "{errors:#?}");
+    let mut neither = by_time.clone();
+    neither.as_object_mut().unwrap().remove("duration_s");
+    let errors = problems(neither);
+    assert!(errors.iter().any(|e| e.pointer == "/spans" && e.allowed.contains("duration_s")), "{errors:#?}");
+    let mut too_long = by_time.clone();
+    too_long["duration_s"] = 1e4.into();
+    let errors = problems(too_long);
+    let error = errors.iter().find(|e| e.pointer == "/duration_s").expect("an error at /duration_s");
+    assert!(error.allowed.contains("1000 spans") && error.allowed.contains("400.26"), "{}", error.allowed);
+    let mut negative = by_time;
+    negative["duration_s"] = (-1.0).into();
+    assert!(problems(negative).iter().any(|e| e.pointer == "/duration_s"));
+}
+
+#[test]
 fn the_same_seed_gives_the_same_shaft_whatever_the_run_length() {
     use shaftslam::sustained::shaft::generated_offsets;
     let (a_long, b_long) = generated_offsets(0.002, 7, -2, 200);

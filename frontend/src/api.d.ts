@@ -2648,10 +2648,20 @@ export interface components {
             /**
              * Format: double
              * @description Hoisting distance in spans from the first impact (0 < spans ≤ the service's
-             *     `max_spans`, default limit 1000). Contacts begun within it are followed to their end.
+             *     `max_spans`, default limit 1000), or give `duration_s`. Contacts begun within it are
+             *     followed to their end.
              * @example 100
              */
             spans?: number | null;
+            /**
+             * Format: double
+             * @description Hoisting time from the first impact, s, instead of `spans`: the run covers
+             *     `duration_s × hoisting_speed_m_s / span_m` spans and is that run (same id, same result).
+             *     Give `spans` or `duration_s`, not both; the same bound as `spans` applies
+             *     (`max_spans` spans at the run's hoisting speed).
+             * @example 40
+             */
+            duration_s?: number | null;
             first_impact_guide?: null | components["schemas"]["Guide"];
             initial?: null | components["schemas"]["InitialInput"];
             /**

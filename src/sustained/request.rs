@@ -41,10 +41,18 @@ pub struct SustainedRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<SustainedModel>,
     /// Hoisting distance in spans from the first impact (0 < spans ≤ the service's
-    /// `max_spans`, default limit 1000). Contacts begun within it are followed to their end.
+    /// `max_spans`, default limit 1000), or give `duration_s`. Contacts begun within it are
+    /// followed to their end.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 100.0, exclusive_minimum = 0.0, maximum = 1000.0)]
     pub spans: Option<f64>,
+    /// Hoisting time from the first impact, s, instead of `spans`: the run covers
+    /// `duration_s × hoisting_speed_m_s / span_m` spans and is that run (same id, same result).
+    /// Give `spans` or `duration_s`, not both; the same bound as `spans` applies
+    /// (`max_spans` spans at the run's hoisting speed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 40.0, exclusive_minimum = 0.0)]
+    pub duration_s: Option<f64>,
     /// The guide the top plate strikes first: `"A"` (default) or `"B"` (the mirror image,
     /// with `y` and every misalignment reversed: the mirror-symmetry check of sustained.md §5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -573,18 +581,55 @@ impl SustainedRequest {
             problems.number("/physical/clearance_b_m", physical.clearance_b_m, positive, "> 0")
         });
 
+        // How far to hoist: a distance in spans, or a time (sustained.md §3), which is the
+        // distance `v_s·t` and normalises to it (the same run, the same id).
         let span_limit = limits.max_spans;
-        let spans = match self.spans {
-            None => {
-                problems.push("/spans", Value::Null, format!("0 < spans ≤ {span_limit}"), "required");
+        let spans = match (self.spans, self.duration_s) {
+            (Some(_), Some(duration)) => {
+                problems.push(
+                    "/duration_s",
+                    json!(duration),
+                    "exactly one of spans or duration_s",
+                    "both alternatives given",
+                );
                 None
             }
-            Some(s) => problems.number(
+            (None, None) => {
+                problems.push(
+                    "/spans",
+                    Value::Null,
+                    format!("0 < spans ≤ {span_limit}, or duration_s"),
+                    "required",
+                );
+                None
+            }
+            (Some(s), None) => problems.number(
                 "/spans",
                 Some(s),
                 |s| s > 0.0 && s <= span_limit,
                 &format!("0 < spans ≤ {span_limit}"),
             ),
+            (None, Some(duration)) => match (speed, &structure) {
+                (Some(speed), Some(structure)) => {
+                    let limit_s = span_limit * structure.span / speed;
+                    problems
+                        .number(
+                            "/duration_s",
+                            Some(duration),
+                            |t| t > 0.0 && t <= limit_s,
+                            &format!(
+                                "0 < duration_s ≤ {limit_s} s ({span_limit} spans at the hoisting speed of {speed} m/s)"
+                            ),
+                        )
+                        .map(|t| (t * speed / structure.span).min(span_limit))
+                }
+                // The speed or the span is already reported; the time itself must still be a
+                // positive number.
+                _ => {
+                    problems.number("/duration_s", Some(duration), |t| t > 0.0, "> 0");
+                    None
+                }
+            },
         };
 
         let damping = problems
