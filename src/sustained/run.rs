@@ -45,7 +45,11 @@
 //! Two plates on adjacent spans of one guide share the bunton between them; each span's law
 //! is used alone (counted in the result). Two plates on the *same* span of one guide end the
 //! run with [`SustainedError::TwoPlatesOnOneSpan`]. A grazing contact that starts and ends
-//! within one step between the checked points (quarter steps) is not seen.
+//! within one step between the checked points (quarter steps) is not seen. A face whose
+//! penetration at a step's start is farther from 0 than its plate can move along the step (a
+//! bound of the step's quintic) plus its guide's drift is not checked at all: it cannot change
+//! sign there, so the events are the same, found without interpolating (most faces of most
+//! steps are deep in contact or well clear).
 
 use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
