@@ -118,7 +118,10 @@ fn a_hoisting_time_is_the_run_of_that_distance() {
     let mut both = by_time.clone();
     both["spans"] = 10.0.into();
     let errors = problems(both);
-    assert!(errors.iter().any(|e| e.pointer == "/duration_s" && e.allowed.contains("exactly one")), "{errors:#?}");
+    assert!(
+        errors.iter().any(|e| e.pointer == "/duration_s" && e.allowed.contains("exactly one")),
+        "{errors:#?}"
+    );
     let mut neither = by_time.clone();
     neither.as_object_mut().unwrap().remove("duration_s");
     let errors = problems(neither);
