@@ -363,3 +363,53 @@ fn every_reported_maximum_is_the_largest_value_along_the_path() {
         }
     }
 }
+
+/// A contact that begins and ends between the points a step checks is found, not stepped
+/// over (issue: "every contact start and end located"): the bottom plate, pushed off by the
+/// top plate's first contact while moving towards guide B, turns back just inside B's face.
+/// Its free path is computed first (a tight run, 10 000 history points, the apex of its
+/// approach to B); shifting its start by the apex gap plus ε makes the apex penetrate B by ε.
+/// At ε = 1e-7 and 1e-8 m such a touch lasts ~0.007 and ~0.002 of the contact's time scale,
+/// shorter than a quarter of the steps taken there: the quarter-point checks alone miss it
+/// (measured when this test was written), the Bernstein search of the step's quintic finds it.
+#[test]
+fn a_grazing_contact_between_the_checked_points_is_found() {
+    let start = |offset: f64, tolerance: f64, points: usize| {
+        let mut document = datum_json("rigid_skip", 0.0, 0.01, 0.6);
+        document["initial"] = json!({ "bottom_plate_offset_m": offset, "bottom_plate_velocity_m_s": -0.1 });
+        document["solver"] = json!({ "tolerance": tolerance });
+        document["history"] = json!({ "points": points });
+        simulate(&normalised(document), &|_| true).expect("the run")
+    };
+    let free = start(0.0, 1e-12, 10_000);
+    let history = free.history.as_ref().expect("a history");
+    let gaps = history.bottom_gap_b_m.as_ref().expect("the bottom plate's gap to B");
+    let apex = (1..gaps.len()).find(|&i| gaps[i] > gaps[i - 1]).expect("the plate turns back") - 1;
+    let (apex_gap, apex_height) = (gaps[apex], history.height_m[apex]);
+    assert!(apex_gap > 0.004 && apex_gap < 0.007, "the free approach to B: {apex_gap} m");
+    // The contacts before the bottom plate's first contact with A, as (plate, guide, row).
+    let early = |result: &shaftslam::sustained::SustainedResult| -> Vec<usize> {
+        let c = &result.contacts;
+        let first_bottom_a =
+            (0..c.plate.len()).find(|&k| c.plate[k] == "bottom" && c.guide[k] == "A").unwrap();
+        (0..first_bottom_a).filter(|&k| c.plate[k] == "bottom" && c.guide[k] == "B").collect()
+    };
+    for epsilon in [1e-7, 1e-8] {
+        let touched = start(-(apex_gap + epsilon), 1e-8, 0);
+        let rows = early(&touched);
+        assert_eq!(rows.len(), 1, "ε = {epsilon}: one touch of B, {:?}", touched.contacts.start_height_m);
+        let k = rows[0];
+        let c = &touched.contacts;
+        assert!(
+            (c.start_height_m[k] - apex_height).abs() < 0.02,
+            "ε = {epsilon}: at {} m",
+            c.start_height_m[k]
+        );
+        assert!(c.end_height_m[k] > c.start_height_m[k]);
+        // The guide barely pushes back on so small a penetration: the apex's own ε.
+        close(&format!("ε = {epsilon}: penetration"), c.max_penetration_m[k], epsilon, 0.2, 0.0);
+        // Clear of B by ε: no touch.
+        let missed = start(-(apex_gap - epsilon), 1e-8, 0);
+        assert!(early(&missed).is_empty(), "ε = {epsilon}: clear of B, yet a contact");
+    }
+}

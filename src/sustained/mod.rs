@@ -20,6 +20,7 @@
 //! (translation and rotation; the top and bottom plates, each with a face towards A and B).
 
 pub mod assemble;
+mod bernstein;
 mod maxima;
 pub mod monte_carlo;
 pub mod request;

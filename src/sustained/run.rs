@@ -44,8 +44,16 @@
 //! ## Approximations flagged
 //! Two plates on adjacent spans of one guide share the bunton between them; each span's law
 //! is used alone (counted in the result). Two plates on the *same* span of one guide end the
-//! run with [`SustainedError::TwoPlatesOnOneSpan`]. A grazing contact that starts and ends
-//! within one step between the checked points (quarter steps) is not seen. A face whose
+//! run with [`SustainedError::TwoPlatesOnOneSpan`].
+//!
+//! ## Events between the checked points
+//! A step's penetrations are looked at its quarter points; where none changes sign there, the
+//! penetration along the step (the plate's quintic less the guide face's line) is searched in
+//! the Bernstein basis ([`super::bernstein`]) for a grazing contact, or a contact letting go
+//! and striking again, between them: found down to 1/4096 of a step, and the step retaken onto
+//! it like any event (the test `a_grazing_contact_between_the_checked_points_is_found`). Not
+//! searched: the end of a damped contact, whose event function (the force with its dashpot)
+//! is not a polynomial along the step. A face whose
 //! penetration at a step's start is farther from 0 than its plate can move along the step (a
 //! bound of the step's quintic) plus its guide's drift is not checked at all: it cannot change
 //! sign there, so the events are the same, found without interpolating (most faces of most
@@ -1294,6 +1302,32 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     }
                     previous = (t, value);
                 }
+                // Between the checked points: a contact that lets go and strikes again.
+                if found.is_none() && dashpot == 0.0 {
+                    // (A bracket is kept only if the step's own interpolant agrees on both
+                    // sides: never at the instant a contact has just begun at δ = 0.)
+                    let mut accept = |ta: f64, tb: f64| {
+                        let (fa, fb) = (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                        let agrees = fa > 0.0 && fb <= 0.0;
+                        if agrees {
+                            found = Some(((ta, fa), (tb, fb)));
+                        }
+                        agrees
+                    };
+                    let span = Some(spans[j]);
+                    hidden_bracket(
+                        &shaft,
+                        xi0,
+                        v_bar,
+                        clearance,
+                        face,
+                        &candidate,
+                        span,
+                        1.0,
+                        true,
+                        &mut accept,
+                    );
+                }
                 if let Some(((ta, fa), (tb, fb))) = found {
                     let fa = if fa.is_finite() { fa } else { event_value(ta, &mut integrator) };
                     let t = if fa <= 0.0 {
@@ -1307,13 +1341,44 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 }
             } else if armed[f] {
                 let mut previous = (tau, checked_penetration(0));
+                let mut rise = None;
                 for (q, &t) in checked_tau.iter().enumerate().skip(1) {
                     if t > tau_distance {
                         break;
                     }
                     let value = checked_penetration(q);
                     if value > 0.0 {
-                        let (ta, fa) = previous;
+                        rise = Some((previous, (t, value)));
+                        break;
+                    }
+                    previous = (t, value);
+                }
+                // Between the checked points: a grazing contact.
+                if rise.is_none() {
+                    let reach = ((tau_distance - tau) / length).min(1.0);
+                    let mut accept = |ta: f64, tb: f64| {
+                        let (fa, fb) = (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                        let agrees = fa < 0.0 && fb > 0.0;
+                        if agrees {
+                            rise = Some(((ta, fa), (tb, fb)));
+                        }
+                        agrees
+                    };
+                    hidden_bracket(
+                        &shaft,
+                        xi0,
+                        v_bar,
+                        clearance,
+                        face,
+                        &candidate,
+                        None,
+                        reach,
+                        false,
+                        &mut accept,
+                    );
+                }
+                {
+                    if let Some(((ta, fa), (t, value))) = rise {
                         let start = if fa >= 0.0 {
                             ta
                         } else {
@@ -1324,9 +1389,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         if event.is_none_or(|e| start < e.0) {
                             event = Some((start, f));
                         }
-                        break;
                     }
-                    previous = (t, value);
                 }
             }
         }
@@ -1553,6 +1616,83 @@ fn close_contact(
         }
     }
     (open.contact, skip_force, penetration, pieces)
+}
+
+/// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
+/// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
+/// the step's checks looked at, within the first `reach` of the step: the Bernstein search of
+/// [`super::bernstein`] on the penetration, the plate's quintic Hermite less the clearance and
+/// the guide face's offset (linear on each span: the step is cut where the plate crosses a
+/// bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
+/// the plate's position.
+#[allow(clippy::too_many_arguments)]
+fn hidden_bracket(
+    shaft: &Shaft,
+    xi0: [f64; 2],
+    v_bar: f64,
+    clearance: [f64; 2],
+    face: Face,
+    segment: &Segment,
+    span: Option<i64>,
+    reach: f64,
+    ending: bool,
+    accept: &mut impl FnMut(f64, f64) -> bool,
+) -> Option<(f64, f64)> {
+    let j = face.plate.index();
+    let h = segment.tau[1] - segment.tau[0];
+    if !(h > 0.0 && reach > 0.0) {
+        return None;
+    }
+    let position = super::bernstein::quintic_hermite(
+        segment.y[0][j],
+        h * segment.v[0][j],
+        h * h * segment.a[0][j],
+        segment.y[1][j],
+        h * segment.v[1][j],
+        h * h * segment.a[1][j],
+    );
+    let xi_at = |s: f64| xi0[j] + v_bar * (segment.tau[0] + s * h);
+    // The pieces: cut at the plate's bunton crossing (a face not in contact) and at `reach`.
+    let mut cuts = vec![0.0];
+    let first_span = span.unwrap_or_else(|| xi_at(0.0).floor() as i64);
+    if span.is_none() {
+        let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (v_bar * h);
+        if crossing > 0.0 && crossing < reach {
+            cuts.push(crossing);
+        }
+    }
+    cuts.push(reach);
+    let (sign, c) = match face.guide {
+        Guide::A => (1.0, clearance[0]),
+        Guide::B => (-1.0, clearance[1]),
+    };
+    for (piece, window) in cuts.windows(2).enumerate() {
+        let (from, to) = (window[0], window[1]);
+        if to <= from {
+            continue;
+        }
+        // The position on [from, to]: [0, to], then its part from `from`.
+        let upto = if to < 1.0 { super::bernstein::split(&position, to).0 } else { position };
+        let on_piece = if from > 0.0 { super::bernstein::split(&upto, from / to).1 } else { upto };
+        let piece_span = first_span + piece as i64;
+        let (e_from, _) = shaft.on_span(face.guide, piece_span, xi_at(from));
+        let (e_to, _) = shaft.on_span(face.guide, piece_span, xi_at(to));
+        let penetration: [f64; 6] = std::array::from_fn(|k| {
+            let offset = e_from + (e_to - e_from) * (k as f64 / 5.0);
+            let value = sign * (on_piece[k] - offset) - c;
+            if ending {
+                -value
+            } else {
+                value
+            }
+        });
+        let at = |s: f64| segment.tau[0] + (from + s * (to - from)) * h;
+        if let Some((a, b)) = super::bernstein::first_positive(&penetration, &mut |a, b| accept(at(a), at(b)))
+        {
+            return Some((at(a), at(b)));
+        }
+    }
+    None
 }
 
 /// The first `τ` in `(tau, limit]` at which `face` starts a contact in free flight from
