@@ -283,7 +283,11 @@ async fn a_replica_killed_holding_a_chunk_loses_nothing() {
     b.kill9();
     let status = finished(&a.base(), &id, Duration::from_secs(180)).await;
     assert_eq!(status["state"], "succeeded", "{status}");
-    assert!(a.output().contains("took over a chunk"), "A took B's chunk over");
+    // (Its log reaches the test through a pipe and a reader thread: waited for, not read once.)
+    let took_over = tokio::task::block_in_place(|| {
+        a.wait_for_line(Duration::from_secs(20), |l| l.contains("took over a chunk")).is_some()
+    });
+    assert!(took_over, "A took B's chunk over");
     let result = get(a.url(&format!("/v1/jobs/{id}/result"))).await;
     assert_eq!(result.body, one_process_result(&study).await, "the one-process result to the byte");
 }
@@ -462,10 +466,13 @@ async fn identical_jobs_on_two_replicas_compute_the_study_once() {
     let follower = submit(&servers[1].base(), &study).await;
     let deleted = send(client().delete(servers[1].url(&format!("/v1/jobs/{leader}")))).await;
     assert_eq!(deleted.json()["state"], "cancelled", "the leader was still computing");
-    assert!(
-        servers[1].output().contains("takes over the study of a deleted job"),
-        "the follower was promoted"
-    );
+    // (Logged before the DELETE answers, but read through a pipe and a reader thread.)
+    let promoted = tokio::task::block_in_place(|| {
+        servers[1]
+            .wait_for_line(Duration::from_secs(20), |l| l.contains("takes over the study of a deleted job"))
+            .is_some()
+    });
+    assert!(promoted, "the follower was promoted");
     let status = finished(&servers[0].base(), &follower, Duration::from_secs(120)).await;
     assert_eq!(status["state"], "succeeded", "{status}");
     let result = get(servers[0].url(&format!("/v1/jobs/{follower}/result"))).await;
