@@ -535,17 +535,29 @@ impl Integrator<'_> {
         })
     }
 
+    /// The kinematics of `face` at `tau` in state `z`, its plate on `span`.
+    #[inline(always)]
+    fn face_kinematics(&self, face: Face, z: &State, tau: f64, span: i64) -> FaceKinematics {
+        let j = face.plate.index();
+        kinematics(self.shaft, self.xi0, self.v_bar, self.clearance, face, z[j], z[2 + j], tau, Some(span))
+    }
+
+    /// Drops the node states of the faces not in contact (a step's last stage keeps only its own).
+    fn forget_inactive(&mut self, active: &[bool; 4]) {
+        for (f, state) in self.last_states.iter_mut().enumerate() {
+            if !active[f] {
+                *state = None;
+            }
+        }
+    }
+
     /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`: the nodes' right-hand
     /// side, with the force law's ξ-slopes (the states the maxima's searches read their rates
     /// from, see [`maxima`]).
     fn node_acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
         let contacts = Contacts::of(active);
         let instants = self.instants(tau, &contacts, span);
-        for (f, state) in self.last_states.iter_mut().enumerate() {
-            if !active[f] {
-                *state = None;
-            }
-        }
+        self.forget_inactive(active);
         self.acceleration::<true>(tau, z, &contacts, &instants, span)
     }
 
@@ -564,17 +576,7 @@ impl Integrator<'_> {
         for &f in contacts.faces() {
             let face = FACES[f];
             let j = face.plate.index();
-            let k = kinematics(
-                self.shaft,
-                self.xi0,
-                self.v_bar,
-                self.clearance,
-                face,
-                z[j],
-                z[2 + j],
-                tau,
-                Some(span[j]),
-            );
+            let k = self.face_kinematics(face, z, tau, span[j]);
             self.hints[f] = self.predictors[f].predict(k.penetration, instants[j].xi);
             // The stages only pass their force on: they stop once q or the force is within 1e-9
             // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
@@ -620,17 +622,7 @@ impl Integrator<'_> {
             }
             let face = FACES[f];
             let j = face.plate.index();
-            let k = kinematics(
-                self.shaft,
-                self.xi0,
-                self.v_bar,
-                self.clearance,
-                face,
-                z[j],
-                z[2 + j],
-                tau,
-                Some(spans[j]),
-            );
+            let k = self.face_kinematics(face, z, tau, spans[j]);
             let state = self.last_states[f].expect("an open contact's face is solved at every node");
             piece.nodes.push(maxima::node(&self.law, self.dashpot, self.v_bar, tau, k, &state));
         }
@@ -651,11 +643,7 @@ impl Integrator<'_> {
         let contacts = Contacts::of(active);
         let instants: [[PlateInstant; 2]; 6] =
             std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
-        for (f, state) in self.last_states.iter_mut().enumerate() {
-            if !active[f] {
-                *state = None;
-            }
-        }
+        self.forget_inactive(active);
         let mut k: [State; 7] = [[0.0; 4]; 7];
         k[0] = derivative(z, a0);
         for stage in 1..7 {
@@ -720,11 +708,7 @@ impl Integrator<'_> {
         // (Stage 0 is the step's start, whose acceleration is given.)
         let instants: [[PlateInstant; 2]; LAST] =
             std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
-        for (f, state) in self.last_states.iter_mut().enumerate() {
-            if !active[f] {
-                *state = None;
-            }
-        }
+        self.forget_inactive(active);
         let mut k = [[0.0; 2]; LAST + 1];
         k[0] = a0;
         let mut stage_state = *z;
