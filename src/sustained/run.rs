@@ -482,24 +482,24 @@ struct Integrator<'a> {
 /// The faces in contact along a step, in index order: the list every stage's right-hand side
 /// walks (instead of testing all four faces at each stage).
 #[derive(Clone, Copy)]
-struct Contacts {
+struct LoadedFaces {
     faces: [usize; 4],
     count: usize,
     /// Whether a face of plate `j` is among them (its load position is needed).
     plate_loaded: [bool; 2],
 }
 
-impl Contacts {
-    fn of(active: &[bool; 4]) -> Contacts {
-        let mut contacts = Contacts { faces: [0; 4], count: 0, plate_loaded: [false; 2] };
+impl LoadedFaces {
+    fn of(active: &[bool; 4]) -> LoadedFaces {
+        let mut loaded = LoadedFaces { faces: [0; 4], count: 0, plate_loaded: [false; 2] };
         for (f, &on) in active.iter().enumerate() {
             if on {
-                contacts.faces[contacts.count] = f;
-                contacts.count += 1;
-                contacts.plate_loaded[FACES[f].plate.index()] = true;
+                loaded.faces[loaded.count] = f;
+                loaded.count += 1;
+                loaded.plate_loaded[FACES[f].plate.index()] = true;
             }
         }
-        contacts
+        loaded
     }
 
     fn faces(&self) -> &[usize] {
@@ -523,10 +523,10 @@ struct PlateInstant {
 impl Integrator<'_> {
     /// The load positions of the loaded plates at `tau`, on `span` (the others are not used).
     #[inline(always)]
-    fn instants(&self, tau: f64, contacts: &Contacts, span: &[i64; 2]) -> [PlateInstant; 2] {
+    fn instants(&self, tau: f64, loaded: &LoadedFaces, span: &[i64; 2]) -> [PlateInstant; 2] {
         std::array::from_fn(|j| {
             let xi = self.xi0[j] + self.v_bar * tau;
-            let station = if contacts.plate_loaded[j] {
+            let station = if loaded.plate_loaded[j] {
                 Station::new((xi - span[j] as f64).clamp(0.0, 1.0))
             } else {
                 Station::BUNTON
@@ -555,25 +555,25 @@ impl Integrator<'_> {
     /// side, with the force law's ξ-slopes (the states the maxima's searches read their rates
     /// from, see [`maxima`]).
     fn node_acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
-        let contacts = Contacts::of(active);
-        let instants = self.instants(tau, &contacts, span);
+        let loaded = LoadedFaces::of(active);
+        let instants = self.instants(tau, &loaded, span);
         self.forget_inactive(active);
-        self.acceleration::<true>(tau, z, &contacts, &instants, span)
+        self.acceleration::<true>(tau, z, &loaded, &instants, span)
     }
 
-    /// Accelerations at `(tau, z)` with `contacts` at the plates' `instants`, on `span`.
+    /// Accelerations at `(tau, z)` with the faces `loaded` in contact, at the plates' `instants`, on `span`.
     /// With `SLOPES` the solves carry the force law's ξ-slopes and are kept in `last_states`:
     /// the nodes' solves (see [`maxima`]).
     fn acceleration<const SLOPES: bool>(
         &mut self,
         tau: f64,
         z: &State,
-        contacts: &Contacts,
+        loaded: &LoadedFaces,
         instants: &[PlateInstant; 2],
         span: &[i64; 2],
     ) -> [f64; 2] {
         let mut plate_force = [0.0; 2];
-        for &f in contacts.faces() {
+        for &f in loaded.faces() {
             let face = FACES[f];
             let j = face.plate.index();
             let k = self.face_kinematics(face, z, tau, span[j]);
@@ -640,9 +640,9 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         let derivative = |z: &State, a: [f64; 2]| -> State { [z[2], z[3], a[0], a[1]] };
-        let contacts = Contacts::of(active);
+        let loaded = LoadedFaces::of(active);
         let instants: [[PlateInstant; 2]; 6] =
-            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
+            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &loaded, span));
         self.forget_inactive(active);
         let mut k: [State; 7] = [[0.0; 4]; 7];
         k[0] = derivative(z, a0);
@@ -657,9 +657,9 @@ impl Integrator<'_> {
             }
             // Stage 7 is the step's end: a node (see `acceleration`).
             let a = if stage == 6 {
-                self.acceleration::<true>(tau + C[stage] * h, &zs, &contacts, &instants[stage - 1], span)
+                self.acceleration::<true>(tau + C[stage] * h, &zs, &loaded, &instants[stage - 1], span)
             } else {
-                self.acceleration::<false>(tau + C[stage] * h, &zs, &contacts, &instants[stage - 1], span)
+                self.acceleration::<false>(tau + C[stage] * h, &zs, &loaded, &instants[stage - 1], span)
             };
             k[stage] = derivative(&zs, a);
         }
@@ -687,7 +687,7 @@ impl Integrator<'_> {
 impl Integrator<'_> {
     /// One step of the single-event engine's Runge–Kutta–Nyström pair RKN6(4)6FM (see
     /// [`crate::engine::integrate`]) of length `h` from `(tau, z)`, acceleration `a0` there;
-    /// the same answer as [`Integrator::step`]. Only for undamped contacts: the pair is for
+    /// the same answer as [`Integrator::step`]. Only for undamped loaded: the pair is for
     /// `Y'' = f(τ, Y)`, and without a dashpot the forces depend on the plates' positions and
     /// the time alone (the velocity a stage is given is the step's start's, which nothing
     /// reads). Five force solves per step against Dormand–Prince's six, and a sixth-order
@@ -704,10 +704,10 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         use crate::engine::integrate::rkn6::{A, BP, C, E, EP, LAST};
-        let contacts = Contacts::of(active);
+        let loaded = LoadedFaces::of(active);
         // (Stage 0 is the step's start, whose acceleration is given.)
         let instants: [[PlateInstant; 2]; LAST] =
-            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &contacts, span));
+            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &loaded, span));
         self.forget_inactive(active);
         let mut k = [[0.0; 2]; LAST + 1];
         k[0] = a0;
@@ -725,7 +725,7 @@ impl Integrator<'_> {
                 self.acceleration::<true>(
                     tau + C[stage] * h,
                     &stage_state,
-                    &contacts,
+                    &loaded,
                     &instants[stage - 1],
                     span,
                 )
@@ -733,7 +733,7 @@ impl Integrator<'_> {
                 self.acceleration::<false>(
                     tau + C[stage] * h,
                     &stage_state,
-                    &contacts,
+                    &loaded,
                     &instants[stage - 1],
                     span,
                 )
