@@ -542,22 +542,33 @@ impl Integrator<'_> {
         kinematics(self.shaft, self.xi0, self.v_bar, self.clearance, face, z[j], z[2 + j], tau, Some(span))
     }
 
-    /// Drops the node states of the faces not in contact (a step's last stage keeps only its own).
-    fn forget_inactive(&mut self, active: &[bool; 4]) {
+    /// What every evaluation of a step (or a node) with faces `active` shares: the faces in
+    /// contact, the loaded plates' positions at the `N` instants `tau + offsets[i]·h`, and no
+    /// node state left for a face not in contact (a step's last stage keeps only its own).
+    #[inline(always)]
+    fn prepare<const N: usize>(
+        &mut self,
+        tau: f64,
+        h: f64,
+        offsets: &[f64],
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> (LoadedFaces, [[PlateInstant; 2]; N]) {
+        let loaded = LoadedFaces::of(active);
+        let instants = std::array::from_fn(|i| self.instants(tau + offsets[i] * h, &loaded, span));
         for (f, state) in self.last_states.iter_mut().enumerate() {
             if !active[f] {
                 *state = None;
             }
         }
+        (loaded, instants)
     }
 
     /// Accelerations at `(tau, z)` with faces `active`, the plates on `span`: the nodes' right-hand
     /// side, with the force law's ξ-slopes (the states the maxima's searches read their rates
     /// from, see [`maxima`]).
     fn node_acceleration(&mut self, tau: f64, z: &State, active: &[bool; 4], span: &[i64; 2]) -> [f64; 2] {
-        let loaded = LoadedFaces::of(active);
-        let instants = self.instants(tau, &loaded, span);
-        self.forget_inactive(active);
+        let (loaded, [instants]) = self.prepare(tau, 0.0, &[0.0], active, span);
         self.acceleration::<true>(tau, z, &loaded, &instants, span)
     }
 
@@ -640,10 +651,7 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         let derivative = |z: &State, a: [f64; 2]| -> State { [z[2], z[3], a[0], a[1]] };
-        let loaded = LoadedFaces::of(active);
-        let instants: [[PlateInstant; 2]; 6] =
-            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &loaded, span));
-        self.forget_inactive(active);
+        let (loaded, instants) = self.prepare::<6>(tau, h, &C[1..], active, span);
         let mut k: [State; 7] = [[0.0; 4]; 7];
         k[0] = derivative(z, a0);
         for stage in 1..7 {
@@ -704,11 +712,8 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
         use crate::engine::integrate::rkn6::{A, BP, C, E, EP, LAST};
-        let loaded = LoadedFaces::of(active);
         // (Stage 0 is the step's start, whose acceleration is given.)
-        let instants: [[PlateInstant; 2]; LAST] =
-            std::array::from_fn(|stage| self.instants(tau + C[stage + 1] * h, &loaded, span));
-        self.forget_inactive(active);
+        let (loaded, instants) = self.prepare::<LAST>(tau, h, &C[1..], active, span);
         let mut k = [[0.0; 2]; LAST + 1];
         k[0] = a0;
         let mut stage_state = *z;
