@@ -15,6 +15,8 @@
 
 use std::f64::consts::PI;
 
+use super::lanes::Lane;
+
 /// `96/π⁴`: the factor relating the Fourier weights `n²/c_n`.
 pub(crate) const NINETY_SIX_OVER_PI4: f64 = 96.0 / (PI * PI * PI * PI);
 /// `π⁴/96`, so that `∂g/∂q = −(π⁴/96)·h` is a multiplication.
@@ -29,23 +31,24 @@ pub enum GuideSeries {
     Exact,
 }
 
-/// `g`, `h` and `∂h/∂q` of one load position at one tension.
+/// `g`, `h` and `∂h/∂q` of one load position at one tension (or of two, side by side: see
+/// [`super::lanes`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Compliance {
+pub struct Compliance<L = f64> {
     /// Guide compliance at the load point (dimensionless, per unit dimensionless force).
-    pub g: f64,
+    pub g: L,
     /// `(96/π⁴)·(−∂g/∂q)`: the stretching measure `S = Σ n² ā_n²` per unit `T̄²`.
-    pub h: f64,
+    pub h: L,
     /// `∂h/∂q`.
-    pub dh_dq: f64,
+    pub dh_dq: L,
     /// `∂²h/∂q²` where it is cheap (Fourier sums); NaN for the exact guide. It lets the
     /// tension solve take Halley steps (cubic convergence) instead of Newton steps.
-    pub d2h_dq2: f64,
+    pub d2h_dq2: L,
     /// `∂g/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide). Only used to predict
     /// how the tension moves with the load position, for the next solve's warm start.
-    pub dg_dxi: f64,
+    pub dg_dxi: L,
     /// `∂h/∂ξ` at fixed `q` (Fourier sums; NaN for the exact guide), for the same purpose.
-    pub dh_dxi: f64,
+    pub dh_dxi: L,
 }
 
 /// Positions closer than this to the bunton are taken as on it (see [`Station::new`]).
@@ -80,6 +83,12 @@ impl Station {
         let xi = if xi < XI_ON_BUNTON { 0.0 } else { xi };
         let (sin1, cos1) = sin_cos_pi(xi);
         Station { xi, sin1, cos1 }
+    }
+
+    /// `(sin πξ, cos πξ)`, the seeds of the Fourier sums' recurrences.
+    #[inline(always)]
+    pub(crate) fn sin_cos(&self) -> (f64, f64) {
+        (self.sin1, self.cos1)
     }
 
     /// `sin(nπξ)` for `n = 1..=terms`, by the Chebyshev recurrence
@@ -173,14 +182,14 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
     // λ_n = n² − p + q, written as n² + (q − p) so that p ≈ 1 keeps its digits in λ_1.
     let shift = q - p;
     match terms {
-        1 => fourier_fixed::<1>(station, shift),
-        2 => fourier_fixed::<2>(station, shift),
-        3 => fourier_fixed::<3>(station, shift),
-        4 => fourier_fixed::<4>(station, shift),
-        5 => fourier_fixed::<5>(station, shift),
-        6 => fourier_fixed::<6>(station, shift),
-        7 => fourier_fixed::<7>(station, shift),
-        8 => fourier_fixed::<8>(station, shift),
+        1 => fourier_fixed::<1, f64>(station.sin1, station.cos1, shift),
+        2 => fourier_fixed::<2, f64>(station.sin1, station.cos1, shift),
+        3 => fourier_fixed::<3, f64>(station.sin1, station.cos1, shift),
+        4 => fourier_fixed::<4, f64>(station.sin1, station.cos1, shift),
+        5 => fourier_fixed::<5, f64>(station.sin1, station.cos1, shift),
+        6 => fourier_fixed::<6, f64>(station.sin1, station.cos1, shift),
+        7 => fourier_fixed::<7, f64>(station.sin1, station.cos1, shift),
+        8 => fourier_fixed::<8, f64>(station.sin1, station.cos1, shift),
         _ => fourier_any(station, terms, shift),
     }
 }
@@ -188,40 +197,44 @@ fn fourier_compliance(station: &Station, terms: usize, p: f64, q: f64) -> Compli
 /// The sums of the Fourier compliance, assembled: with `w_n = s_n²/n²`, `c_n = π⁴n²/96` and
 /// `k = 96/π⁴`, `g = kΣw/λ`, `h = k²Σw/λ²`, `h' = −2k²Σw/λ³`, `h'' = 6k²Σw/λ⁴`, and with
 /// `w'_n = ∂w_n/∂ξ = 2π s_n cos(nπξ)/n`, `∂g/∂ξ = kΣw'/λ`, `∂h/∂ξ = k²Σw'/λ²`.
-#[derive(Default)]
-struct FourierSums {
-    by_power: [f64; 4],
-    xi_by_power: [f64; 2],
+struct FourierSums<L> {
+    by_power: [L; 4],
+    xi_by_power: [L; 2],
 }
 
-impl FourierSums {
+impl<L: Lane> FourierSums<L> {
+    #[inline(always)]
+    fn new() -> Self {
+        FourierSums { by_power: [L::splat(0.0); 4], xi_by_power: [L::splat(0.0); 2] }
+    }
+
     /// Adds term `n`: weight `w = s²/n²`, its ξ-derivative, and `1/λ_n`.
     #[inline(always)]
-    fn add(&mut self, weight: f64, weight_xi: f64, inv_lambda: f64) {
+    fn add(&mut self, weight: L, weight_xi: L, inv_lambda: L) {
         let t1 = weight * inv_lambda;
         let t2 = t1 * inv_lambda;
         let t3 = t2 * inv_lambda;
-        self.by_power[0] += t1;
-        self.by_power[1] += t2;
-        self.by_power[2] += t3;
-        self.by_power[3] += t3 * inv_lambda;
+        self.by_power[0] = self.by_power[0] + t1;
+        self.by_power[1] = self.by_power[1] + t2;
+        self.by_power[2] = self.by_power[2] + t3;
+        self.by_power[3] = self.by_power[3] + t3 * inv_lambda;
         let x1 = weight_xi * inv_lambda;
-        self.xi_by_power[0] += x1;
-        self.xi_by_power[1] += x1 * inv_lambda;
+        self.xi_by_power[0] = self.xi_by_power[0] + x1;
+        self.xi_by_power[1] = self.xi_by_power[1] + x1 * inv_lambda;
     }
 
     #[inline(always)]
-    fn assemble(&self) -> Compliance {
+    fn assemble(&self) -> Compliance<L> {
         let k = NINETY_SIX_OVER_PI4;
         let k2 = k * k;
         let [s1, s2, s3, s4] = self.by_power;
         Compliance {
-            g: k * s1,
-            h: k2 * s2,
-            dh_dq: -2.0 * k2 * s3,
-            d2h_dq2: 6.0 * k2 * s4,
-            dg_dxi: k * self.xi_by_power[0],
-            dh_dxi: k2 * self.xi_by_power[1],
+            g: L::splat(k) * s1,
+            h: L::splat(k2) * s2,
+            dh_dq: L::splat(-2.0 * k2) * s3,
+            d2h_dq2: L::splat(6.0 * k2) * s4,
+            dg_dxi: L::splat(k) * self.xi_by_power[0],
+            dh_dxi: L::splat(k2) * self.xi_by_power[1],
         }
     }
 }
@@ -230,39 +243,43 @@ impl FourierSums {
 /// all `N` reciprocals `1/λ_n` from one division (inverting the product `λ_1⋯λ_N` and peeling
 /// the factors off again). Divisions, not multiplications, set the pace of the tension solve,
 /// whose every iteration starts here.
+///
+/// Over [`Lane`]: for two stations side by side as for one (`sin1`, `cos1` are `sin πξ` and
+/// `cos πξ`, `shift` is `q − p`).
 #[inline(always)]
-fn fourier_fixed<const N: usize>(station: &Station, shift: f64) -> Compliance {
-    let mut lambda = [0.0; N];
-    let mut prefix = [1.0; N]; // prefix[i] = λ_1⋯λ_i (empty product first)
-    let mut product = 1.0;
+pub(crate) fn fourier_fixed<const N: usize, L: Lane>(sin1: L, cos1: L, shift: L) -> Compliance<L> {
+    let mut lambda = [L::splat(0.0); N];
+    let mut prefix = [L::splat(1.0); N]; // prefix[i] = λ_1⋯λ_i (empty product first)
+    let mut product = L::splat(1.0);
     for index in 0..N {
         let n = (index + 1) as f64;
-        lambda[index] = n * n + shift;
+        lambda[index] = L::splat(n * n) + shift;
         prefix[index] = product;
-        product *= lambda[index];
+        product = product * lambda[index];
     }
-    let mut inv_lambda = [0.0; N];
+    let mut inv_lambda = [L::splat(0.0); N];
     // All λ_n > 0 (p < 1, q ≥ 0); the product only leaves the normal range for absurd
-    // tensions, where the terms are divided one by one.
-    if product.is_normal() && product < 1e300 {
-        let mut inv_rest = 1.0 / product; // 1/(λ_1⋯λ_i) as i falls
-        for index in (0..N).rev() {
-            inv_lambda[index] = inv_rest * prefix[index];
-            inv_rest *= lambda[index];
-        }
-    } else {
+    // tensions, where the terms are divided one by one (lane by lane: a pair may have one of
+    // each).
+    let normal = L::and(product.is_normal(), product.lt(L::splat(1e300)));
+    let mut inv_rest = L::splat(1.0) / product; // 1/(λ_1⋯λ_i) as i falls
+    for index in (0..N).rev() {
+        inv_lambda[index] = inv_rest * prefix[index];
+        inv_rest = inv_rest * lambda[index];
+    }
+    if !L::all(normal) {
         for (inv, &value) in inv_lambda.iter_mut().zip(&lambda) {
-            *inv = 1.0 / value;
+            *inv = L::select(normal, *inv, L::splat(1.0) / value);
         }
     }
-    let two_cos = 2.0 * station.cos1;
-    let (mut sin_previous, mut sin_current) = (0.0, station.sin1);
-    let (mut cos_previous, mut cos_current) = (1.0, station.cos1);
-    let mut sums = FourierSums::default();
+    let two_cos = L::splat(2.0) * cos1;
+    let (mut sin_previous, mut sin_current) = (L::splat(0.0), sin1);
+    let (mut cos_previous, mut cos_current) = (L::splat(1.0), cos1);
+    let mut sums = FourierSums::new();
     for (index, &inv) in inv_lambda.iter().enumerate() {
         let n = (index + 1) as f64;
-        let weight = sin_current * sin_current * (1.0 / (n * n));
-        let weight_xi = sin_current * cos_current * (2.0 * PI / n);
+        let weight = sin_current * sin_current * L::splat(1.0 / (n * n));
+        let weight_xi = sin_current * cos_current * L::splat(2.0 * PI / n);
         sums.add(weight, weight_xi, inv);
         let sin_next = two_cos * sin_current - sin_previous;
         let cos_next = two_cos * cos_current - cos_previous;
@@ -275,7 +292,7 @@ fn fourier_fixed<const N: usize>(station: &Station, shift: f64) -> Compliance {
 fn fourier_any(station: &Station, terms: usize, shift: f64) -> Compliance {
     let two_cos = 2.0 * station.cos1;
     let (mut cos_previous, mut cos_current) = (1.0, station.cos1);
-    let mut sums = FourierSums::default();
+    let mut sums = FourierSums::new();
     for (index, s) in station.sines(terms).enumerate() {
         let n = (index + 1) as f64;
         let n2 = n * n;
@@ -575,7 +592,7 @@ mod tests {
         // term by term. Both must give the same compliance to round-off.
         let station = Station::new(0.2718);
         for q in [0.0, 0.3, 17.0, 1e9] {
-            let fixed = fourier_fixed::<8>(&station, q - 0.6);
+            let fixed = fourier_fixed::<8, f64>(station.sin1, station.cos1, q - 0.6);
             let any = fourier_any(&station, 8, q - 0.6);
             for (a, b) in
                 [(fixed.g, any.g), (fixed.h, any.h), (fixed.dh_dq, any.dh_dq), (fixed.dg_dxi, any.dg_dxi)]

@@ -18,7 +18,8 @@
 //! smoothly through the separation `Y = 0` and locate it accurately. The physical force is
 //! never tensile; the event ends at the crossing.
 
-use super::compliance::{Compliance, GuideSeries, Station, PI4_OVER_NINETY_SIX};
+use super::compliance::{fourier_fixed, Compliance, GuideSeries, Station, PI4_OVER_NINETY_SIX};
+use super::lanes::{Lane, Pair};
 
 /// A guide-plus-bunton system at fixed dimensionless parameters.
 #[derive(Debug, Clone, Copy)]
@@ -33,36 +34,63 @@ pub struct ForceLaw {
     pub series: GuideSeries,
 }
 
-/// The static equilibrium of the guide and buntons under the skip corner.
+/// The static equilibrium of the guide and buntons under the skip corner (or two of them side
+/// by side, see [`ForceLaw::solve_pair`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContactState {
+pub struct ContactState<L = f64> {
     /// Skip (contact) force `T̄`.
-    pub skip_force: f64,
+    pub skip_force: L,
     /// Induced axial tension as a fraction of the Euler load, `q = N/P_cr`.
-    pub tension: f64,
+    pub tension: L,
     /// Guide bending part of the displacement, `ȳ_g = T̄·g`.
-    pub guide_displacement: f64,
+    pub guide_displacement: L,
     /// Bunton (rigid-body) part of the displacement, `ȳ_b = T̄·c_b`.
-    pub bunton_displacement: f64,
+    pub bunton_displacement: L,
     /// Tangent stiffness `dT̄/dY` at fixed `ξ` (used by Newmark's equilibrium iteration).
-    pub stiffness: f64,
+    pub stiffness: L,
     /// `dq/d|Y|` at fixed `ξ`: lets a caller predict the tension of a nearby solve.
-    pub tension_slope: f64,
+    pub tension_slope: L,
     /// `dq/dξ` at fixed `Y` (0 where not computed: the exact guide, no tension): with
     /// `tension_slope`, the tangent plane of `q(|Y|, ξ)` a [`TensionPredictor`] extrapolates.
     /// Good to ~1e-5 relative (it is taken one Halley step before the root): a warm start,
     /// not a result.
-    pub tension_xi_slope: f64,
+    pub tension_xi_slope: L,
     /// `∂T̄/∂ξ` at fixed `Y`; NaN for the exact guide, whose `∂g/∂ξ` is not computed, and in
     /// the integrators' stage states ([`ForceLaw::solve_counted`] leaves it out there; the
     /// adaptive method's nodes have it). With
     /// `stiffness` it gives the rate `dT̄/dτ` along a trajectory, which the peak search
     /// follows to the maxima. Like `tension_xi_slope` good to ~1e-5 relative, which is far
     /// more than a peak search needs (see the test `position_slopes_match_finite_differences`).
-    pub force_xi_slope: f64,
+    pub force_xi_slope: L,
     /// `∂ȳ_g/∂Y` and `∂ȳ_g/∂ξ` of the guide displacement (NaN where `force_xi_slope` is), for the
     /// rate of the bending moment.
-    pub guide_displacement_slopes: [f64; 2],
+    pub guide_displacement_slopes: [L; 2],
+}
+
+impl ContactState<Pair> {
+    /// The two equilibria of a pair.
+    #[inline(always)]
+    fn lanes(self) -> [ContactState; 2] {
+        let [skip_force, tension] = [self.skip_force.lanes(), self.tension.lanes()];
+        let [guide_displacement, bunton_displacement] =
+            [self.guide_displacement.lanes(), self.bunton_displacement.lanes()];
+        let [stiffness, tension_slope] = [self.stiffness.lanes(), self.tension_slope.lanes()];
+        let [tension_xi_slope, force_xi_slope] = [self.tension_xi_slope.lanes(), self.force_xi_slope.lanes()];
+        let [slope_y, slope_xi] =
+            [self.guide_displacement_slopes[0].lanes(), self.guide_displacement_slopes[1].lanes()];
+        let lane = |i: usize| ContactState {
+            skip_force: skip_force[i],
+            tension: tension[i],
+            guide_displacement: guide_displacement[i],
+            bunton_displacement: bunton_displacement[i],
+            stiffness: stiffness[i],
+            tension_slope: tension_slope[i],
+            tension_xi_slope: tension_xi_slope[i],
+            force_xi_slope: force_xi_slope[i],
+            guide_displacement_slopes: [slope_y[i], slope_xi[i]],
+        };
+        [lane(0), lane(1)]
+    }
 }
 
 /// A solved state remembered for predicting the tension of the next solve nearby.
@@ -129,52 +157,108 @@ pub fn beta_from_k_bar(k_bar: Option<f64>) -> f64 {
 /// Bunton compliance `c_b(ξ) = (ξ² + (1−ξ)²)/r` of the rigid span on two bunton springs.
 #[inline]
 pub fn bunton_compliance(xi: f64, r: f64) -> f64 {
-    (xi * xi + (1.0 - xi) * (1.0 - xi)) / r
+    bunton_compliance_of(xi, r)
+}
+
+/// [`bunton_compliance`] over [`Lane`].
+#[inline(always)]
+fn bunton_compliance_of<L: Lane>(xi: L, r: L) -> L {
+    let one = L::splat(1.0);
+    (xi * xi + (one - xi) * (one - xi)) / r
 }
 
 /// One evaluation of the tension equation `F(q)` and what the iteration needs of it.
 #[derive(Clone, Copy)]
-struct Evaluation {
-    residual: f64,
-    slope: f64,
-    curvature: f64,
-    compliance: Compliance,
+struct Evaluation<L = f64> {
+    residual: L,
+    slope: L,
+    curvature: L,
+    compliance: Compliance<L>,
     /// `1/(c_b + g)`.
-    inv_total: f64,
-    fixed_point: f64,
+    inv_total: L,
+    fixed_point: L,
 }
 
 /// The solved tension equation: `q` with the compliance, `1/(c_b + g)` and `1/F'` there.
-struct Tension {
-    q: f64,
-    compliance: Compliance,
-    inv_total: f64,
-    inv_slope: f64,
+struct Tension<L = f64> {
+    q: L,
+    compliance: Compliance<L>,
+    inv_total: L,
+    inv_slope: L,
     /// Compliance evaluations the solve took (work accounting).
     evaluations: usize,
 }
 
 /// A step of the tension iteration from one evaluation (see [`ForceLaw::tension_step`]).
-struct TensionStep {
-    candidate: f64,
+struct TensionStep<L = f64> {
+    candidate: L,
     /// The step's error bound times `d²` (`d = q + 1 − p`), and `d²`.
-    error_bound_times_gap2: f64,
-    gap2: f64,
+    error_bound_times_gap2: L,
+    gap2: L,
     /// `1/F'` at the evaluation.
-    inv_slope: f64,
+    inv_slope: L,
 }
 
 /// Whether the step to `q` from `evaluation` meets `stop`.
 #[inline(always)]
-fn tension_converged(stop: Stop, evaluation: &Evaluation, step: &TensionStep, q: f64) -> bool {
+fn tension_converged<L: Lane>(
+    stop: Stop,
+    evaluation: &Evaluation<L>,
+    step: &TensionStep<L>,
+    q: L,
+) -> L::Mask {
     match stop {
-        Stop::Tension(tolerance) => step.error_bound_times_gap2 <= tolerance * q * step.gap2,
+        Stop::Tension(tolerance) => step.error_bound_times_gap2.le(L::splat(tolerance) * q * step.gap2),
         Stop::TensionOrForce(tolerance) => {
             // δT̄/T̄ = sensitivity·δq; within tolerance of q or of 1/sensitivity.
-            let sensitivity = PI4_OVER_NINETY_SIX * evaluation.compliance.h * evaluation.inv_total;
-            step.error_bound_times_gap2 * sensitivity <= tolerance * (q * sensitivity).max(1.0) * step.gap2
+            let sensitivity = L::splat(PI4_OVER_NINETY_SIX) * evaluation.compliance.h * evaluation.inv_total;
+            (step.error_bound_times_gap2 * sensitivity)
+                .le(L::splat(tolerance) * (q * sensitivity).max(L::splat(1.0)) * step.gap2)
         }
     }
+}
+
+/// `F(q)` with its first two derivatives and what the step needs of the compliance `c` there
+/// (`F(q) = q − β·Y²·h/(c_b + g)²`, `beta_y2 = β·Y²`).
+#[inline(always)]
+fn evaluate<L: Lane>(c: Compliance<L>, c_b: L, beta_y2: L, q: L) -> Evaluation<L> {
+    let splat = L::splat;
+    let inv = splat(1.0) / (c_b + c.g);
+    let inv2 = inv * inv;
+    let phi = c.h * inv2;
+    let fixed_point = beta_y2 * phi;
+    let residual = q - fixed_point;
+    // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
+    // φ'  = h'/C² − 2h·g'/C³,
+    // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
+    let dg = -c.h * splat(PI4_OVER_NINETY_SIX);
+    let d2g = -c.dh_dq * splat(PI4_OVER_NINETY_SIX);
+    let inv3 = inv2 * inv;
+    let dphi = c.dh_dq * inv2 - splat(2.0) * c.h * dg * inv3;
+    let d2phi = c.d2h_dq2 * inv2 - (splat(4.0) * c.dh_dq * dg + splat(2.0) * c.h * d2g) * inv3
+        + splat(6.0) * c.h * dg * dg * inv3 * inv;
+    let slope = splat(1.0) - beta_y2 * dphi;
+    let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
+    Evaluation { residual, slope, curvature, compliance: c, inv_total: inv, fixed_point }
+}
+
+/// The Halley step from an evaluation at `q` with a finite `F''`, with its error bound;
+/// `singularity_gap` is `1 − p`.
+#[inline(always)]
+fn halley_step<L: Lane>(evaluation: &Evaluation<L>, q: L, singularity_gap: L) -> TensionStep<L> {
+    let Evaluation { residual, slope, curvature, .. } = *evaluation;
+    let splat = L::splat;
+    let inv_slope = splat(1.0) / slope;
+    let newton_step = -residual * inv_slope;
+    // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'), written −2FF'/(2F'² − FF'') so
+    // that the next point waits on one division, not on 1/F' and then the
+    // products (1/F' and x, for the error bound, are computed beside it).
+    let x = splat(0.5) * newton_step * curvature * inv_slope;
+    let step = splat(-2.0) * residual * slope / (splat(2.0) * slope * slope - residual * curvature);
+    // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
+    let gap = q + singularity_gap;
+    let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
+    TensionStep { candidate: q + step, error_bound_times_gap2: bound_times_gap2, gap2: gap * gap, inv_slope }
 }
 
 /// The converged step `change` to `q`, accepted with a second-order Taylor update of g, h and
@@ -182,27 +266,28 @@ fn tension_converged(stop: Stop, evaluation: &Evaluation, step: &TensionStep, q:
 /// step's own error. (1/F' is first-order only: it feeds derivatives, the tangent stiffness
 /// and the predictor's slopes, never the force.)
 #[inline(always)]
-fn accept_tension(
-    evaluation: &Evaluation,
-    step: &TensionStep,
-    change: f64,
-    q: f64,
+fn accept_tension<L: Lane>(
+    evaluation: &Evaluation<L>,
+    step: &TensionStep<L>,
+    change: L,
+    q: L,
     evaluations: usize,
-) -> Tension {
+) -> Tension<L> {
     let Evaluation { curvature, compliance: c, inv_total, .. } = *evaluation;
-    let half_step2 = 0.5 * change * change;
-    let dg = -PI4_OVER_NINETY_SIX * (c.h * change + c.dh_dq * half_step2);
+    let splat = L::splat;
+    let half_step2 = splat(0.5) * change * change;
+    let dg = splat(-PI4_OVER_NINETY_SIX) * (c.h * change + c.dh_dq * half_step2);
     // (The exact guide has no h'': its Newton steps stop only once δ² is negligible.)
-    let curvature_term = if c.d2h_dq2.is_finite() { c.d2h_dq2 * half_step2 } else { 0.0 };
+    let curvature_term = L::select(c.d2h_dq2.is_finite(), c.d2h_dq2 * half_step2, splat(0.0));
     let dh = c.dh_dq * change + curvature_term;
     let corrected = Compliance { g: c.g + dg, h: c.h + dh, ..c };
     let relative_change = dg * inv_total;
-    let slope_change = if curvature.is_finite() { curvature * change } else { 0.0 };
+    let slope_change = L::select(curvature.is_finite(), curvature * change, splat(0.0));
     Tension {
         q,
         compliance: corrected,
-        inv_total: inv_total * (1.0 - relative_change + relative_change * relative_change),
-        inv_slope: step.inv_slope * (1.0 - slope_change * step.inv_slope),
+        inv_total: inv_total * (splat(1.0) - relative_change + relative_change * relative_change),
+        inv_slope: step.inv_slope * (splat(1.0) - slope_change * step.inv_slope),
         evaluations,
     }
 }
@@ -313,43 +398,161 @@ impl ForceLaw {
             };
             return (state, 1);
         }
-        let Tension { q, compliance: c, inv_total, inv_slope, evaluations } =
-            self.solve_tension(station, c_b, magnitude, *tension_hint, stop);
-        *tension_hint = q;
+        let tension = self.solve_tension(station, c_b, magnitude, *tension_hint, stop);
+        *tension_hint = tension.q;
+        let evaluations = tension.evaluations;
+        (self.contact_state::<f64, POSITION_SLOPES>(station.xi, c_b, y, tension), evaluations)
+    }
+
+    /// The equilibrium at displacement `y` (magnitude `|y| > 0`) and position `xi` (`c_b` its
+    /// bunton compliance) from its solved tension: the force and the derivatives the
+    /// integrators and the peak search read.
+    #[inline(always)]
+    fn contact_state<L: Lane, const POSITION_SLOPES: bool>(
+        &self,
+        xi: L,
+        c_b: L,
+        y: L,
+        tension: Tension<L>,
+    ) -> ContactState<L> {
+        let splat = L::splat;
+        let Tension { q, compliance: c, inv_total, inv_slope, .. } = tension;
+        let magnitude = y.abs();
         let force_magnitude = magnitude * inv_total;
         // dT/dY = [1 − T·g'(q)·q'(Y)] / (c_b + g), with g' = −(π⁴/96)·h and
         // q'(Y) = 2βYφ / F'(q), φ = h/(c_b+g)².
-        let beta_y_inv2 = self.beta * magnitude * inv_total * inv_total;
-        let dq_dy = 2.0 * beta_y_inv2 * c.h * inv_slope;
-        let dg_dq = -c.h * PI4_OVER_NINETY_SIX;
-        let stiffness = (1.0 - force_magnitude * dg_dq * dq_dy) * inv_total;
+        let beta_y_inv2 = splat(self.beta) * magnitude * inv_total * inv_total;
+        let dq_dy = splat(2.0) * beta_y_inv2 * c.h * inv_slope;
+        let dg_dq = -c.h * splat(PI4_OVER_NINETY_SIX);
+        let stiffness = (splat(1.0) - force_magnitude * dg_dq * dq_dy) * inv_total;
         // q'(ξ) = −F_ξ/F' with F_ξ = −βY²·∂φ/∂ξ, ∂φ/∂ξ = [h_ξ − 2h·(c_b' + g_ξ)/(c_b+g)]/(c_b+g)².
-        let dc_b_dxi = self.bunton_compliance_slope(station.xi);
-        let dphi_dxi_scaled = c.dh_dxi - 2.0 * c.h * (dc_b_dxi + c.dg_dxi) * inv_total;
+        let dc_b_dxi = (splat(4.0) * xi - splat(2.0)) / splat(self.r);
+        let dphi_dxi_scaled = c.dh_dxi - splat(2.0) * c.h * (dc_b_dxi + c.dg_dxi) * inv_total;
         let dq_dxi = beta_y_inv2 * magnitude * dphi_dxi_scaled * inv_slope;
         let force = force_magnitude.copysign(y);
         // The total ξ-derivative of g at fixed Y (through q as well), and with it
         // ∂T/∂ξ = −T·(c_b' + dg/dξ)/(c_b + g); ȳ_g = T·g.
         let dg_dxi_total = c.dg_dxi + dg_dq * dq_dxi;
         let force_xi_slope =
-            if POSITION_SLOPES { -force * inv_total * (dc_b_dxi + dg_dxi_total) } else { f64::NAN };
-        let dg_dy = dg_dq * dq_dy * y.signum();
-        let state = ContactState {
+            if POSITION_SLOPES { -force * inv_total * (dc_b_dxi + dg_dxi_total) } else { splat(f64::NAN) };
+        // (y ≠ 0, so its sign is y.signum())
+        let dg_dy = dg_dq * dq_dy * splat(1.0).copysign(y);
+        ContactState {
             skip_force: force,
             tension: q,
             guide_displacement: force * c.g,
             bunton_displacement: force * c_b,
             stiffness,
             tension_slope: dq_dy,
-            tension_xi_slope: if dq_dxi.is_finite() { dq_dxi } else { 0.0 },
+            tension_xi_slope: L::select(dq_dxi.is_finite(), dq_dxi, splat(0.0)),
             force_xi_slope,
             guide_displacement_slopes: if POSITION_SLOPES {
                 [stiffness * c.g + force * dg_dy, force_xi_slope * c.g + force * dg_dxi_total]
             } else {
-                [f64::NAN; 2]
+                [splat(f64::NAN); 2]
             },
+        }
+    }
+
+    /// [`ForceLaw::solve_counted`] of two loads at once (the two plates of a rigid skip at one
+    /// stage): each answer is the one `solve_counted` gives, to the bit. Where both solves take
+    /// the fast path (one Halley step from a usable warm start meets `stop`, as nearly every
+    /// stage's does) they run side by side on the two lanes of a [`Pair`]; otherwise one after
+    /// the other.
+    #[inline]
+    pub fn solve_pair<const POSITION_SLOPES: bool>(
+        &self,
+        stations: [&Station; 2],
+        y: [f64; 2],
+        tension_hints: &mut [f64; 2],
+        stop: Stop,
+    ) -> [(ContactState, usize); 2] {
+        let side_by_side = match self.series {
+            GuideSeries::Fourier(1) => {
+                self.solve_pair_fast::<1, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(2) => {
+                self.solve_pair_fast::<2, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(3) => {
+                self.solve_pair_fast::<3, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(4) => {
+                self.solve_pair_fast::<4, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(5) => {
+                self.solve_pair_fast::<5, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(6) => {
+                self.solve_pair_fast::<6, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(7) => {
+                self.solve_pair_fast::<7, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            GuideSeries::Fourier(8) => {
+                self.solve_pair_fast::<8, POSITION_SLOPES>(stations, y, tension_hints, stop)
+            }
+            _ => None,
         };
-        (state, evaluations)
+        side_by_side.unwrap_or_else(|| {
+            let [first, second] = tension_hints;
+            [
+                self.solve_counted::<POSITION_SLOPES>(stations[0], y[0], first, stop),
+                self.solve_counted::<POSITION_SLOPES>(stations[1], y[1], second, stop),
+            ]
+        })
+    }
+
+    /// [`ForceLaw::solve_pair`] on the two lanes of a [`Pair`], for a guide of `N` Fourier
+    /// terms: `solve_counted`'s path through [`ForceLaw::solve_tension`]'s first step, taken
+    /// only if it is the path of both (`None` otherwise, and the hints untouched).
+    #[inline(always)]
+    fn solve_pair_fast<const N: usize, const POSITION_SLOPES: bool>(
+        &self,
+        stations: [&Station; 2],
+        y: [f64; 2],
+        tension_hints: &mut [f64; 2],
+        stop: Stop,
+    ) -> Option<[(ContactState, usize); 2]> {
+        let splat = Pair::splat;
+        let y = Pair::new(y[0], y[1]);
+        let magnitude = y.abs();
+        let q = Pair::new(tension_hints[0], tension_hints[1]);
+        // solve_counted's linear branch (β = 0 or Y = 0) and solve_tension's unusable hints
+        // are not this path.
+        let usable = Pair::and(magnitude.ne(splat(0.0)), Pair::and(q.is_finite(), q.gt(splat(0.0))));
+        if self.beta == 0.0 || !Pair::all(usable) {
+            return None;
+        }
+        let xi = Pair::new(stations[0].xi, stations[1].xi);
+        let c_b = bunton_compliance_of(xi, splat(self.r));
+        let beta_y2 = splat(self.beta) * magnitude * magnitude;
+        let ((sin_a, cos_a), (sin_b, cos_b)) = (stations[0].sin_cos(), stations[1].sin_cos());
+        let shift = q - splat(self.p);
+        let compliance = fourier_fixed::<N, Pair>(Pair::new(sin_a, sin_b), Pair::new(cos_a, cos_b), shift);
+        let evaluation = evaluate(compliance, c_b, beta_y2, q);
+        // As solve_tension: the bracket after this evaluation is [q, ∞) or [0, q], and the
+        // Halley step (F'' finite, else it would be Newton's) must land inside it, above 0, and
+        // meet the stop.
+        let step = halley_step(&evaluation, q, splat(1.0 - self.p));
+        let below = evaluation.residual.lt(splat(0.0));
+        let lo = Pair::select(below, q, splat(0.0));
+        let hi = Pair::select(below, splat(f64::INFINITY), q);
+        let next = step.candidate;
+        let inside = Pair::and(next.gt(lo), Pair::and(next.lt(hi), next.gt(splat(0.0))));
+        let halley = Pair::and(evaluation.residual.ne(splat(0.0)), evaluation.curvature.is_finite());
+        let taken = Pair::and(
+            Pair::and(halley, evaluation.slope.gt(splat(0.0))),
+            Pair::and(inside, tension_converged(stop, &evaluation, &step, next)),
+        );
+        if !Pair::all(taken) {
+            return None;
+        }
+        let tension = accept_tension(&evaluation, &step, next - q, next, 1);
+        let state = self.contact_state::<Pair, POSITION_SLOPES>(xi, c_b, y, tension);
+        *tension_hints = next.lanes();
+        let [first, second] = state.lanes();
+        Some([(first, 1), (second, 1)])
     }
 
     /// Root of `F(q)` for displacement magnitude `y > 0`.
@@ -391,24 +594,7 @@ impl ForceLaw {
     /// `F(q)` with its first two derivatives and what the step needs of the compliance there.
     #[inline(always)]
     fn tension_equation(&self, station: &Station, c_b: f64, beta_y2: f64, q: f64) -> Evaluation {
-        let c = self.series.compliance(station, self.p, q);
-        let inv = 1.0 / (c_b + c.g);
-        let inv2 = inv * inv;
-        let phi = c.h * inv2;
-        let fixed_point = beta_y2 * phi;
-        let residual = q - fixed_point;
-        // φ = h/C², C = c_b + g, with g' = −(π⁴/96)·h and g'' = −(π⁴/96)·h':
-        // φ'  = h'/C² − 2h·g'/C³,
-        // φ'' = h''/C² − 4h'·g'/C³ − 2h·g''/C³ + 6h·g'²/C⁴.
-        let dg = -c.h * PI4_OVER_NINETY_SIX;
-        let d2g = -c.dh_dq * PI4_OVER_NINETY_SIX;
-        let inv3 = inv2 * inv;
-        let dphi = c.dh_dq * inv2 - 2.0 * c.h * dg * inv3;
-        let d2phi = c.d2h_dq2 * inv2 - (4.0 * c.dh_dq * dg + 2.0 * c.h * d2g) * inv3
-            + 6.0 * c.h * dg * dg * inv3 * inv;
-        let slope = 1.0 - beta_y2 * dphi;
-        let curvature = -beta_y2 * d2phi; // NaN for the exact guide: Newton steps then
-        Evaluation { residual, slope, curvature, compliance: c, inv_total: inv, fixed_point }
+        evaluate(self.series.compliance(station, self.p, q), c_b, beta_y2, q)
     }
 
     /// The Halley step from an evaluation at `q` (Newton's where `F''` is unknown), with its
@@ -417,25 +603,12 @@ impl ForceLaw {
     fn tension_step(&self, evaluation: &Evaluation, q: f64) -> TensionStep {
         let Evaluation { residual, slope, curvature, .. } = *evaluation;
         let singularity_gap = 1.0 - self.p; // d = q + (1 − p)
-        let inv_slope = 1.0 / slope;
-        let newton_step = -residual * inv_slope;
         if curvature.is_finite() {
-            // Halley: δ = δ_N/(1 + x), x = δ_N·F''/(2F'), written −2FF'/(2F'² − FF'') so
-            // that the next point waits on one division, not on 1/F' and then the
-            // products (1/F' and x, for the error bound, are computed beside it).
-            let x = 0.5 * newton_step * curvature * inv_slope;
-            let step = -2.0 * residual * slope / (2.0 * slope * slope - residual * curvature);
-            // The bound times d² (d = q + 1 − p > 0), so that no division waits on the step.
-            let gap = q + singularity_gap;
-            let bound_times_gap2 = (x * x * gap * gap + newton_step * newton_step) * newton_step.abs();
-            TensionStep {
-                candidate: q + step,
-                error_bound_times_gap2: bound_times_gap2,
-                gap2: gap * gap,
-                inv_slope,
-            }
+            halley_step(evaluation, q, singularity_gap)
         } else {
             // Newton: the step leaves an error of about |δ|²/d (times d²: |δ|²·d).
+            let inv_slope = 1.0 / slope;
+            let newton_step = -residual * inv_slope;
             let gap = q + singularity_gap;
             TensionStep {
                 candidate: q + newton_step,
@@ -662,5 +835,110 @@ mod tests {
         let mut hint = 0.0;
         let force = law.solve(&station, y, &mut hint).skip_force;
         assert!((numeric - force).abs() <= 1e-7 * force);
+    }
+
+    /// Every field of two states, NaN-aware, to the bit.
+    fn bits(state: &ContactState) -> [u64; 10] {
+        let bit = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+        [
+            state.skip_force,
+            state.tension,
+            state.guide_displacement,
+            state.bunton_displacement,
+            state.stiffness,
+            state.tension_slope,
+            state.tension_xi_slope,
+            state.force_xi_slope,
+            state.guide_displacement_slopes[0],
+            state.guide_displacement_slopes[1],
+        ]
+        .map(bit)
+    }
+
+    /// Two solves side by side are each the solve alone, to the bit: from good and bad warm
+    /// starts (the fast path in both lanes, in one, in none), for every guide and stop, with
+    /// and without the ξ-slopes. The fast path must be taken where both starts are close.
+    #[test]
+    fn a_pair_of_solves_is_two_solves() {
+        let stops = [Stop::Tension(TENSION_TOLERANCE), Stop::TensionOrForce(STAGE_TENSION_TOLERANCE)];
+        let mut side_by_side = 0;
+        for series in [1, 2, 3, 5, 8, 9].map(GuideSeries::Fourier).into_iter().chain([GuideSeries::Exact]) {
+            for beta in [0.05, 0.0] {
+                let law = law(beta, series);
+                let cases =
+                    [(0.5, 2.0), (0.03, 0.7), (0.97, -1.5), (0.0, 1.0), (0.4, 1e-3), (0.8, 40.0), (0.6, 0.0)];
+                for (a, &(xi_a, y_a)) in cases.iter().enumerate() {
+                    for &(xi_b, y_b) in &cases[a..] {
+                        let stations = [Station::new(xi_a), Station::new(xi_b)];
+                        let roots = [(xi_a, y_a), (xi_b, y_b)].map(|(xi, y)| {
+                            let mut hint = 0.0;
+                            law.solve(&Station::new(xi), y, &mut hint).tension
+                        });
+                        for (factor_a, factor_b) in
+                            [(1.0 + 1e-7, 1.0 - 1e-6), (1.0 + 1e-3, 1.0), (2.0, 1.0 + 1e-8), (0.0, f64::NAN)]
+                        {
+                            for stop in stops {
+                                let hints = [roots[0] * factor_a, roots[1] * factor_b];
+                                let alone = |i: usize, slopes: bool| {
+                                    let mut hint = hints[i];
+                                    let (state, evaluations) = if slopes {
+                                        law.solve_counted::<true>(
+                                            &stations[i],
+                                            [y_a, y_b][i],
+                                            &mut hint,
+                                            stop,
+                                        )
+                                    } else {
+                                        law.solve_counted::<false>(
+                                            &stations[i],
+                                            [y_a, y_b][i],
+                                            &mut hint,
+                                            stop,
+                                        )
+                                    };
+                                    (bits(&state), evaluations, hint.to_bits())
+                                };
+                                for slopes in [false, true] {
+                                    let mut pair_hints = hints;
+                                    let pair = if slopes {
+                                        law.solve_pair::<true>(
+                                            [&stations[0], &stations[1]],
+                                            [y_a, y_b],
+                                            &mut pair_hints,
+                                            stop,
+                                        )
+                                    } else {
+                                        law.solve_pair::<false>(
+                                            [&stations[0], &stations[1]],
+                                            [y_a, y_b],
+                                            &mut pair_hints,
+                                            stop,
+                                        )
+                                    };
+                                    for i in 0..2 {
+                                        assert_eq!(
+                                            (bits(&pair[i].0), pair[i].1, pair_hints[i].to_bits()),
+                                            alone(i, slopes),
+                                            "{series:?} β={beta} lane {i}: ξ {xi_a}, {xi_b}; Y {y_a}, {y_b}; hints {hints:?}"
+                                        );
+                                    }
+                                    let mut probe = hints;
+                                    let fast = law.solve_pair_fast::<3, false>(
+                                        [&stations[0], &stations[1]],
+                                        [y_a, y_b],
+                                        &mut probe,
+                                        stop,
+                                    );
+                                    if series == GuideSeries::Fourier(3) && fast.is_some() {
+                                        side_by_side += 1;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(side_by_side > 100, "the side-by-side path was taken {side_by_side} times");
     }
 }

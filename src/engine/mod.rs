@@ -13,6 +13,7 @@ pub mod compliance;
 pub mod curve;
 pub mod force;
 pub mod integrate;
+mod lanes;
 pub mod peaks;
 pub mod reference;
 pub mod trajectory;

@@ -584,33 +584,58 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> [f64; 2] {
         let mut plate_force = [0.0; 2];
-        for &f in loaded.faces() {
-            let face = FACES[f];
-            let j = face.plate.index();
-            let k = self.face_kinematics(face, z, tau, span[j]);
-            self.hints[f] = self.predictors[f].predict(k.penetration, instants[j].xi);
-            // The stages only pass their force on: they stop once q or the force is within 1e-9
-            // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
-            let (state, evaluations) = self.law.solve_counted::<SLOPES>(
-                &instants[j].station,
-                k.penetration,
-                &mut self.hints[f],
-                Stop::TensionOrForce(STAGE_TENSION_TOLERANCE),
+        // The stages only pass their force on: they stop once q or the force is within 1e-9
+        // (as the single-event integrator's stages), ~1e-12 of a step's end at the steps taken.
+        let stop = Stop::TensionOrForce(STAGE_TENSION_TOLERANCE);
+        if let &[first, second] = loaded.faces() {
+            // Both plates in contact (or, never in practice, one plate on both guides): the
+            // two solves side by side, each to the bit what it is alone.
+            let (plate_first, plate_second) = (FACES[first].plate.index(), FACES[second].plate.index());
+            let k_first = self.face_kinematics(FACES[first], z, tau, span[plate_first]);
+            let k_second = self.face_kinematics(FACES[second], z, tau, span[plate_second]);
+            let (xi_first, xi_second) = (instants[plate_first].xi, instants[plate_second].xi);
+            let mut hints = [
+                self.predictors[first].predict(k_first.penetration, xi_first),
+                self.predictors[second].predict(k_second.penetration, xi_second),
+            ];
+            let [(state_first, evaluations_first), (state_second, evaluations_second)] =
+                self.law.solve_pair::<SLOPES>(
+                    [&instants[plate_first].station, &instants[plate_second].station],
+                    [k_first.penetration, k_second.penetration],
+                    &mut hints,
+                    stop,
+                );
+            [self.hints[first], self.hints[second]] = hints;
+            self.take_solve::<SLOPES>(
+                first,
+                &k_first,
+                xi_first,
+                state_first,
+                evaluations_first,
+                &mut plate_force,
             );
-            self.predictors[f] = TensionPredictor::new(k.penetration, instants[j].xi, &state);
-            self.solves += 1;
-            self.work += evaluations as u64 * self.evaluation_cost;
-            // The odd continuation: smooth through δ = 0 (the end is located, never stepped over).
-            let force = state.skip_force + self.dashpot * k.penetration_rate;
-            self.last_forces[f] = force;
-            if SLOPES {
-                self.last_states[f] = Some(state);
+            self.take_solve::<SLOPES>(
+                second,
+                &k_second,
+                xi_second,
+                state_second,
+                evaluations_second,
+                &mut plate_force,
+            );
+        } else {
+            for &f in loaded.faces() {
+                let plate = FACES[f].plate.index();
+                let k = self.face_kinematics(FACES[f], z, tau, span[plate]);
+                let xi = instants[plate].xi;
+                self.hints[f] = self.predictors[f].predict(k.penetration, xi);
+                let (state, evaluations) = self.law.solve_counted::<SLOPES>(
+                    &instants[plate].station,
+                    k.penetration,
+                    &mut self.hints[f],
+                    stop,
+                );
+                self.take_solve::<SLOPES>(f, &k, xi, state, evaluations, &mut plate_force);
             }
-            let sign = match face.guide {
-                Guide::A => -1.0,
-                Guide::B => 1.0,
-            };
-            plate_force[j] += sign * force;
         }
         let mut a = [0.0; 2];
         for (j, a_j) in a.iter_mut().enumerate().take(self.plates) {
@@ -619,6 +644,36 @@ impl Integrator<'_> {
             }
         }
         a
+    }
+
+    /// Takes face `f`'s solved `state` (at kinematics `k`, load position `xi`) into the warm start
+    /// of its next solve, the work count, the last forces (and states, with `SLOPES`) and its
+    /// plate's force.
+    #[inline(always)]
+    fn take_solve<const SLOPES: bool>(
+        &mut self,
+        f: usize,
+        k: &FaceKinematics,
+        xi: f64,
+        state: ContactState,
+        evaluations: usize,
+        plate_force: &mut [f64; 2],
+    ) {
+        let face = FACES[f];
+        self.predictors[f] = TensionPredictor::new(k.penetration, xi, &state);
+        self.solves += 1;
+        self.work += evaluations as u64 * self.evaluation_cost;
+        // The odd continuation: smooth through δ = 0 (the end is located, never stepped over).
+        let force = state.skip_force + self.dashpot * k.penetration_rate;
+        self.last_forces[f] = force;
+        if SLOPES {
+            self.last_states[f] = Some(state);
+        }
+        let sign = match face.guide {
+            Guide::A => -1.0,
+            Guide::B => 1.0,
+        };
+        plate_force[face.plate.index()] += sign * force;
     }
 
     /// Appends the node at `tau` (state `z`, plates on `spans`) to the current piece of
