@@ -15,7 +15,7 @@
 
 use std::f64::consts::PI;
 
-use super::lanes::Lane;
+use super::lanes::{Lane, Pair};
 
 /// `96/π⁴`: the factor relating the Fourier weights `n²/c_n`.
 pub(crate) const NINETY_SIX_OVER_PI4: f64 = 96.0 / (PI * PI * PI * PI);
@@ -79,10 +79,30 @@ impl Station {
     /// is about a hundred times slower. (A case hoisted at `V̄s = 5e-324` from `ξ0 = 0` sat at
     /// subnormal ξ for its whole contact and spent ~275 µs per solve of a 999-term sum.)
     pub fn new(xi: f64) -> Self {
-        let xi = xi.clamp(0.0, 1.0);
-        let xi = if xi < XI_ON_BUNTON { 0.0 } else { xi };
+        let xi = Self::position(xi);
         let (sin1, cos1) = sin_cos_pi(xi);
         Station { xi, sin1, cos1 }
+    }
+
+    /// The stations at `xi[0]` and `xi[1]`: `[Station::new(xi[0]), Station::new(xi[1])]` to the
+    /// bit, their sines and cosines computed side by side (see [`super::lanes`]).
+    #[inline]
+    pub fn pair(xi: [f64; 2]) -> [Self; 2] {
+        let xi = xi.map(Self::position);
+        let (sin1, cos1) = sin_cos_pi(Pair::new(xi[0], xi[1]));
+        let (sin1, cos1) = (sin1.lanes(), cos1.lanes());
+        [0, 1].map(|i| Station { xi: xi[i], sin1: sin1[i], cos1: cos1[i] })
+    }
+
+    /// `xi` clamped into `[0, 1]`, and 0 within `XI_ON_BUNTON` of it.
+    #[inline(always)]
+    fn position(xi: f64) -> f64 {
+        let xi = xi.clamp(0.0, 1.0);
+        if xi < XI_ON_BUNTON {
+            0.0
+        } else {
+            xi
+        }
     }
 
     /// `(sin πξ, cos πξ)`, the seeds of the Fourier sums' recurrences.
@@ -113,18 +133,23 @@ impl Station {
 /// reduce arbitrary arguments) by exact reductions to `[0, 1/4]` — `1 − x` and `1/2 − y` are
 /// exact in floating point — and Taylor polynomials in `t = πy ≤ π/4`, truncated where the
 /// next term is below 1e-19.
+///
+/// Over [`Lane`], so that two positions take one pass (the reductions become selections).
 #[inline]
-pub(crate) fn sin_cos_pi(x: f64) -> (f64, f64) {
+pub(crate) fn sin_cos_pi<L: Lane>(x: L) -> (L, L) {
+    let splat = L::splat;
     // sin(π(1−x)) = sin(πx), cos(π(1−x)) = −cos(πx).
-    let (y, cos_sign) = if x <= 0.5 { (x, 1.0) } else { (1.0 - x, -1.0) };
+    let first_half = x.le(splat(0.5));
+    let y = L::select(first_half, x, splat(1.0) - x);
+    let cos_sign = L::select(first_half, splat(1.0), splat(-1.0));
     // y ∈ [0, 1/2]; beyond 1/4 use the complement z = 1/2 − y: sin(πy) = cos(πz).
-    let (z, swap) = if y <= 0.25 { (y, false) } else { (0.5 - y, true) };
-    let t = PI * z;
+    let first_quarter = y.le(splat(0.25));
+    let z = L::select(first_quarter, y, splat(0.5) - y);
+    let t = splat(PI) * z;
     let t2 = t * t;
     let sin = t * horner(&SIN_OVER_T, t2);
     let cos = horner(&COS, t2);
-    let (sin, cos) = if swap { (cos, sin) } else { (sin, cos) };
-    (sin, cos_sign * cos)
+    (L::select(first_quarter, sin, cos), cos_sign * L::select(first_quarter, cos, sin))
 }
 
 /// Taylor coefficients of `sin(t)/t` in powers of `t²`: `(−1)^k/(2k+1)!`, k = 0..=8.
@@ -156,8 +181,8 @@ const COS: [f64; 10] = [
 
 /// `Σ c_k x^k` by Horner's rule.
 #[inline(always)]
-pub(crate) fn horner(coefficients: &[f64], x: f64) -> f64 {
-    coefficients.iter().rev().fold(0.0, |acc, &c| acc * x + c)
+pub(crate) fn horner<L: Lane>(coefficients: &[f64], x: L) -> L {
+    coefficients.iter().rev().fold(L::splat(0.0), |acc, &c| acc * x + L::splat(c))
 }
 
 impl GuideSeries {
@@ -582,6 +607,42 @@ mod tests {
                 assert!((mid.dg_dxi - numeric_dg).abs() < 1e-8 * scale_g, "N={terms} ξ={xi}");
                 let scale_h = mid.h / xi.min(1.0 - xi);
                 assert!((mid.dh_dxi - numeric_dh).abs() < 1e-8 * scale_h, "N={terms} ξ={xi}");
+            }
+        }
+    }
+
+    /// Two stations computed side by side are the two computed alone, to the bit, across
+    /// the branches of the reduction (each quarter of the span, its ends, the clamped outside).
+    #[test]
+    fn a_pair_of_stations_is_two_stations() {
+        let positions = [
+            -0.5,
+            0.0,
+            1e-101,
+            1e-9,
+            0.1,
+            0.25,
+            0.2500001,
+            0.4,
+            0.5,
+            0.50001,
+            0.75,
+            0.9,
+            1.0 - 1e-12,
+            1.0,
+            1.7,
+        ];
+        for &a in &positions {
+            for &b in &positions {
+                let pair = Station::pair([a, b]);
+                for (station, xi) in pair.iter().zip([a, b]) {
+                    let alone = Station::new(xi);
+                    assert_eq!(
+                        [station.xi, station.sin1, station.cos1].map(f64::to_bits),
+                        [alone.xi, alone.sin1, alone.cos1].map(f64::to_bits),
+                        "ξ = {xi} beside {a}, {b}"
+                    );
+                }
             }
         }
     }

@@ -524,15 +524,15 @@ impl Integrator<'_> {
     /// The load positions of the loaded plates at `tau`, on `span` (the others are not used).
     #[inline(always)]
     fn instants(&self, tau: f64, loaded: &LoadedFaces, span: &[i64; 2]) -> [PlateInstant; 2] {
-        std::array::from_fn(|j| {
-            let xi = self.xi0[j] + self.v_bar * tau;
-            let station = if loaded.plate_loaded[j] {
-                Station::new((xi - span[j] as f64).clamp(0.0, 1.0))
-            } else {
-                Station::BUNTON
-            };
-            PlateInstant { xi, station }
-        })
+        let xi = [self.xi0[0] + self.v_bar * tau, self.xi0[1] + self.v_bar * tau];
+        let in_span = |j: usize| (xi[j] - span[j] as f64).clamp(0.0, 1.0);
+        let [top, bottom] = match loaded.plate_loaded {
+            [true, true] => Station::pair([in_span(0), in_span(1)]),
+            [true, false] => [Station::new(in_span(0)), Station::BUNTON],
+            [false, true] => [Station::BUNTON, Station::new(in_span(1))],
+            [false, false] => [Station::BUNTON; 2],
+        };
+        [PlateInstant { xi: xi[0], station: top }, PlateInstant { xi: xi[1], station: bottom }]
     }
 
     /// The kinematics of `face` at `tau` in state `z`, its plate on `span`.
