@@ -380,13 +380,18 @@ impl Run {
     /// Position of plate `j` along the shaft at `tau`, spans above level 0.
     #[inline]
     pub fn xi(&self, plate: usize, tau: f64) -> f64 {
-        self.xi0[plate] + self.v_bar * tau
+        self.guides().xi(plate, tau)
     }
 
     /// Kinematics of `face` at `tau` given the plate's `y`, `v`, on `span` (or the span
     /// containing the position when `None`).
     pub fn kinematics(&self, face: Face, y: f64, v: f64, tau: f64, span: Option<i64>) -> FaceKinematics {
-        kinematics(&self.shaft, self.xi0, self.v_bar, self.clearance, face, y, v, tau, span)
+        self.guides().kinematics(face, y, v, tau, span)
+    }
+
+    /// The run's guides.
+    fn guides(&self) -> Guides<'_> {
+        Guides { shaft: &self.shaft, xi0: self.xi0, v_bar: self.v_bar, clearance: self.clearance }
     }
 
     /// The loads of `face` at `tau` read from segment `segment`.
@@ -405,28 +410,44 @@ impl Run {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn kinematics(
-    shaft: &Shaft,
+/// The guide faces the plates move between, and where the plates are along them: the shaft's
+/// offsets, the plates' positions `ξ = ξ0 + V̄s·τ` and the clearances. Everything that turns a
+/// plate's lateral position into a face's penetration reads it (the integrator's stages, the
+/// event searches, free flight, the maxima), so it travels as one value.
+#[derive(Clone, Copy)]
+pub(crate) struct Guides<'a> {
+    shaft: &'a Shaft,
     xi0: [f64; 2],
     v_bar: f64,
     clearance: [f64; 2],
-    face: Face,
-    y: f64,
-    v: f64,
-    tau: f64,
-    span: Option<i64>,
-) -> FaceKinematics {
-    let j = face.plate.index();
-    let xi = xi0[j] + v_bar * tau;
-    let span = span.unwrap_or_else(|| xi.floor() as i64);
-    let (offset, slope) = shaft.on_span(face.guide, span, xi);
-    let (penetration, penetration_rate) = match face.guide {
-        Guide::A => (y - clearance[0] - offset, v - slope * v_bar),
-        Guide::B => (-y - clearance[1] + offset, -v + slope * v_bar),
-    };
-    FaceKinematics { penetration, penetration_rate, xi, xi_in_span: (xi - span as f64).clamp(0.0, 1.0), span }
+}
+
+impl Guides<'_> {
+    /// Position of plate `j` along the shaft at `tau`, spans above level 0.
+    #[inline(always)]
+    fn xi(&self, j: usize, tau: f64) -> f64 {
+        self.xi0[j] + self.v_bar * tau
+    }
+
+    /// Kinematics of `face` at `tau` given its plate's `y`, `v`, on `span` (or the span
+    /// containing the position when `None`).
+    #[inline]
+    fn kinematics(&self, face: Face, y: f64, v: f64, tau: f64, span: Option<i64>) -> FaceKinematics {
+        let xi = self.xi(face.plate.index(), tau);
+        let span = span.unwrap_or_else(|| xi.floor() as i64);
+        let (offset, slope) = self.shaft.on_span(face.guide, span, xi);
+        let (penetration, penetration_rate) = match face.guide {
+            Guide::A => (y - self.clearance[0] - offset, v - slope * self.v_bar),
+            Guide::B => (-y - self.clearance[1] + offset, -v + slope * self.v_bar),
+        };
+        FaceKinematics {
+            penetration,
+            penetration_rate,
+            xi,
+            xi_in_span: (xi - span as f64).clamp(0.0, 1.0),
+            span,
+        }
+    }
 }
 
 fn load(law: &ForceLaw, dashpot: f64, k: FaceKinematics) -> FaceLoad {
@@ -459,12 +480,9 @@ type State = [f64; 4];
 /// The moving parts of the integration.
 struct Integrator<'a> {
     law: ForceLaw,
-    shaft: &'a Shaft,
+    guides: Guides<'a>,
     plates: usize,
     mobility: [[f64; 2]; 2],
-    xi0: [f64; 2],
-    v_bar: f64,
-    clearance: [f64; 2],
     dashpot: f64,
     /// Warm starts of each face's tension solve: the last solved `q`, and the tangent plane of
     /// `q(|δ|, ξ)` there, which predicts the next stage's `q` far better (a face not solved
@@ -524,7 +542,7 @@ impl Integrator<'_> {
     /// The load positions of the loaded plates at `tau`, on `span` (the others are not used).
     #[inline(always)]
     fn instants(&self, tau: f64, loaded: &LoadedFaces, span: &[i64; 2]) -> [PlateInstant; 2] {
-        let xi = [self.xi0[0] + self.v_bar * tau, self.xi0[1] + self.v_bar * tau];
+        let xi = [self.guides.xi(0, tau), self.guides.xi(1, tau)];
         let in_span = |j: usize| (xi[j] - span[j] as f64).clamp(0.0, 1.0);
         let [top, bottom] = match loaded.plate_loaded {
             [true, true] => Station::pair([in_span(0), in_span(1)]),
@@ -539,7 +557,7 @@ impl Integrator<'_> {
     #[inline(always)]
     fn face_kinematics(&self, face: Face, z: &State, tau: f64, span: i64) -> FaceKinematics {
         let j = face.plate.index();
-        kinematics(self.shaft, self.xi0, self.v_bar, self.clearance, face, z[j], z[2 + j], tau, Some(span))
+        self.guides.kinematics(face, z[j], z[2 + j], tau, Some(span))
     }
 
     /// What every evaluation of a step (or a node) with faces `active` shares: the faces in
@@ -690,7 +708,7 @@ impl Integrator<'_> {
             let j = face.plate.index();
             let k = self.face_kinematics(face, z, tau, spans[j]);
             let state = self.last_states[f].expect("an open contact's face is solved at every node");
-            piece.nodes.push(maxima::node(&self.law, self.dashpot, self.v_bar, tau, k, &state));
+            piece.nodes.push(maxima::node(&self.law, self.dashpot, self.guides.v_bar, tau, k, &state));
         }
     }
 
@@ -951,14 +969,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     let work_budget = (settings.max_steps as u64).saturating_mul(600);
     let height_of = |tau: f64| tau * v_bar * span_m;
 
+    let guides = Guides { shaft: &shaft, xi0, v_bar, clearance };
     let mut integrator = Integrator {
         law,
-        shaft: &shaft,
+        guides,
         plates,
         mobility,
-        xi0,
-        v_bar,
-        clearance,
         dashpot,
         hints: [0.0; 4],
         predictors: [TensionPredictor::default(); 4],
@@ -988,17 +1004,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         z[1] = middle + case.bottom_plate_offset_m / length;
         z[3] = case.bottom_plate_velocity_m_s / velocity;
         for guide in [Guide::A, Guide::B] {
-            let k = kinematics(
-                &shaft,
-                xi0,
-                v_bar,
-                clearance,
-                Face { plate: Plate::Bottom, guide },
-                z[1],
-                z[3],
-                0.0,
-                None,
-            );
+            let k = guides.kinematics(Face { plate: Plate::Bottom, guide }, z[1], z[3], 0.0, None);
             if k.penetration >= 0.0 {
                 return Err(SustainedError::StartsInContact {
                     guide: guide.name().to_string(),
@@ -1039,7 +1045,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
      -> Result<(), SustainedError> {
         let face = FACES[f];
         let j = face.plate.index();
-        let k = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], z[2 + j], tau, Some(spans[j]));
+        let k = guides.kinematics(face, z[j], z[2 + j], tau, Some(spans[j]));
         if contacts.len() >= settings.max_contacts {
             return Err(SustainedError::TooManyContacts {
                 max_contacts: settings.max_contacts,
@@ -1110,9 +1116,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             let mut best: Option<(f64, usize)> = None;
             for f in 0..2 * plates {
                 let limit = best.map_or(tau_distance, |b| b.0);
-                if let Some(t) =
-                    free_flight_start(&shaft, xi0, v_bar, clearance, FACES[f], &z, tau, limit, armed[f])
-                {
+                if let Some(t) = guides.free_flight_start(FACES[f], &z, tau, limit, armed[f]) {
                     if best.is_none_or(|b| t < b.0) {
                         best = Some((t, f));
                     }
@@ -1133,13 +1137,13 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             tau = until;
             z = end;
             for (j, crossing) in next_crossing.iter_mut().enumerate() {
-                let xi = xi0[j] + v_bar * tau;
+                let xi = guides.xi(j, tau);
                 *crossing = (*crossing).max(xi.floor() as i64 + 1);
             }
             for f in 0..2 * plates {
                 if !armed[f] {
                     let j = FACES[f].plate.index();
-                    let k = kinematics(&shaft, xi0, v_bar, clearance, FACES[f], z[j], z[2 + j], tau, None);
+                    let k = guides.kinematics(FACES[f], z[j], z[2 + j], tau, None);
                     if k.penetration <= 0.0 {
                         armed[f] = true;
                     }
@@ -1150,7 +1154,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 Some((_, f)) => {
                     // A start exactly at a bunton: the contact proceeds on the span above.
                     let j = FACES[f].plate.index();
-                    let xi = xi0[j] + v_bar * tau;
+                    let xi = guides.xi(j, tau);
                     if (xi - xi.round()).abs() <= 1e-12 * xi.abs().max(1.0) {
                         next_crossing[j] = xi.round() as i64 + 1;
                     }
@@ -1273,9 +1277,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             let face = FACES[f];
             let j = face.plate.index();
             let span = if active[f] { Some(spans[j]) } else { None };
-            let start = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], 0.0, tau, span);
-            let last_span =
-                if active[f] { spans[j] } else { (xi0[j] + v_bar * (tau + length)).floor() as i64 };
+            let start = guides.kinematics(face, z[j], 0.0, tau, span);
+            let last_span = if active[f] { spans[j] } else { guides.xi(j, tau + length).floor() as i64 };
             let drift = shaft.slope_bound(face.guide, start.span, last_span) * v_bar * length;
             let reach = excursion[j] + drift;
             let slack = 1e-9
@@ -1310,13 +1313,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             // and of a face not in contact; no velocity needed).
             let checked_penetration = |q: usize| {
                 let span = if active[f] { Some(spans[j]) } else { None };
-                kinematics(&shaft, xi0, v_bar, clearance, face, checked_y[q][j], 0.0, checked_tau[q], span)
-                    .penetration
+                guides.kinematics(face, checked_y[q][j], 0.0, checked_tau[q], span).penetration
             };
             let event_value = |t: f64, integrator: &mut Integrator<'_>| -> f64 {
                 let (y, v) = candidate.state_at(t);
                 let span = if active[f] { Some(spans[j]) } else { None };
-                let k = kinematics(&shaft, xi0, v_bar, clearance, face, y[j], v[j], t, span);
+                let k = guides.kinematics(face, y[j], v[j], t, span);
                 if active[f] && dashpot > 0.0 {
                     let mut hint = integrator.hints[f];
                     let (state, _) = integrator.law.solve_counted::<false>(
@@ -1359,18 +1361,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         agrees
                     };
                     let span = Some(spans[j]);
-                    hidden_bracket(
-                        &shaft,
-                        xi0,
-                        v_bar,
-                        clearance,
-                        face,
-                        &candidate,
-                        span,
-                        1.0,
-                        true,
-                        &mut accept,
-                    );
+                    guides.hidden_bracket(face, &candidate, span, 1.0, true, &mut accept);
                 }
                 if let Some(((ta, fa), (tb, fb))) = found {
                     let fa = if fa.is_finite() { fa } else { event_value(ta, &mut integrator) };
@@ -1408,18 +1399,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    hidden_bracket(
-                        &shaft,
-                        xi0,
-                        v_bar,
-                        clearance,
-                        face,
-                        &candidate,
-                        None,
-                        reach,
-                        false,
-                        &mut accept,
-                    );
+                    guides.hidden_bracket(face, &candidate, None, reach, false, &mut accept);
                 }
                 {
                     if let Some(((ta, fa), (t, value))) = rise {
@@ -1479,7 +1459,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // Plates clear of both guides: their span follows their position.
         for j in 0..plates {
             if !(active[2 * j] || active[2 * j + 1]) {
-                let xi = xi0[j] + v_bar * tau;
+                let xi = guides.xi(j, tau);
                 next_crossing[j] = next_crossing[j].max(xi.floor() as i64 + 1);
             }
         }
@@ -1502,7 +1482,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         for f in 0..2 * plates {
             if !active[f] && !armed[f] {
                 let j = FACES[f].plate.index();
-                let k = kinematics(&shaft, xi0, v_bar, clearance, FACES[f], z[j], z[2 + j], tau, None);
+                let k = guides.kinematics(FACES[f], z[j], z[2 + j], tau, None);
                 if k.penetration <= 0.0 {
                     armed[f] = true;
                 }
@@ -1514,7 +1494,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 // The contact ends.
                 let face = FACES[f];
                 let j = face.plate.index();
-                let k = kinematics(&shaft, xi0, v_bar, clearance, face, z[j], z[2 + j], tau, Some(spans[j]));
+                let k = guides.kinematics(face, z[j], z[2 + j], tau, Some(spans[j]));
                 active[f] = false;
                 armed[f] = k.penetration <= 0.0;
                 let o = open[f].take().expect("an active face has an open contact");
@@ -1533,18 +1513,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     }
                     e
                 };
-                let closed = close_contact(
-                    &law,
-                    dashpot,
-                    &shaft,
-                    xi0,
-                    v_bar,
-                    clearance,
-                    &segments,
-                    f,
-                    o,
-                    &mut integrator.solves,
-                );
+                let closed = close_contact(&law, dashpot, guides, &segments, f, o, &mut integrator.solves);
                 let c = &mut contacts[closed.0];
                 c.tau[1] = tau;
                 c.segments.end = segments.len();
@@ -1601,14 +1570,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
 /// index, skip force, penetration, pieces). Each span's piece is searched on its own (the
 /// force law has a kink at a bunton); the contact's skip force and penetration are the
 /// largest of its pieces'.
-#[allow(clippy::too_many_arguments)]
 fn close_contact(
     law: &ForceLaw,
     dashpot: f64,
-    shaft: &Shaft,
-    xi0: [f64; 2],
-    v_bar: f64,
-    clearance: [f64; 2],
+    guides: Guides<'_>,
     segments: &[Segment],
     f: usize,
     open: Open,
@@ -1622,9 +1587,8 @@ fn close_contact(
     for (i, p) in open.pieces.iter().enumerate() {
         let to = open.pieces.get(i + 1).map_or(segments.len(), |n| n.segments_from);
         let span = p.span;
-        let kinematics = move |tau: f64, y: [f64; 2], v: [f64; 2]| {
-            kinematics(shaft, xi0, v_bar, clearance, face, y[j], v[j], tau, Some(span))
-        };
+        let kinematics =
+            move |tau: f64, y: [f64; 2], v: [f64; 2]| guides.kinematics(face, y[j], v[j], tau, Some(span));
         // A piece's nodes are its segments' ends; a contact that ended (or crossed) at the
         // instant a piece began has a piece of one node and no segment.
         debug_assert_eq!(p.nodes.len(), to - p.segments_from + 1, "a node at each segment's end");
@@ -1638,7 +1602,7 @@ fn close_contact(
             kinematics: &kinematics,
             law,
             dashpot,
-            v_bar,
+            v_bar: guides.v_bar,
         };
         let found = piece.maxima(solves);
         for (best, quantity) in [(&mut skip_force, maxima::FORCE), (&mut penetration, maxima::PENETRATION)] {
@@ -1662,123 +1626,111 @@ fn close_contact(
     (open.contact, skip_force, penetration, pieces)
 }
 
-/// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
-/// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
-/// the step's checks looked at, within the first `reach` of the step: the Bernstein search of
-/// [`super::bernstein`] on the penetration, the plate's quintic Hermite less the clearance and
-/// the guide face's offset (linear on each span: the step is cut where the plate crosses a
-/// bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
-/// the plate's position.
-#[allow(clippy::too_many_arguments)]
-fn hidden_bracket(
-    shaft: &Shaft,
-    xi0: [f64; 2],
-    v_bar: f64,
-    clearance: [f64; 2],
-    face: Face,
-    segment: &Segment,
-    span: Option<i64>,
-    reach: f64,
-    ending: bool,
-    accept: &mut impl FnMut(f64, f64) -> bool,
-) -> Option<(f64, f64)> {
-    let j = face.plate.index();
-    let h = segment.tau[1] - segment.tau[0];
-    if !(h > 0.0 && reach > 0.0) {
-        return None;
-    }
-    let position = super::bernstein::quintic_hermite(
-        segment.y[0][j],
-        h * segment.v[0][j],
-        h * h * segment.a[0][j],
-        segment.y[1][j],
-        h * segment.v[1][j],
-        h * h * segment.a[1][j],
-    );
-    let xi_at = |s: f64| xi0[j] + v_bar * (segment.tau[0] + s * h);
-    // The pieces: cut at the plate's bunton crossing (a face not in contact) and at `reach`.
-    let mut cuts = vec![0.0];
-    let first_span = span.unwrap_or_else(|| xi_at(0.0).floor() as i64);
-    if span.is_none() {
-        let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (v_bar * h);
-        if crossing > 0.0 && crossing < reach {
-            cuts.push(crossing);
-        }
-    }
-    cuts.push(reach);
-    let (sign, c) = match face.guide {
-        Guide::A => (1.0, clearance[0]),
-        Guide::B => (-1.0, clearance[1]),
-    };
-    for (piece, window) in cuts.windows(2).enumerate() {
-        let (from, to) = (window[0], window[1]);
-        if to <= from {
-            continue;
-        }
-        // The position on [from, to]: [0, to], then its part from `from`.
-        let upto = if to < 1.0 { super::bernstein::split(&position, to).0 } else { position };
-        let on_piece = if from > 0.0 { super::bernstein::split(&upto, from / to).1 } else { upto };
-        let piece_span = first_span + piece as i64;
-        let (e_from, _) = shaft.on_span(face.guide, piece_span, xi_at(from));
-        let (e_to, _) = shaft.on_span(face.guide, piece_span, xi_at(to));
-        let penetration: [f64; 6] = std::array::from_fn(|k| {
-            let offset = e_from + (e_to - e_from) * (k as f64 / 5.0);
-            let value = sign * (on_piece[k] - offset) - c;
-            if ending {
-                -value
-            } else {
-                value
-            }
-        });
-        let at = |s: f64| segment.tau[0] + (from + s * (to - from)) * h;
-        if let Some((a, b)) = super::bernstein::first_positive(&penetration, &mut |a, b| accept(at(a), at(b)))
-        {
-            return Some((at(a), at(b)));
-        }
-    }
-    None
-}
-
-/// The first `τ` in `(tau, limit]` at which `face` starts a contact in free flight from
-/// state `z`, exactly (penetration is piecewise linear in τ between bunton crossings).
-#[allow(clippy::too_many_arguments)]
-fn free_flight_start(
-    shaft: &Shaft,
-    xi0: [f64; 2],
-    v_bar: f64,
-    clearance: [f64; 2],
-    face: Face,
-    z: &State,
-    tau: f64,
-    limit: f64,
-    armed: bool,
-) -> Option<f64> {
-    let j = face.plate.index();
-    let (y0, v) = (z[j], z[2 + j]);
-    let position = |t: f64| y0 + v * (t - tau);
-    let mut armed = armed;
-    let mut ta = tau;
-    let mut span = (xi0[j] + v_bar * tau).floor() as i64;
-    loop {
-        let tb = ((span + 1) as f64 - xi0[j]) / v_bar;
-        let tb = tb.min(limit).max(ta);
-        let pa = kinematics(shaft, xi0, v_bar, clearance, face, position(ta), v, ta, Some(span));
-        let pb = kinematics(shaft, xi0, v_bar, clearance, face, position(tb), v, tb, Some(span));
-        let (da, db) = (pa.penetration, pb.penetration);
-        if !armed {
-            if db <= 0.0 {
-                armed = true;
-            }
-        } else if da > 0.0 && pa.penetration_rate > 0.0 {
-            return Some(ta);
-        } else if db > 0.0 {
-            let t = if da >= 0.0 { ta } else { ta + (-da) / (db - da) * (tb - ta) };
-            return Some(t.clamp(ta, tb).max(tau));
-        }
-        if tb >= limit {
+impl Guides<'_> {
+    /// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
+    /// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
+    /// the step's checks looked at, within the first `reach` of the step: the Bernstein search of
+    /// [`super::bernstein`] on the penetration, the plate's quintic Hermite less the clearance and
+    /// the guide face's offset (linear on each span: the step is cut where the plate crosses a
+    /// bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
+    /// the plate's position.
+    fn hidden_bracket(
+        &self,
+        face: Face,
+        segment: &Segment,
+        span: Option<i64>,
+        reach: f64,
+        ending: bool,
+        accept: &mut impl FnMut(f64, f64) -> bool,
+    ) -> Option<(f64, f64)> {
+        let j = face.plate.index();
+        let h = segment.tau[1] - segment.tau[0];
+        if !(h > 0.0 && reach > 0.0) {
             return None;
         }
-        ta = tb;
-        span += 1;
+        let position = super::bernstein::quintic_hermite(
+            segment.y[0][j],
+            h * segment.v[0][j],
+            h * h * segment.a[0][j],
+            segment.y[1][j],
+            h * segment.v[1][j],
+            h * h * segment.a[1][j],
+        );
+        let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
+        // The pieces: cut at the plate's bunton crossing (a face not in contact) and at `reach`.
+        let mut cuts = vec![0.0];
+        let first_span = span.unwrap_or_else(|| xi_at(0.0).floor() as i64);
+        if span.is_none() {
+            let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h);
+            if crossing > 0.0 && crossing < reach {
+                cuts.push(crossing);
+            }
+        }
+        cuts.push(reach);
+        let (sign, c) = match face.guide {
+            Guide::A => (1.0, self.clearance[0]),
+            Guide::B => (-1.0, self.clearance[1]),
+        };
+        for (piece, window) in cuts.windows(2).enumerate() {
+            let (from, to) = (window[0], window[1]);
+            if to <= from {
+                continue;
+            }
+            // The position on [from, to]: [0, to], then its part from `from`.
+            let upto = if to < 1.0 { super::bernstein::split(&position, to).0 } else { position };
+            let on_piece = if from > 0.0 { super::bernstein::split(&upto, from / to).1 } else { upto };
+            let piece_span = first_span + piece as i64;
+            let (e_from, _) = self.shaft.on_span(face.guide, piece_span, xi_at(from));
+            let (e_to, _) = self.shaft.on_span(face.guide, piece_span, xi_at(to));
+            let penetration: [f64; 6] = std::array::from_fn(|k| {
+                let offset = e_from + (e_to - e_from) * (k as f64 / 5.0);
+                let value = sign * (on_piece[k] - offset) - c;
+                if ending {
+                    -value
+                } else {
+                    value
+                }
+            });
+            let at = |s: f64| segment.tau[0] + (from + s * (to - from)) * h;
+            if let Some((a, b)) =
+                super::bernstein::first_positive(&penetration, &mut |a, b| accept(at(a), at(b)))
+            {
+                return Some((at(a), at(b)));
+            }
+        }
+        None
+    }
+
+    /// The first `τ` in `(tau, limit]` at which `face` starts a contact in free flight from
+    /// state `z`, exactly (penetration is piecewise linear in τ between bunton crossings).
+    fn free_flight_start(&self, face: Face, z: &State, tau: f64, limit: f64, armed: bool) -> Option<f64> {
+        let j = face.plate.index();
+        let (y0, v) = (z[j], z[2 + j]);
+        let position = |t: f64| y0 + v * (t - tau);
+        let mut armed = armed;
+        let mut ta = tau;
+        let mut span = self.xi(j, tau).floor() as i64;
+        loop {
+            let tb = ((span + 1) as f64 - self.xi0[j]) / self.v_bar;
+            let tb = tb.min(limit).max(ta);
+            let pa = self.kinematics(face, position(ta), v, ta, Some(span));
+            let pb = self.kinematics(face, position(tb), v, tb, Some(span));
+            let (da, db) = (pa.penetration, pb.penetration);
+            if !armed {
+                if db <= 0.0 {
+                    armed = true;
+                }
+            } else if da > 0.0 && pa.penetration_rate > 0.0 {
+                return Some(ta);
+            } else if db > 0.0 {
+                let t = if da >= 0.0 { ta } else { ta + (-da) / (db - da) * (tb - ta) };
+                return Some(t.clamp(ta, tb).max(tau));
+            }
+            if tb >= limit {
+                return None;
+            }
+            ta = tb;
+            span += 1;
+        }
     }
 }
