@@ -71,3 +71,37 @@ fn a_cancelled_study_stops() {
         Err(shaftslam::studies::StudyError::Cancelled { .. })
     ));
 }
+
+/// A seed's events count as its run goes up the shaft, not only once it has finished: a
+/// watcher of a one-seed study sees its progress strictly between none and all while the seed
+/// runs (300 spans of the rigid skip, tens of milliseconds and hundreds of progress reports;
+/// the watcher looks every 50 µs), and all of it at the end.
+#[test]
+fn progress_moves_within_a_seed() {
+    let mut document =
+        json!({ "run": datum_json("rigid_skip", 0.3, 0.01, 300.0), "seeds": 1, "rms_m": 0.003 });
+    document["run"]["history"] = json!({ "points": 0 });
+    let request: MonteCarloRequest = serde_json::from_value(document).unwrap();
+    let study = request.normalise(&SustainedLimits::default()).unwrap();
+    let total: usize = study.unit_costs().iter().sum();
+    let progress = Progress::new();
+    let finished = std::sync::atomic::AtomicBool::new(false);
+    let mut seen_between = Vec::new();
+    std::thread::scope(|scope| {
+        let runner = scope.spawn(|| {
+            let result = study.run_all(&Events::new(&progress));
+            finished.store(true, std::sync::atomic::Ordering::Release);
+            result
+        });
+        while !finished.load(std::sync::atomic::Ordering::Acquire) {
+            let done = progress.events_done();
+            if done > 0 && done < total && seen_between.last() != Some(&done) {
+                seen_between.push(done);
+            }
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+        runner.join().unwrap().unwrap();
+    });
+    assert!(seen_between.len() >= 2, "progress seen between 0 and {total}: {seen_between:?}");
+    assert_eq!(progress.events_done(), total);
+}

@@ -26,8 +26,8 @@ use crate::case::InvalidCase;
 use crate::engine::Summary;
 use crate::studies::{
     EventCache, Events, ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Mismatch, ParametricRequest,
-    ParametricResult, ParametricStudy, Progress, StudyCost, StudyError, StudyLimits, UnitOutput, Units,
-    WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
+    ParametricResult, ParametricStudy, Progress, ProgressShare, StudyCost, StudyError, StudyLimits,
+    UnitOutput, Units, WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
 };
 use crate::sustained::monte_carlo::SeedOutcome;
 use crate::sustained::{
@@ -200,20 +200,11 @@ fn run_sustained(
     events: &Events<'_>,
 ) -> Result<PlanUnit, StudyError> {
     let progress = events.progress();
-    let counted = std::cell::Cell::new(0usize);
-    let count_to = |target: usize| {
-        while counted.get() < target.min(total) {
-            progress.count_event();
-            counted.set(counted.get() + 1);
-        }
-    };
-    let outcome = crate::sustained::simulate(run, &|fraction| {
-        count_to((fraction.clamp(0.0, 1.0) * total as f64) as usize);
-        !progress.is_cancelled()
-    });
+    let share = ProgressShare::new(progress, total);
+    let outcome = crate::sustained::simulate(run, &|fraction| share.reach(fraction));
     match outcome {
         Ok(result) => {
-            count_to(total);
+            share.finish();
             Ok(PlanUnit::SustainedSlamming(Box::new(result)))
         }
         Err(SustainedError::Cancelled) => Err(StudyError::Cancelled { events_done: progress.events_done() }),

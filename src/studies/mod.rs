@@ -178,8 +178,9 @@ impl fmt::Display for StudyError {
 impl std::error::Error for StudyError {}
 
 /// The progress of a running study, shared with whoever watches it (a job's status) and able
-/// to stop it. Every event counts once when it finishes; a cancelled study stops before its
-/// next event and returns [`StudyError::Cancelled`].
+/// to stop it. Every event counts once when it finishes (a long unit's events count as it goes,
+/// see `ProgressShare`); a cancelled study stops before its next event and returns
+/// [`StudyError::Cancelled`].
 #[derive(Debug, Default)]
 pub struct Progress {
     done: AtomicUsize,
@@ -209,7 +210,47 @@ impl Progress {
 
     /// One more event finished.
     pub(crate) fn count_event(&self) {
-        self.done.fetch_add(1, Ordering::Relaxed);
+        self.count_events(1);
+    }
+
+    /// `count` more events finished.
+    pub(crate) fn count_events(&self, count: usize) {
+        self.done.fetch_add(count, Ordering::Relaxed);
+    }
+}
+
+/// A share of a study's [`Progress`]: the `total` events one long unit of work stands for (a
+/// sustained-slamming run, estimated in single events), counted as the unit's own fraction
+/// done moves from 0 to 1. A job of a few long runs then shows its progress move while a run
+/// goes up the shaft, not only when one finishes.
+pub(crate) struct ProgressShare<'a> {
+    progress: &'a Progress,
+    total: usize,
+    counted: std::cell::Cell<usize>,
+}
+
+impl<'a> ProgressShare<'a> {
+    /// A share of `total` events of `progress`, none counted yet.
+    pub(crate) fn new(progress: &'a Progress, total: usize) -> Self {
+        ProgressShare { progress, total, counted: std::cell::Cell::new(0) }
+    }
+
+    /// Counts the share's events up to `fraction` of it (never back; anything outside `[0, 1]`,
+    /// NaN included, is clamped into it) and says whether the study goes on (not cancelled):
+    /// the progress callback of a sustained run.
+    pub(crate) fn reach(&self, fraction: f64) -> bool {
+        let due = if fraction >= 1.0 { self.total } else { (fraction.max(0.0) * self.total as f64) as usize };
+        let due = due.min(self.total);
+        if due > self.counted.get() {
+            self.progress.count_events(due - self.counted.get());
+            self.counted.set(due);
+        }
+        !self.progress.is_cancelled()
+    }
+
+    /// Counts the rest of the share: the unit has finished.
+    pub(crate) fn finish(&self) {
+        self.reach(1.0);
     }
 }
 
@@ -302,5 +343,35 @@ pub(crate) fn count_in_range(
         false
     } else {
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Progress, ProgressShare};
+
+    /// A share counts its events as the fraction moves, never back and never beyond its
+    /// total (NaN and out-of-range fractions clamped), all of them once finished, and passes
+    /// a cancellation on.
+    #[test]
+    fn a_share_counts_its_events_as_the_fraction_moves() {
+        let progress = Progress::new();
+        progress.count_events(3); // an earlier unit's
+        let share = ProgressShare::new(&progress, 10);
+        assert!(share.reach(0.46));
+        assert_eq!(progress.events_done(), 3 + 4);
+        for fraction in [0.2, f64::NAN, -1.0] {
+            share.reach(fraction);
+            assert_eq!(progress.events_done(), 3 + 4, "fraction {fraction}");
+        }
+        share.reach(7.0);
+        assert_eq!(progress.events_done(), 3 + 10);
+        share.finish();
+        assert_eq!(progress.events_done(), 3 + 10);
+        let other = ProgressShare::new(&progress, 5);
+        progress.cancel();
+        assert!(!other.reach(0.5));
+        other.finish();
+        assert_eq!(progress.events_done(), 3 + 10 + 5);
     }
 }

@@ -17,7 +17,7 @@ use super::request::{
 use super::{simulate, SustainedError};
 use crate::case::{FieldError, InvalidCase, ENGINE_VERSION};
 use crate::studies::units::{Mismatch, Units};
-use crate::studies::{Events, StudyError};
+use crate::studies::{Events, ProgressShare, StudyError};
 
 /// Seeds: a count (the seeds `0..count`) or an explicit list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -270,15 +270,15 @@ impl Units for NormalisedMonteCarlo {
         }
         let case = self.case_of(unit);
         let seed = self.seeds[unit];
-        let result = simulate(&case, &|_| !progress.is_cancelled()).map_err(|error| match error {
+        // The seed's events count as its run goes up the shaft (see [`ProgressShare`]).
+        let share = ProgressShare::new(progress, self.seed_cost());
+        let result = simulate(&case, &|fraction| share.reach(fraction)).map_err(|error| match error {
             SustainedError::Cancelled => StudyError::Cancelled { events_done: progress.events_done() },
             error => StudyError::Run {
                 detail: format!("the sustained-slamming run of misalignment seed {seed} failed: {error}"),
             },
         })?;
-        for _ in 0..self.seed_cost() {
-            progress.count_event();
-        }
+        share.finish();
         Ok(SeedOutcome {
             seed,
             max_bunton_force_n: result.summary.max_bunton_force_n,
