@@ -65,7 +65,7 @@ pub(super) fn node(
     k: FaceKinematics,
     state: &ContactState,
 ) -> Node {
-    let load = load_from(law, dashpot, k, state);
+    let load = FaceLoad::from_state(law, dashpot, k, state);
     let (x, rate) = (k.xi_in_span, k.penetration_rate);
     let force = load.force;
     let force_rate = if dashpot == 0.0 && k.penetration > 0.0 {
@@ -97,25 +97,6 @@ pub(super) fn node(
             moment_rate,
         ],
         tension: state.tension,
-    }
-}
-
-/// The loads of a face with kinematics `k` from its solved `state`: the contact force on the
-/// plate `max(0, T̄ + 2ζδ')`, its share on each bunton and the bending moment at the plate
-/// (zero when `δ ≤ 0`).
-pub(super) fn load_from(law: &ForceLaw, dashpot: f64, k: FaceKinematics, state: &ContactState) -> FaceLoad {
-    if k.penetration <= 0.0 {
-        return FaceLoad::none(k);
-    }
-    let force = (state.skip_force + dashpot * k.penetration_rate).max(0.0);
-    let x = k.xi_in_span;
-    FaceLoad {
-        kinematics: k,
-        force,
-        elastic_force: state.skip_force,
-        bending_moment: law.bending_moment(x, state) + x * (1.0 - x) * (force - state.skip_force),
-        bunton_below: (1.0 - x) * force,
-        bunton_above: x * force,
     }
 }
 

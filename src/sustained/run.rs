@@ -352,6 +352,30 @@ impl FaceLoad {
             bunton_above: 0.0,
         }
     }
+
+    /// The loads of a face with kinematics `k` from its solved `state`: the contact force on
+    /// the plate `max(0, T̄ + 2ζδ')` (`dashpot` = 2ζ), its share on each bunton and the bending
+    /// moment at the plate (no load when `δ ≤ 0`).
+    pub(super) fn from_state(
+        law: &ForceLaw,
+        dashpot: f64,
+        k: FaceKinematics,
+        state: &ContactState,
+    ) -> FaceLoad {
+        if k.penetration <= 0.0 {
+            return FaceLoad::none(k);
+        }
+        let force = (state.skip_force + dashpot * k.penetration_rate).max(0.0);
+        let x = k.xi_in_span;
+        FaceLoad {
+            kinematics: k,
+            force,
+            elastic_force: state.skip_force,
+            bending_moment: law.bending_moment(x, state) + x * (1.0 - x) * (force - state.skip_force),
+            bunton_below: (1.0 - x) * force,
+            bunton_above: x * force,
+        }
+    }
 }
 
 impl Run {
@@ -456,7 +480,7 @@ fn load(law: &ForceLaw, dashpot: f64, k: FaceKinematics) -> FaceLoad {
     }
     let mut hint = 0.0;
     let state = law.solve(&Station::new(k.xi_in_span), k.penetration, &mut hint);
-    maxima::load_from(law, dashpot, k, &state)
+    FaceLoad::from_state(law, dashpot, k, &state)
 }
 
 /// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*, II.5).
