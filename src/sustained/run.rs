@@ -439,7 +439,7 @@ impl Run {
 /// plate's lateral position into a face's penetration reads it (the integrator's stages, the
 /// event searches, free flight, the maxima), so it travels as one value.
 #[derive(Clone, Copy)]
-pub(crate) struct Guides<'a> {
+struct Guides<'a> {
     shaft: &'a Shaft,
     xi0: [f64; 2],
     v_bar: f64,
