@@ -453,6 +453,12 @@ impl Guides<'_> {
         self.xi0[j] + self.v_bar * tau
     }
 
+    /// When plate `j` is at bunton level `level` (the inverse of [`Guides::xi`]).
+    #[inline(always)]
+    fn tau_at_level(&self, j: usize, level: i64) -> f64 {
+        (level as f64 - self.xi0[j]) / self.v_bar
+    }
+
     /// Kinematics of `face` at `tau` given its plate's `y`, `v`, on `span` (or the span
     /// containing the position when `None`).
     #[inline]
@@ -1222,7 +1228,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         let mut crossing: Option<(f64, usize)> = None;
         for j in 0..plates {
             if active[2 * j] || active[2 * j + 1] {
-                let t = (next_crossing[j] as f64 - xi0[j]) / v_bar;
+                let t = guides.tau_at_level(j, next_crossing[j]);
                 if crossing.is_none_or(|c| t < c.0) {
                     crossing = Some((t, j));
                 }
@@ -1459,11 +1465,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         }
         effort.steps += 1;
         effort.error_estimate += norm * tolerance;
-        let end_tau = if let Some(j) = landing {
-            (next_crossing[j] as f64 - xi0[j]) / v_bar
-        } else {
-            tau + step_length
-        };
+        let end_tau =
+            if let Some(j) = landing { guides.tau_at_level(j, next_crossing[j]) } else { tau + step_length };
         if step_length > 0.0 {
             segments.push(Segment {
                 tau: [tau, end_tau],
@@ -1735,7 +1738,7 @@ impl Guides<'_> {
         let mut ta = tau;
         let mut span = self.xi(j, tau).floor() as i64;
         loop {
-            let tb = ((span + 1) as f64 - self.xi0[j]) / self.v_bar;
+            let tb = self.tau_at_level(j, span + 1);
             let tb = tb.min(limit).max(ta);
             let pa = self.kinematics(face, position(ta), v, ta, Some(span));
             let pb = self.kinematics(face, position(tb), v, tb, Some(span));
