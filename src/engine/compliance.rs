@@ -32,7 +32,7 @@ pub enum GuideSeries {
 }
 
 /// `g`, `h` and `∂h/∂q` of one load position at one tension (or of two, side by side: see
-/// [`super::lanes`]).
+/// `engine::lanes`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compliance<L = f64> {
     /// Guide compliance at the load point (dimensionless, per unit dimensionless force).
@@ -85,7 +85,7 @@ impl Station {
     }
 
     /// The stations at `xi[0]` and `xi[1]`: `[Station::new(xi[0]), Station::new(xi[1])]` to the
-    /// bit, their sines and cosines computed side by side (see [`super::lanes`]).
+    /// bit, their sines and cosines computed side by side (see `engine::lanes`).
     #[inline]
     pub fn pair(xi: [f64; 2]) -> [Self; 2] {
         let xi = xi.map(Self::position);

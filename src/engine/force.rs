@@ -314,10 +314,10 @@ pub(crate) const STAGE_TENSION_TOLERANCE: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Stop {
     /// Once `q` is within this fraction of itself: every solve whose state is reported
-    /// ([`TENSION_TOLERANCE`]).
+    /// (`TENSION_TOLERANCE`).
     Tension(f64),
     /// Once `q` or the force is within this fraction of itself, whichever comes first: the
-    /// adaptive method's stages ([`STAGE_TENSION_TOLERANCE`]), which only pass their force on.
+    /// adaptive method's stages (`STAGE_TENSION_TOLERANCE`), which only pass their force on.
     ///
     /// The force depends on `q` through `g(q)` alone, `δT̄/T̄ = (π⁴/96)·h·δq/(c_b + g)`, and
     /// near a bunton, where `q` falls to 1e-5 within a few steps while `h ~ g ~ (1−ξ)²`
@@ -457,7 +457,7 @@ impl ForceLaw {
     /// [`ForceLaw::solve_counted`] of two loads at once (the two plates of a rigid skip at one
     /// stage): each answer is the one `solve_counted` gives, to the bit. Where both solves take
     /// the fast path (one Halley step from a usable warm start meets `stop`, as nearly every
-    /// stage's does) they run side by side on the two lanes of a [`Pair`]; otherwise one after
+    /// stage's does) they run side by side on the two lanes of a `lanes::Pair`; otherwise one after
     /// the other.
     #[inline]
     pub fn solve_pair<const POSITION_SLOPES: bool>(

@@ -78,7 +78,7 @@ pub fn sampled_peak(samples: &[Sample], quantity: Quantity) -> Peak {
 
 /// The maximum of `quantity` over the contact, refined between steps, to an abscissa
 /// tolerance of `tolerance` times the local step or a value that the quadratic model around
-/// the maximum no longer corrects by more than [`CORRECTION_TOLERANCE`].
+/// the maximum no longer corrects by more than `CORRECTION_TOLERANCE`.
 ///
 /// A candidate node `i` (a local maximum among the nodes) has the true maximum of its hump
 /// in `(τ_{i−1}, τ_{i+1})`. Where the quantity is smooth there and the force law gives rates,
@@ -318,7 +318,7 @@ pub fn hermite_start(points: [(f64, f64, f64); 3], a: f64, b: f64) -> Option<Sea
 /// Newton's method on the rate from `start`, with the curvature given there for the first
 /// step and from the last two rates (a secant) after. It stops once the next step `δ` would
 /// be below `tol` or the quadratic model's correction `½·Q'·δ` below
-/// [`CORRECTION_TOLERANCE`] of the value, returning the model's maximum `Q + ½·Q'·δ` at
+/// `CORRECTION_TOLERANCE` of the value, returning the model's maximum `Q + ½·Q'·δ` at
 /// `τ + δ`: third-order in `δ`, so the value is exact far below the integration error while
 /// the abscissa is only as good as the criterion makes it.
 ///

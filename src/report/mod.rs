@@ -15,7 +15,7 @@
 //!
 //! One function per kind of result ([`simulation`], [`study`]); a new kind of result (the
 //! sustained runs) adds a module and a function here and a variant to [`StudyDocument`]'s
-//! sibling of its own, reusing [`Page`], the tables and [`plot`].
+//! sibling of its own, reusing `Page`, the tables and [`plot`].
 
 pub mod plot;
 mod simulation;

@@ -344,7 +344,7 @@ impl Settings {
     }
 
     /// Threads of the pool of synchronous studies (`studies.threads`; 0 meaning all cores but
-    /// one, at least one: see [`study_pool_default`]).
+    /// one, at least one: see `study_pool_default`).
     pub fn study_threads(&self) -> usize {
         match self.studies.threads {
             0 => study_pool_default(),

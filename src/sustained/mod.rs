@@ -12,7 +12,7 @@
 //! Map: [`request`] (the document, validation, reduction through the case's own physical
 //! reduction, id, cost) → [`shaft`] (guide face offsets per bunton level) → [`run`] (the
 //! integrator: RKN6(4) or, with a dashpot, Dormand–Prince 5(4) in contact, exact free flight,
-//! located events) → [`maxima`] (each contact's maxima between nodes, from their rates) →
+//! located events) → `maxima` (each contact's maxima between nodes, from their rates) →
 //! [`result`] (the SI document: contact table, envelopes, regime, histories).
 //!
 //! Two levels of model: `corner` (one degree of freedom with the effective mass

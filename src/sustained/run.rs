@@ -28,7 +28,7 @@
 //! (with a dashpot, whose force depends on the velocity), its steps landing on every bunton
 //! crossing of a plate in contact (the kink of the force law in ξ, and of a misaligned face).
 //! The last stage of a step is its end, solved with the force law's slopes: the node from
-//! which each contact's maxima are located ([`super::maxima`]) costs no solve. Every step is spanned by the quintic
+//! which each contact's maxima are located (`sustained::maxima`) costs no solve. Every step is spanned by the quintic
 //! Hermite of position, velocity and acceleration at its ends. A step in which a face would
 //! start or end a contact has the event located on that interpolant (Illinois' regula falsi)
 //! and is taken again from its start with the length that lands on it, so that the state at
@@ -49,7 +49,7 @@
 //! ## Events between the checked points
 //! A step's penetrations are looked at its quarter points; where none changes sign there, the
 //! penetration along the step (the plate's quintic less the guide face's line) is searched in
-//! the Bernstein basis ([`super::bernstein`]) for a grazing contact, or a contact letting go
+//! the Bernstein basis (`sustained::bernstein`) for a grazing contact, or a contact letting go
 //! and striking again, between them: found down to 1/4096 of a step, and the step retaken onto
 //! it like any event (the test `a_grazing_contact_between_the_checked_points_is_found`). Not
 //! searched: the end of a damped contact, whose event function (the force with its dashpot)

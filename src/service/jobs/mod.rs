@@ -7,7 +7,7 @@
 //! * [`embedded::EmbeddedJobs`] (the default): records in memory and in a redb file in
 //!   `jobs.data_dir` ([`store`]), each job run whole on this process's job pool. A job
 //!   running when the process stops is `interrupted`.
-//! * [`crate::service::redis::RedisJobs`] (`[redis] url`): records, progress, cancellation
+//! * [`crate::service::redis::jobs::RedisJobs`] (`[redis] url`): records, progress, cancellation
 //!   and results in Redis, and each job cut into chunks on a shared work queue that every
 //!   replica's job pool takes from; any replica answers for any job, and a job outlives the
 //!   replica that accepted it.
