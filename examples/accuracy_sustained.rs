@@ -16,19 +16,18 @@
 use serde_json::json;
 use shaftslam::sustained::{simulate, ContactTable, SustainedLimits, SustainedRequest};
 
+/// The datum skip of `cases/datum-skip.json` with `model`, `p`, the clearance and `spans` set.
 fn request(model: &str, p: f64, clearance_m: f64, spans: f64, tolerance: f64) -> serde_json::Value {
-    json!({
-        "physical": {
-            "skip": { "mass_kg": 20000.0, "inertia_kg_m2": 2.5e5, "top_plate_above_cg_m": 6.0,
-                      "bottom_plate_below_cg_m": 6.0 },
-            "span_m": 6.1, "youngs_modulus_pa": 2.0e11, "area_m2": 7.213e-3,
-            "midspan_stiffness_n_per_m": 427000.0, "bunton_stiffness_n_per_m": 2.633e7,
-            "axial_spring_stiffness_n_per_m": 4.9145e7, "axial_load_ratio": p,
-            "hoisting_speed_m_s": 15.24, "impact_velocity_m_s": 1.0, "impact_position": 0.5,
-            "clearance_a_m": clearance_m, "clearance_b_m": clearance_m },
-        "model": model, "spans": spans, "history": { "points": 0 },
-        "solver": { "tolerance": tolerance }
-    })
+    let mut document: serde_json::Value =
+        serde_json::from_str(include_str!("../cases/datum-skip.json")).expect("the datum skip parses");
+    document["physical"]["axial_load_ratio"] = p.into();
+    document["physical"]["clearance_a_m"] = clearance_m.into();
+    document["physical"]["clearance_b_m"] = clearance_m.into();
+    document["model"] = model.into();
+    document["spans"] = spans.into();
+    document["history"] = json!({ "points": 0 });
+    document["solver"] = json!({ "tolerance": tolerance });
+    document
 }
 
 /// The largest `|x/reference − 1|` over the first `n` contacts both runs have.
