@@ -28,11 +28,11 @@
 //! (with a dashpot, whose force depends on the velocity), its steps landing on every bunton
 //! crossing of a plate in contact (the kink of the force law in ξ, and of a misaligned face).
 //! The last stage of a step is its end, solved with the force law's slopes: the node from
-//! which each contact's maxima are located (`sustained::maxima`) costs no solve. Every step is spanned by the quintic
-//! Hermite of position, velocity and acceleration at its ends. A step in which a face would
-//! start or end a contact has the event located on that interpolant (Illinois' regula falsi)
-//! and is taken again from its start with the length that lands on it, so that the state at
-//! every event is the integrator's own.
+//! which each contact's maxima are located (`sustained::maxima`) costs no solve. Every step
+//! is spanned by the quintic Hermite of position, velocity and acceleration at its ends. A
+//! step in which a face would start or end a contact has the event located on that
+//! interpolant (Illinois' regula falsi) and is taken again from its start with the length
+//! that lands on it, so that the state at every event is the integrator's own.
 //!
 //! ## Dashpot release
 //! With ζ > 0 the plate leaves the guide where `F̄` reaches 0 while `δ > 0`: the massless guide
