@@ -22,7 +22,7 @@ fn the_contact_csv_has_the_contract_columns_and_one_line_per_contact() {
     assert_eq!(
         lines.next().unwrap(),
         "guide,plate,start_height_m,end_height_m,span,impact_velocity_m_s,rebound_velocity_m_s,max_skip_force_n,\
-         max_bunton_force_n,bunton_level,max_bending_moment_n_m,max_penetration_m,contact_time_s"
+         max_bunton_force_n,bunton_level,max_bending_moment_n_m,max_penetration_m,contact_time_s,ended"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), r.contacts.len());

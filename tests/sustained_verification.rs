@@ -148,6 +148,57 @@ fn energy_residuals(run: &Run) -> f64 {
 }
 
 #[test]
+fn the_run_covers_its_distance_and_no_plate_passes_through_a_guide() {
+    // The datum skip's contacts overlap most of the time, so at 100 spans two are still in
+    // progress at the distance: the run ends there and cuts them (`ended` false). Everywhere
+    // else a face that is not in contact is clear of its guide: a plate never crosses a guide
+    // face unopposed, up to the run's last instant (engine 0.7.1 stopped starting contacts at
+    // the distance while it followed the open ones to their ends, and the top plate ran 47 mm
+    // into guide A with no force).
+    let run = run(&normalised(datum_json("rigid_skip", 0.0, 0.01, 100.0)), &|_| true).unwrap();
+    assert_eq!(run.tau_end(), run.tau_distance, "the run ends at its distance to the bit");
+    let cut: Vec<_> = run.contacts.iter().filter(|c| !c.ended).collect();
+    assert!(!cut.is_empty(), "the datum skip is in contact at 100 spans");
+    for c in &run.contacts {
+        assert_eq!(
+            c.ended,
+            c.tau[1] < run.tau_distance,
+            "a contact is cut exactly when it lasts to the run's end"
+        );
+        assert!(c.tau[1] <= run.tau_distance);
+    }
+    let clearance = run.clearance[0];
+    let mut looked = 0;
+    for (s, segment) in run.segments.iter().enumerate() {
+        for q in 0..=8 {
+            let tau = segment.tau[0] + (segment.tau[1] - segment.tau[0]) * q as f64 / 8.0;
+            let (y, v) = segment.state_at(tau);
+            for (f, face) in FACES.iter().enumerate().take(2 * run.plates) {
+                if segment.active[f] {
+                    continue;
+                }
+                let j = face.plate.index();
+                let k = run.kinematics(*face, y[j], v[j], tau, None);
+                // A start is the root on the first attempt's interpolant; the step retaken to
+                // land on it ends in the integrator's own state, off by the local error
+                // (tolerance 1e-8 of a displacement scale of ~0.3 m: nanometres). 1e-6 of the
+                // free play (10 nm) allows that; the crossings this guards against are
+                // millimetres.
+                assert!(
+                    k.penetration <= 1e-6 * clearance,
+                    "segment {s}: {} plate {}% into guide {} with no contact",
+                    face.plate.name(),
+                    100.0 * k.penetration / clearance,
+                    face.guide.name()
+                );
+                looked += 1;
+            }
+        }
+    }
+    assert!(looked > 10_000);
+}
+
+#[test]
 fn energy_identity_holds_over_every_contact() {
     for (model, p, damping, misaligned) in [
         ("corner", 0.3, 0.0, false),

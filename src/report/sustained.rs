@@ -330,7 +330,11 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 c.plate[k].clone(),
                 num(c.start_height_m[k]),
                 num(c.impact_velocity_m_s[k]),
-                num(c.rebound_velocity_m_s[k]),
+                if c.ended[k] {
+                    num(c.rebound_velocity_m_s[k])
+                } else {
+                    "in contact at the run's end".into()
+                },
                 num(c.max_skip_force_n[k] * 1e-3),
                 format!("{} (level {})", num(c.max_bunton_force_n[k] * 1e-3), c.bunton_level[k]),
                 num(c.max_bending_moment_n_m[k] * 1e-3),
@@ -360,6 +364,13 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         page.note(&format!(
             "The first {MAX_CONTACT_ROWS} of {} contacts; the CSV of the result has them all.",
             c.len()
+        ));
+    }
+    let cut = c.ended.iter().filter(|e| !**e).count();
+    if cut > 0 {
+        page.note(&format!(
+            "{cut} contact{} still in progress when the run reached its hoisting distance: cut there              (`ended` false in the downloads), with the maxima reached until then.",
+            if cut == 1 { " was" } else { "s were" }
         ));
     }
     if !r.warnings.is_empty() {

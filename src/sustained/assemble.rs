@@ -70,6 +70,7 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
         table.max_bending_moment_n_m.push(best_moment * moment);
         table.max_penetration_m.push(c.max_penetration.value * length);
         table.contact_time_s.push(time(c.tau[1] - c.tau[0]));
+        table.ended.push(c.ended);
     }
     let level_numbers: Vec<i64> = (level_range.0..=level_range.1).collect();
     let envelopes = Envelopes {
@@ -188,8 +189,11 @@ fn log_slope(points: &[(f64, f64)]) -> f64 {
 }
 
 fn regime(run: &Run, energy: f64, table: &ContactTable, spans: f64, span_m: f64) -> Regime {
-    let kinetic: Vec<f64> = run.contacts.iter().map(|c| c.kinetic_energy_after * energy).collect();
-    let end_height = table.end_height_m.clone();
+    // After each contact that ended: one cut at the run's end has no "after" (part of the energy
+    // is still the guide's strain energy), and a low last point would tilt the trend.
+    let ended = || run.contacts.iter().zip(&table.end_height_m).filter(|(c, _)| c.ended);
+    let kinetic: Vec<f64> = ended().map(|(c, _)| c.kinetic_energy_after * energy).collect();
+    let end_height: Vec<f64> = ended().map(|(_, &h)| h).collect();
     let points: Vec<(f64, f64)> = end_height.iter().zip(&kinetic).map(|(&h, &e)| (h / span_m, e)).collect();
     let half = 0.5 * spans;
     let last_half: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0 >= half).collect();

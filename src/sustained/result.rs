@@ -15,14 +15,15 @@ pub struct ContactTable {
     pub plate: Vec<String>,
     /// Hoisted distance since the first impact at the contact's start, m.
     pub start_height_m: Vec<f64>,
-    /// Hoisted distance at its end, m.
+    /// Hoisted distance at its end, m (the run's end for a contact that had not ended).
     pub end_height_m: Vec<f64>,
     /// The span the plate was on at the start (span k lies between bunton levels k and k+1;
     /// level 0 is the bunton below the first impact).
     pub span: Vec<i64>,
     /// Normal velocity of the plate into the guide at the start, m/s.
     pub impact_velocity_m_s: Vec<f64>,
-    /// Normal velocity of the plate away from the guide at the end, m/s.
+    /// Normal velocity of the plate away from the guide at the end, m/s (for a contact that
+    /// had not ended, at the run's end: it may be negative, the plate still moving in).
     pub rebound_velocity_m_s: Vec<f64>,
     /// Largest contact force on the skip (guide plus dashpot), N.
     pub max_skip_force_n: Vec<f64>,
@@ -34,8 +35,11 @@ pub struct ContactTable {
     pub max_bending_moment_n_m: Vec<f64>,
     /// Largest penetration of the plate into the guide's nominal (unloaded) face, m.
     pub max_penetration_m: Vec<f64>,
-    /// Contact time, s.
+    /// Contact time, s (until the run's end for a contact that had not ended).
     pub contact_time_s: Vec<f64>,
+    /// `false` for a contact still in progress when the run reached its hoisting distance: the
+    /// run covers exactly that distance, so such a contact is cut there, with its maxima so far.
+    pub ended: Vec<bool>,
 }
 
 impl ContactTable {
@@ -140,9 +144,9 @@ pub struct ReturnMap {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Regime {
     /// Lateral kinetic energy of the skip (`½m·ḋ² + ½I_G·θ̇²`; corner `½m_e·ẏ²`) at the end of
-    /// each contact, J.
+    /// each contact that ended (not those cut at the run's end: `contacts.ended`), J.
     pub kinetic_energy_j: Vec<f64>,
-    /// Hoisted distance at the end of each contact, m.
+    /// Hoisted distance at the end of each of those contacts, m.
     pub end_height_m: Vec<f64>,
     /// Growth of the lateral kinetic energy per span: `exp(s) − 1` with `s` the least-squares
     /// slope of `ln E` against the hoisted distance in spans, over the whole run.
@@ -304,7 +308,8 @@ impl SustainedResult {
             .text("bunton_level", c.bunton_level.iter().map(|s| s.to_string()))
             .numbers("max_bending_moment_n_m", &c.max_bending_moment_n_m)
             .numbers("max_penetration_m", &c.max_penetration_m)
-            .numbers("contact_time_s", &c.contact_time_s);
+            .numbers("contact_time_s", &c.contact_time_s)
+            .text("ended", c.ended.iter().map(|e| e.to_string()));
         csv.finish()
     }
 }

@@ -248,6 +248,10 @@ pub struct Contact {
     pub rebound_velocity: f64,
     /// Lateral kinetic energy of the skip at the end (units `k_g·I/A`).
     pub kinetic_energy_after: f64,
+    /// `false` for a contact still in progress when the run reached its hoisting distance: its
+    /// end is the run's end, its `rebound_velocity` the plate's velocity away from the guide
+    /// there (it may be negative), its maxima those reached until then.
+    pub ended: bool,
     /// Elastic energy still held by the guide where a damped contact released (dissipated).
     pub released_strain_energy: f64,
     /// Largest contact force `F̄`.
@@ -951,6 +955,49 @@ impl OpenPiece {
     }
 }
 
+/// The bottom plate's position at the start (rigid skip, dimensionless): the middle of its
+/// free play at its level, plus the offset asked for; an error where a misaligned guide
+/// reaches into it there.
+fn bottom_plate_start(
+    case: &NormalisedSustained,
+    shaft: &Shaft,
+    xi_bottom: f64,
+    clearance: [f64; 2],
+    length: f64,
+) -> Result<f64, SustainedError> {
+    let (e_a, _) = shaft.at(Guide::A, xi_bottom);
+    let (e_b, _) = shaft.at(Guide::B, xi_bottom);
+    let middle = 0.5 * ((clearance[0] + e_a) + (-clearance[1] + e_b));
+    let y = middle + case.bottom_plate_offset_m / length;
+    // The penetrations of its faces (module documentation, "Faces and forces").
+    for (guide, penetration) in [(Guide::A, y - clearance[0] - e_a), (Guide::B, -y - clearance[1] + e_b)] {
+        if penetration >= 0.0 {
+            return Err(SustainedError::StartsInContact {
+                guide: guide.name().to_string(),
+                penetration_m: penetration * length,
+            });
+        }
+    }
+    Ok(y)
+}
+
+/// Whether `case` can start: `Err` when its bottom plate would start inside a guide (a
+/// misalignment reaching into the free play), the check [`run`] makes first, here without
+/// running — so that a Monte Carlo study can look at every seed's shaft before it starts.
+pub fn check_start(case: &NormalisedSustained) -> Result<(), SustainedError> {
+    if case.model == SustainedModel::Corner {
+        return Ok(());
+    }
+    let length = case.scales.length_m;
+    let xi_bottom = case.first_impact.xi0 - case.plate_spacing_spans();
+    // Only the two levels around the plate: a generated level's offsets depend on the seed
+    // and the level alone (`shaft`), so these are the run's own.
+    let level = xi_bottom.floor() as i64;
+    let shaft = Shaft::new(&case.misalignment, level, level + 1, length);
+    let clearance = [case.clearance_a_m / length, case.clearance_b_m / length];
+    bottom_plate_start(case, &shaft, xi_bottom, clearance, length).map(|_| ())
+}
+
 /// Runs `case`. See the module documentation.
 pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result<Run, SustainedError> {
     let scales = &case.scales;
@@ -1028,20 +1075,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         Guide::B => [-clearance[1] + offset_top, 0.0, -y_dot0 + slope_top * v_bar, 0.0],
     };
     if plates == 2 {
-        let (e_a, _) = shaft.at(Guide::A, xi0[1]);
-        let (e_b, _) = shaft.at(Guide::B, xi0[1]);
-        let middle = 0.5 * ((clearance[0] + e_a) + (-clearance[1] + e_b));
-        z[1] = middle + case.bottom_plate_offset_m / length;
+        z[1] = bottom_plate_start(case, &shaft, xi0[1], clearance, length)?;
         z[3] = case.bottom_plate_velocity_m_s / velocity;
-        for guide in [Guide::A, Guide::B] {
-            let k = guides.kinematics(Face { plate: Plate::Bottom, guide }, z[1], z[3], 0.0, None);
-            if k.penetration >= 0.0 {
-                return Err(SustainedError::StartsInContact {
-                    guide: guide.name().to_string(),
-                    penetration_m: k.penetration * length,
-                });
-            }
-        }
     }
     let mut next_crossing = [xi0[0].floor() as i64 + 1, xi0[1].floor() as i64 + 1];
     let mut active = [false; 4];
@@ -1091,6 +1126,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             impact_velocity: impact,
             rebound_velocity: 0.0,
             kinetic_energy_after: 0.0,
+            ended: false,
             released_strain_energy: 0.0,
             max_skip_force: Maximum::default(),
             max_penetration: Maximum::default(),
@@ -1102,6 +1138,50 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             velocity_scale: impact.abs().max(1e-6 * y_dot0),
         });
         Ok(())
+    };
+
+    // Closes the open contact of face `f` at the current instant: where it ends (`ended`), or
+    // where the run reaches its distance with the contact still in progress.
+    #[allow(clippy::too_many_arguments)]
+    let end_contact = |f: usize,
+                       ended: bool,
+                       z: &State,
+                       tau: f64,
+                       spans: &[i64; 2],
+                       contacts: &mut [Contact],
+                       open: &mut [Option<Open>; 4],
+                       segments: &[Segment],
+                       solves: &mut usize| {
+        let face = FACES[f];
+        let j = face.plate.index();
+        let k = guides.kinematics(face, z[j], z[2 + j], tau, Some(spans[j]));
+        let o = open[f].take().expect("an active face has an open contact");
+        let released = if ended && dashpot > 0.0 && k.penetration > 0.0 {
+            law.strain_energy(&Station::new(k.xi_in_span), k.penetration)
+        } else {
+            0.0
+        };
+        let kinetic = {
+            let v = [z[2], z[3]];
+            let mut e = 0.0;
+            for p in 0..plates {
+                for q in 0..plates {
+                    e += 0.5 * v[p] * mass[p][q] * v[q];
+                }
+            }
+            e
+        };
+        let closed = close_contact(&law, dashpot, guides, segments, f, o, solves);
+        let c = &mut contacts[closed.0];
+        c.tau[1] = tau;
+        c.segments.end = segments.len();
+        c.rebound_velocity = -k.penetration_rate;
+        c.kinetic_energy_after = kinetic;
+        c.ended = ended;
+        c.released_strain_energy = released;
+        c.max_skip_force = closed.1;
+        c.max_penetration = closed.2;
+        c.pieces = closed.3;
     };
 
     start_contact(first_face, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
@@ -1152,6 +1232,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     }
                 }
             }
+            // A start at the distance itself would be a contact of no length: the run ends.
+            let best = best.filter(|b| b.0 < tau_distance);
             let until = best.map_or(tau_distance, |b| b.0);
             let mut end = z;
             end[0] += z[2] * (until - tau);
@@ -1201,7 +1283,31 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             continue;
         }
 
-        // In contact.
+        // In contact. At the hoisting distance the run ends, in contact or not: the contacts
+        // still open are closed there as not ended (the run covers exactly the distance asked
+        // for; following them on would let a plate striking meanwhile start a contact of its
+        // own, and so on — for the rigid skip, whose contacts overlap most of the time, that
+        // went on for up to 200 spans more).
+        if tau >= tau_distance {
+            let spans = span_of(&next_crossing);
+            for f in 0..2 * plates {
+                if active[f] {
+                    end_contact(
+                        f,
+                        false,
+                        &z,
+                        tau,
+                        &spans,
+                        &mut contacts,
+                        &mut open,
+                        &segments,
+                        &mut integrator.solves,
+                    );
+                    active[f] = false;
+                }
+            }
+            break;
+        }
         attempted += 1;
         if attempted > settings.max_steps {
             return Err(SustainedError::TooManySteps {
@@ -1258,6 +1364,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 length = t - tau;
                 landing = Some(j);
             }
+        }
+        let mut reaches_distance = false;
+        if tau + length >= tau_distance {
+            length = tau_distance - tau;
+            landing = None;
+            reaches_distance = true;
         }
         let (mut end, mut end_a, error) = integrator.advance(tau, &z, a, length, &active, &spans);
         let velocity_scale = open.iter().flatten().map(|o| o.velocity_scale).fold(1e-300, f64::max);
@@ -1391,7 +1503,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         agrees
                     };
                     let span = Some(spans[j]);
-                    guides.hidden_bracket(face, &candidate, span, 1.0, true, &mut accept);
+                    guides.hidden_bracket(face, &candidate, span, true, &mut accept);
                 }
                 if let Some(((ta, fa), (tb, fb))) = found {
                     let fa = if fa.is_finite() { fa } else { event_value(ta, &mut integrator) };
@@ -1407,10 +1519,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             } else if armed[f] {
                 let mut previous = (tau, checked_penetration(0));
                 let mut rise = None;
+                // No cut at the requested distance: while a contact is still open the run
+                // goes on, and a plate that strikes a guide meanwhile is in contact like any
+                // other (it must not pass through the guide unopposed). The run ends at the
+                // first instant after the distance with no plate in contact (free flight).
                 for (q, &t) in checked_tau.iter().enumerate().skip(1) {
-                    if t > tau_distance {
-                        break;
-                    }
                     let value = checked_penetration(q);
                     if value > 0.0 {
                         rise = Some((previous, (t, value)));
@@ -1420,7 +1533,6 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 }
                 // Between the checked points: a grazing contact.
                 if rise.is_none() {
-                    let reach = ((tau_distance - tau) / length).min(1.0);
                     let mut accept = |ta: f64, tb: f64| {
                         let (fa, fb) = (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
                         let agrees = fa < 0.0 && fb > 0.0;
@@ -1429,7 +1541,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    guides.hidden_bracket(face, &candidate, None, reach, false, &mut accept);
+                    guides.hidden_bracket(face, &candidate, None, false, &mut accept);
                 }
                 {
                     if let Some(((ta, fa), (t, value))) = rise {
@@ -1465,8 +1577,14 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         }
         effort.steps += 1;
         effort.error_estimate += norm * tolerance;
-        let end_tau =
-            if let Some(j) = landing { guides.tau_at_level(j, next_crossing[j]) } else { tau + step_length };
+        // Landing on a bunton crossing or on the distance, the step ends there to the bit.
+        let end_tau = if let Some(j) = landing {
+            guides.tau_at_level(j, next_crossing[j])
+        } else if reaches_distance && step_length == length {
+            tau_distance
+        } else {
+            tau + step_length
+        };
         if step_length > 0.0 {
             segments.push(Segment {
                 tau: [tau, end_tau],
@@ -1519,37 +1637,21 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             let spans = span_of(&next_crossing);
             if active[f] {
                 // The contact ends.
-                let face = FACES[f];
-                let j = face.plate.index();
-                let k = guides.kinematics(face, z[j], z[2 + j], tau, Some(spans[j]));
+                end_contact(
+                    f,
+                    true,
+                    &z,
+                    tau,
+                    &spans,
+                    &mut contacts,
+                    &mut open,
+                    &segments,
+                    &mut integrator.solves,
+                );
                 active[f] = false;
-                armed[f] = k.penetration <= 0.0;
-                let o = open[f].take().expect("an active face has an open contact");
-                let released = if dashpot > 0.0 && k.penetration > 0.0 {
-                    law.strain_energy(&Station::new(k.xi_in_span), k.penetration)
-                } else {
-                    0.0
-                };
-                let kinetic = {
-                    let v = [z[2], z[3]];
-                    let mut e = 0.0;
-                    for p in 0..plates {
-                        for q in 0..plates {
-                            e += 0.5 * v[p] * mass[p][q] * v[q];
-                        }
-                    }
-                    e
-                };
-                let closed = close_contact(&law, dashpot, guides, &segments, f, o, &mut integrator.solves);
-                let c = &mut contacts[closed.0];
-                c.tau[1] = tau;
-                c.segments.end = segments.len();
-                c.rebound_velocity = -k.penetration_rate;
-                c.kinetic_energy_after = kinetic;
-                c.released_strain_energy = released;
-                c.max_skip_force = closed.1;
-                c.max_penetration = closed.2;
-                c.pieces = closed.3;
+                let j = FACES[f].plate.index();
+                armed[f] =
+                    guides.kinematics(FACES[f], z[j], z[2 + j], tau, Some(spans[j])).penetration <= 0.0;
                 adjacent_now = check_same_span(&active, &spans, tau)?;
                 if !progress((tau / tau_distance).min(1.0)) {
                     return Err(SustainedError::Cancelled);
@@ -1656,7 +1758,7 @@ fn close_contact(
 impl Guides<'_> {
     /// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
     /// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
-    /// the step's checks looked at, within the first `reach` of the step: the Bernstein search of
+    /// the step's checks looked at: the Bernstein search of
     /// [`super::bernstein`] on the penetration, the plate's quintic Hermite less the clearance and
     /// the guide face's offset (linear on each span: the step is cut where the plate crosses a
     /// bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
@@ -1666,13 +1768,12 @@ impl Guides<'_> {
         face: Face,
         segment: &Segment,
         span: Option<i64>,
-        reach: f64,
         ending: bool,
         accept: &mut impl FnMut(f64, f64) -> bool,
     ) -> Option<(f64, f64)> {
         let j = face.plate.index();
         let h = segment.tau[1] - segment.tau[0];
-        if !(h > 0.0 && reach > 0.0) {
+        if h <= 0.0 {
             return None;
         }
         let position = super::bernstein::quintic_hermite(
@@ -1684,16 +1785,16 @@ impl Guides<'_> {
             h * h * segment.a[1][j],
         );
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
-        // The pieces: cut at the plate's bunton crossing (a face not in contact) and at `reach`.
+        // The pieces: cut at the plate's bunton crossing (a face not in contact).
         let mut cuts = vec![0.0];
         let first_span = span.unwrap_or_else(|| xi_at(0.0).floor() as i64);
         if span.is_none() {
             let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h);
-            if crossing > 0.0 && crossing < reach {
+            if crossing > 0.0 && crossing < 1.0 {
                 cuts.push(crossing);
             }
         }
-        cuts.push(reach);
+        cuts.push(1.0);
         let (sign, c) = match face.guide {
             Guide::A => (1.0, self.clearance[0]),
             Guide::B => (-1.0, self.clearance[1]),
