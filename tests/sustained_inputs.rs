@@ -30,7 +30,7 @@ fn every_bad_field_is_reported_with_its_range() {
             .unwrap_or_else(|| panic!("no error at {pointer}: {errors:#?}"));
         assert!(e.allowed.contains(allowed_contains), "{pointer}: allowed {:?}", e.allowed);
     };
-    expect("/physical/clearance_a_m", "> 0");
+    expect("/physical/clearance_a_m", "0 < clearance_a_m");
     expect("/physical/skip/mass_kg", "> 0");
     expect("/physical/skip/bottom_plate_below_cg_m", "> 0");
     expect("/spans", "1000");
@@ -39,6 +39,23 @@ fn every_bad_field_is_reported_with_its_range() {
     assert_eq!(errors.len(), 6, "{errors:#?}");
     let clearance = errors.iter().find(|e| e.pointer == "/physical/clearance_a_m").unwrap();
     assert_eq!(clearance.value, json!(-0.01));
+
+    // Values no skip has, which used to be answered 200 with meaningless forces (1e20 m/s
+    // gave 4e25 N) or, for a free play of 1e16 m, a contact of no force at all.
+    let mut document = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    document["physical"]["clearance_b_m"] = 1e16.into();
+    document["physical"]["impact_velocity_m_s"] = 1e20.into();
+    document["initial"] = json!({ "bottom_plate_velocity_m_s": -1e20 });
+    let errors = problems(document);
+    let expect = |pointer: &str, allowed: &str| {
+        let e =
+            errors.iter().find(|e| e.pointer == pointer).unwrap_or_else(|| panic!("{pointer}: {errors:#?}"));
+        assert_eq!(e.allowed, allowed, "{pointer}");
+    };
+    expect("/physical/clearance_b_m", "0 < clearance_b_m ≤ 1000");
+    expect("/physical/impact_velocity_m_s", "0 < impact_velocity_m_s ≤ 100");
+    expect("/initial/bottom_plate_velocity_m_s", "−100 ≤ bottom_plate_velocity_m_s ≤ 100");
+    assert_eq!(errors.len(), 3, "{errors:#?}");
 }
 
 #[test]
@@ -238,6 +255,25 @@ fn the_command_line_prints_the_result_or_the_fields_with_exit_codes() {
     let out = std::process::Command::new(binary).arg("sustained").arg(&bounded).output().unwrap();
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("solver.max_spans"));
+    // A reader that stops early (`| head`): a quiet success, not a panic. The result of a long
+    // run (~2 MB of history) outgrows the pipe's buffer, so the write meets the closed end.
+    let mut long = datum_json("rigid_skip", 0.0, 0.01, 100.0);
+    long["history"] = json!({ "points": 10000 });
+    let long = write("long.json", &long);
+    let mut child = std::process::Command::new(binary)
+        .arg("sustained")
+        .arg(&long)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{:?}: {}", out.status, String::from_utf8_lossy(&out.stderr));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    // And `--help` is help, not a file name.
+    let out = std::process::Command::new(binary).args(["sustained", "--help"]).output().unwrap();
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("usage: shaftslam"));
     let datum = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/datum-skip.json");
     let request: SustainedRequest = serde_json::from_str(&std::fs::read_to_string(datum).unwrap()).unwrap();
     assert!(request.normalise(&SustainedLimits::default()).is_ok(), "cases/datum-skip.json is valid");
@@ -298,4 +334,26 @@ fn merge(target: &mut serde_json::Value, patch: &serde_json::Value) {
         }
         (t, p) => *t = p.clone(),
     }
+}
+
+#[test]
+fn a_runs_step_and_contact_bounds_follow_its_length() {
+    // A skip of almost no effective mass (plates a thousand kilometres from its centre of
+    // gravity) is valid but needs millions of steps per span. Its bound is 20 000 steps per
+    // span asked for, so 5 spans fail after 100 000 steps (a tenth of a second), naming the
+    // bound; the total of 10 000 000 would have taken ~15 s.
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 5.0);
+    document["physical"]["skip"]["top_plate_above_cg_m"] = 1e6.into();
+    document["physical"]["skip"]["bottom_plate_below_cg_m"] = 1e6.into();
+    let case = normalised(document);
+    assert_eq!((case.settings.max_steps, case.settings.max_contacts), (100_000, 5_000));
+    match simulate(&case, &|_| true) {
+        Err(e @ SustainedError::TooManySteps { max_steps: 100_000, .. }) => {
+            assert!(e.to_string().contains("max_steps_per_span"), "{e}")
+        }
+        other => panic!("expected the step bound, got {other:?}"),
+    }
+    // The totals still cap a long run.
+    let long = normalised(datum_json("rigid_skip", 0.0, 0.01, 1000.0));
+    assert_eq!((long.settings.max_steps, long.settings.max_contacts), (10_000_000, 200_000));
 }

@@ -62,6 +62,34 @@ fn bad_studies_name_their_fields() {
 }
 
 #[test]
+fn a_seed_whose_guides_reach_into_the_free_play_is_refused_before_the_study_runs() {
+    // 7 mm RMS against 10 mm of free play: some seed's guides put the bottom plate inside one
+    // at the start. The study names the RMS and that seed at once (it used to run the seeds
+    // before it, then fail as a whole at that one).
+    let study = |rms: f64| {
+        let document =
+            json!({ "run": datum_json("rigid_skip", 0.0, 0.01, 10.0), "seeds": 1000, "rms_m": rms });
+        serde_json::from_value::<MonteCarloRequest>(document).unwrap().normalise(&SustainedLimits::default())
+    };
+    let invalid = study(0.007).unwrap_err();
+    assert_eq!(invalid.errors.len(), 1);
+    let error = &invalid.errors[0];
+    assert_eq!(error.pointer, "/rms_m");
+    assert!(error.message.starts_with("seed ") && error.message.contains("inside guide"), "{error:?}");
+    // The seed named is one whose single run does fail to start.
+    let seed: u64 = error.message["seed ".len()..].split(':').next().unwrap().parse().unwrap();
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
+    document["misalignment"] = json!({ "rms_m": 0.007, "seed": seed });
+    let single = simulate(&normalised(document), &|_| true);
+    assert!(
+        matches!(single, Err(shaftslam::sustained::SustainedError::StartsInContact { .. })),
+        "{single:?}"
+    );
+    // At 2 mm every seed starts.
+    assert!(study(0.002).is_ok());
+}
+
+#[test]
 fn a_cancelled_study_stops() {
     let study = request(json!([3, 9])).normalise(&SustainedLimits::default()).unwrap();
     let progress = Progress::new();

@@ -92,7 +92,9 @@ pub struct StudySettings {
 pub struct SustainedRunSettings {
     pub max_spans: f64,
     pub max_contacts: usize,
+    pub max_contacts_per_span: f64,
     pub max_steps: usize,
+    pub max_steps_per_span: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -336,7 +338,9 @@ impl Settings {
         crate::sustained::SustainedLimits {
             max_spans: self.sustained.max_spans,
             max_contacts: self.sustained.max_contacts,
+            max_contacts_per_span: self.sustained.max_contacts_per_span,
             max_steps: self.sustained.max_steps,
+            max_steps_per_span: self.sustained.max_steps_per_span,
             max_history_points: self.limits.max_history_points,
             max_fourier_terms: self.limits.max_fourier_terms,
             ..crate::sustained::SustainedLimits::default()

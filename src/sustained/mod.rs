@@ -102,12 +102,14 @@ impl fmt::Display for SustainedError {
         match self {
             SustainedError::TooManyContacts { max_contacts, height_m } => write!(
                 f,
-                "the run needed more than {max_contacts} contacts (bound max_contacts; reached {height_m:.3} m); \
+                "the run needed more than {max_contacts} contacts (bound: max_contacts_per_span × spans, at most \
+                 max_contacts; reached {height_m:.3} m); \
                  it was abandoned rather than truncated"
             ),
             SustainedError::TooManySteps { max_steps, height_m } => write!(
                 f,
-                "the run needed more than {max_steps} integration steps (bound max_steps; reached {height_m:.3} m); \
+                "the run needed more than {max_steps} integration steps (bound: max_steps_per_span × spans, at most \
+                 max_steps; reached {height_m:.3} m); \
                  it was abandoned rather than truncated"
             ),
             SustainedError::WorkBudgetExceeded { budget, height_m } => write!(

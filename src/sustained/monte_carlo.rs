@@ -203,7 +203,28 @@ impl MonteCarloRequest {
         };
         match (base, rms, seeds, bins) {
             (Some(base), Some(rms_m), Some(seeds), Some(histogram_bins)) if errors.is_empty() => {
-                Ok(NormalisedMonteCarlo { base, rms_m, seeds, histogram_bins })
+                let study = NormalisedMonteCarlo { base, rms_m, seeds, histogram_bins };
+                // Every seed's shaft must let the run start (a guide reaching into the bottom
+                // plate's free play is an invalid start). Checked here for all seeds — a few
+                // microseconds each — rather than failing the whole study at that seed.
+                for unit in 0..study.seeds.len() {
+                    if let Err(e) = super::run::check_start(&study.case_of(unit)) {
+                        let c = &study.base;
+                        return Err(InvalidCase {
+                            errors: vec![FieldError {
+                                pointer: "/rms_m".to_string(),
+                                value: json!(rms_m),
+                                allowed: format!(
+                                    "an RMS at which no seed's guides reach into the bottom plate's free play at the \
+                                     start (clearances {} m and {} m)",
+                                    c.clearance_a_m, c.clearance_b_m
+                                ),
+                                message: format!("seed {}: {e}", study.seeds[unit]),
+                            }],
+                        });
+                    }
+                }
+                Ok(study)
             }
             _ => Err(InvalidCase { errors }),
         }

@@ -41,8 +41,8 @@ pub struct SustainedRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<SustainedModel>,
     /// Hoisting distance in spans from the first impact (0 < spans ≤ the service's
-    /// `max_spans`, default limit 1000), or give `duration_s`. Contacts begun within it are
-    /// followed to their end.
+    /// `max_spans`, default limit 1000), or give `duration_s`. The run covers exactly this
+    /// distance: a contact still in progress there is cut at it (`contacts.ended` false).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 100.0, exclusive_minimum = 0.0, maximum = 1000.0)]
     pub spans: Option<f64>,
@@ -53,8 +53,10 @@ pub struct SustainedRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 40.0, exclusive_minimum = 0.0)]
     pub duration_s: Option<f64>,
-    /// The guide the top plate strikes first: `"A"` (default) or `"B"` (the mirror image,
-    /// with `y` and every misalignment reversed: the mirror-symmetry check of sustained.md §5).
+    /// The guide the top plate strikes first: `"A"` (default) or `"B"`, on the same shaft (the
+    /// same misalignment). With straight guides and equal clearances `"B"` is the mirror image
+    /// of `"A"`; the mirror-symmetry check of sustained.md §5 also swaps the clearances and
+    /// swaps and negates the misalignment tables.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub first_impact_guide: Option<Guide>,
     /// Start of the bottom plate (rigid skip only). Default: centred in its free play, at rest.
@@ -140,22 +142,24 @@ pub struct SustainedPhysicalInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 15.24, exclusive_minimum = 0.0)]
     pub hoisting_speed_m_s: Option<f64>,
-    /// Lateral velocity of the top plate into guide A at the first impact, m/s (> 0).
+    /// Lateral velocity of the top plate into guide A at the first impact, m/s
+    /// (0 < u0 ≤ 100: far beyond any failed roller; the thesis uses 1 m/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.0, exclusive_minimum = 0.0)]
+    #[schema(example = 1.0, exclusive_minimum = 0.0, maximum = 100.0)]
     pub impact_velocity_m_s: Option<f64>,
     /// First impact position of the top plate, fraction of the span above the bunton below,
     /// in [0, 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.5, minimum = 0.0, exclusive_maximum = 1.0)]
     pub impact_position: Option<f64>,
-    /// Free play between each plate face and guide A with the skip centred, m (> 0).
+    /// Free play between each plate face and guide A with the skip centred, m (0 < c ≤ 1000:
+    /// the upper end only stands for "no second contact", the free-play → ∞ check).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.01, exclusive_minimum = 0.0)]
+    #[schema(example = 0.01, exclusive_minimum = 0.0, maximum = 1000.0)]
     pub clearance_a_m: Option<f64>,
-    /// Free play between each plate face and guide B with the skip centred, m (> 0).
+    /// Free play between each plate face and guide B with the skip centred, m (0 < c ≤ 1000).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.01, exclusive_minimum = 0.0)]
+    #[schema(example = 0.01, exclusive_minimum = 0.0, maximum = 1000.0)]
     pub clearance_b_m: Option<f64>,
 }
 
@@ -188,9 +192,10 @@ pub struct InitialInput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 0.0)]
     pub bottom_plate_offset_m: Option<f64>,
-    /// Lateral velocity, towards guide A positive, m/s. Default 0 (the skip pivots about it).
+    /// Lateral velocity, towards guide A positive, m/s (−100 ≤ v ≤ 100, as the impact
+    /// velocity). Default 0 (the skip pivots about it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.0)]
+    #[schema(example = 0.0, minimum = -100.0, maximum = 100.0)]
     pub bottom_plate_velocity_m_s: Option<f64>,
 }
 
@@ -224,9 +229,19 @@ pub struct SustainedLimits {
     /// Most contacts a run may have before it is abandoned (default 200 000: the datum skip
     /// has about 3.5 per span at 15.24 m/s, about 15 at 5 m/s).
     pub max_contacts: usize,
-    /// Most integration steps (attempted) of a run (default 20 000 000); the guide-sum work
+    /// Most contacts per span asked for (default 1000; a 0.5 m/s hoist with 1 mm of free play
+    /// has ~125): a run's bound is the smaller of `max_contacts` and this times its spans, so
+    /// that its work follows its length.
+    pub max_contacts_per_span: f64,
+    /// Most integration steps (attempted) of a run (default 10 000 000, ~15 s; the slowest hoist
+    /// of the survey needs ~300 per span, a 0.5 m/s hoist ~3 000); the guide-sum work
     /// budget is 600 Fourier terms per allowed step, as for single events.
     pub max_steps: usize,
+    /// Most steps per span asked for (default 20 000, ~100 times what the slowest hoist of the
+    /// survey takes): a run's bound is the smaller of `max_steps` and this times its spans. A
+    /// run of extreme but valid inputs (a skip of almost no effective mass, say) then fails
+    /// within seconds with the bound named, not after the request's time limit.
+    pub max_steps_per_span: f64,
     /// Most history points (default 10 000).
     pub max_history_points: usize,
     /// Most Fourier terms (default 1000).
@@ -240,7 +255,9 @@ impl Default for SustainedLimits {
         SustainedLimits {
             max_spans: 1000.0,
             max_contacts: 200_000,
-            max_steps: 20_000_000,
+            max_contacts_per_span: 1000.0,
+            max_steps: 10_000_000,
+            max_steps_per_span: 20_000.0,
             max_history_points: 10_000,
             max_fourier_terms: 1000,
             max_misalignment_rms_m: 0.1,
@@ -335,9 +352,9 @@ pub struct SustainedSettings {
     pub tolerance: f64,
     /// Spans one contact may last.
     pub max_contact_spans: f64,
-    /// Most contacts.
+    /// Most contacts (`SustainedLimits::max_contacts`, or its per-span bound times the spans).
     pub max_contacts: usize,
-    /// Most attempted steps.
+    /// Most attempted steps (`SustainedLimits::max_steps`, or its per-span bound times the spans).
     pub max_steps: usize,
     /// History points over the run (0: none).
     pub history_points: usize,
@@ -398,6 +415,15 @@ pub struct SustainedCost {
     /// bounds on studies count, so that a run and a study of the same cost are treated alike.
     pub events: usize,
 }
+
+/// Largest lateral velocity of a plate at the start, m/s: the impact velocity and the bottom
+/// plate's. A hundred times the thesis' 1 m/s; beyond it a run's forces mean nothing (a
+/// request at 1e20 m/s was answered with 4e25 N before this bound).
+pub const MAX_LATERAL_VELOCITY_M_S: f64 = 100.0;
+/// Largest free play to either guide, m: far beyond any shaft, it stands for "no second
+/// contact" (the free-play → ∞ check of sustained.md §5 uses 1000 m). Beyond ~1e12 m the
+/// positions of the plates no longer resolve their penetrations.
+pub const MAX_CLEARANCE_M: f64 = 1000.0;
 
 /// Force-law solves per span and plate of a run, an estimate: the datum skip takes ~520 at the
 /// default tolerance (103 460 solves for its 100 spans with both plates, ~3.4 contacts per
@@ -564,7 +590,12 @@ impl SustainedRequest {
             problems.number("/physical/hoisting_speed_m_s", physical.hoisting_speed_m_s, positive, "> 0")
         });
         let impact = self.physical.as_ref().and_then(|_| {
-            problems.number("/physical/impact_velocity_m_s", physical.impact_velocity_m_s, positive, "> 0")
+            problems.number(
+                "/physical/impact_velocity_m_s",
+                physical.impact_velocity_m_s,
+                |v| v > 0.0 && v <= MAX_LATERAL_VELOCITY_M_S,
+                &format!("0 < impact_velocity_m_s ≤ {MAX_LATERAL_VELOCITY_M_S}"),
+            )
         });
         let xi0 = self.physical.as_ref().and_then(|_| {
             problems.number(
@@ -575,10 +606,20 @@ impl SustainedRequest {
             )
         });
         let clearance_a = self.physical.as_ref().and_then(|_| {
-            problems.number("/physical/clearance_a_m", physical.clearance_a_m, positive, "> 0")
+            problems.number(
+                "/physical/clearance_a_m",
+                physical.clearance_a_m,
+                |c| c > 0.0 && c <= MAX_CLEARANCE_M,
+                &format!("0 < clearance_a_m ≤ {MAX_CLEARANCE_M}"),
+            )
         });
         let clearance_b = self.physical.as_ref().and_then(|_| {
-            problems.number("/physical/clearance_b_m", physical.clearance_b_m, positive, "> 0")
+            problems.number(
+                "/physical/clearance_b_m",
+                physical.clearance_b_m,
+                |c| c > 0.0 && c <= MAX_CLEARANCE_M,
+                &format!("0 < clearance_b_m ≤ {MAX_CLEARANCE_M}"),
+            )
         });
 
         // How far to hoist: a distance in spans, or a time (sustained.md §3), which is the
@@ -661,8 +702,10 @@ impl SustainedRequest {
             .optional(
                 "/initial/bottom_plate_velocity_m_s",
                 initial.bottom_plate_velocity_m_s,
-                |_| true,
-                "finite",
+                |v| v.abs() <= MAX_LATERAL_VELOCITY_M_S,
+                &format!(
+                    "−{MAX_LATERAL_VELOCITY_M_S} ≤ bottom_plate_velocity_m_s ≤ {MAX_LATERAL_VELOCITY_M_S}"
+                ),
             )
             .map(|v| v.unwrap_or(0.0));
         let offset = match (offset, clearance_a, clearance_b) {
@@ -684,7 +727,15 @@ impl SustainedRequest {
             (None, _, _) => None,
         };
 
-        let settings = self.settings(limits, &mut problems);
+        let settings = self.settings(limits, &mut problems).map(|(mut settings, shape)| {
+            // A run's bounds follow its length: per span asked for, at most the totals.
+            if let Some(spans) = spans {
+                let per_span = |bound: f64, total: usize| ((spans * bound).ceil() as usize).clamp(1, total);
+                settings.max_contacts = per_span(limits.max_contacts_per_span, limits.max_contacts);
+                settings.max_steps = per_span(limits.max_steps_per_span, limits.max_steps);
+            }
+            (settings, shape)
+        });
 
         // Misalignment (needs the level range, hence the geometry).
         let levels = match (&skip, &structure, xi0, spans) {
