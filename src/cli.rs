@@ -18,6 +18,8 @@ use crate::sustained::{SustainedLimits, SustainedRequest};
 const EXIT_INVALID: u8 = 2;
 /// Exit status for a valid case whose event could not be completed.
 const EXIT_SIMULATION: u8 = 3;
+/// Exit status when the result could not be written (a full disk, say).
+const EXIT_OUTPUT: u8 = 4;
 
 /// The text of `path` (`-`: standard input).
 fn read(path: &Path) -> Result<String, ExitCode> {
@@ -55,8 +57,7 @@ pub fn sustained(path: &Path) -> ExitCode {
     };
     match crate::sustained::simulate(&normalised, &|_| true) {
         Ok(result) => {
-            println!("{}", serde_json::to_string_pretty(&result).expect("results always serialise"));
-            ExitCode::SUCCESS
+            print_document(&serde_json::to_string_pretty(&result).expect("results always serialise"))
         }
         Err(e) => fail(EXIT_SIMULATION, &e.to_string()),
     }
@@ -78,10 +79,22 @@ pub fn run(path: &Path) -> ExitCode {
     };
     match simulate(&normalised) {
         Ok(result) => {
-            println!("{}", serde_json::to_string_pretty(&result).expect("results always serialise"));
-            ExitCode::SUCCESS
+            print_document(&serde_json::to_string_pretty(&result).expect("results always serialise"))
         }
         Err(e) => fail(EXIT_SIMULATION, &e.to_string()),
+    }
+}
+
+/// Writes `document` and a newline to standard output. A reader that has gone (`| head`) ends
+/// the program quietly with success, as other filters do; any other write error is reported.
+/// (`println!` would panic on either.)
+fn print_document(document: &str) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{document}").and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => fail(EXIT_OUTPUT, &format!("cannot write the result: {e}")),
     }
 }
 

@@ -8,6 +8,10 @@ const USAGE: &str = "usage: shaftslam run CASE.json|-\n       shaftslam sustaine
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.iter().any(|a| a == "--help" || a == "-h") && args.first().map(String::as_str) != Some("serve") {
+        println!("{USAGE}");
+        return ExitCode::SUCCESS;
+    }
     match args.first().map(String::as_str) {
         Some("run") if args.len() == 2 => shaftslam::cli::run(&PathBuf::from(&args[1])),
         Some("sustained") if args.len() == 2 => shaftslam::cli::sustained(&PathBuf::from(&args[1])),
