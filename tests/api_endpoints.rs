@@ -210,6 +210,8 @@ async fn error_classes_are_problems() {
     let p = problem(res, 422).await;
     assert_eq!(p["errors"][0]["pointer"], "/dimensionless/p", "{p}");
     assert_eq!(p["errors"][0]["value"], "half", "{p}");
+    // In the API's words (a number, not serde's f64), without a line and column.
+    assert_eq!(p["errors"][0]["message"], "invalid type: string \"half\", expected a number", "{p}");
 
     // The failures were counted by route and status.
     assert_eq!(

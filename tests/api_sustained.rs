@@ -53,7 +53,20 @@ async fn a_run_is_the_librarys_to_the_byte_and_cached_by_its_id() {
     let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
     assert_eq!(res.status(), 200);
     assert_eq!(res.headers()["x-cache"], "hit");
+    let location = res.headers()["location"].to_str().unwrap().to_string();
+    assert_eq!(location, format!("/v1/studies/{}", doc["id"].as_str().unwrap()));
     assert_eq!(res.bytes().await.unwrap(), body);
+    // Where `Location` says, the same document.
+    let res = s.client.get(s.url(&location)).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    assert_eq!(res.bytes().await.unwrap(), body);
+    // A query parameter of the wrong kind is named, not a bare "Bad Request".
+    for (query, named) in [("async=maybe", "async"), ("foo=1", "foo")] {
+        let res = s.post_json(&format!("/v1/sustained-slamming?{query}"), &request).send().await.unwrap();
+        assert_eq!(res.status(), 400);
+        let problem: Value = res.json().await.unwrap();
+        assert!(problem["detail"].as_str().unwrap().contains(named), "{problem}");
+    }
     assert_eq!(s.metric("shaftslam_studies_total{kind=\"sustained-slamming\",outcome=\"ok\"}").await, 1.0);
 
     // CSV: the contact table, a header and one line per contact.

@@ -36,21 +36,24 @@ pub fn parse<T: DeserializeOwned>(
         let pointer = pointer(e.path());
         let inner = e.into_inner();
         match inner.classify() {
-            Category::Data => ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "invalid-document",
-                "Request body does not match the schema",
-                format!("{inner} (at {})", display_pointer(&pointer)),
-            )
-            .with_errors(vec![FieldError {
-                value: serde_json::from_slice::<serde_json::Value>(&bytes)
-                    .ok()
-                    .and_then(|doc| doc.pointer(&pointer).cloned())
-                    .unwrap_or(serde_json::Value::Null),
-                pointer,
-                allowed: "see the schema in /openapi.json".to_string(),
-                message: inner.to_string(),
-            }]),
+            Category::Data => {
+                let message = plain_message(&inner);
+                ApiError::new(
+                    StatusCode::UNPROCESSABLE_ENTITY,
+                    "invalid-document",
+                    "Request body does not match the schema",
+                    format!("{message} (at {})", display_pointer(&pointer)),
+                )
+                .with_errors(vec![FieldError {
+                    value: serde_json::from_slice::<serde_json::Value>(&bytes)
+                        .ok()
+                        .and_then(|doc| doc.pointer(&pointer).cloned())
+                        .unwrap_or(serde_json::Value::Null),
+                    pointer,
+                    allowed: "see the schema in /openapi.json".to_string(),
+                    message,
+                }])
+            }
             _ => ApiError::malformed_json(format!("the request body is not valid JSON: {inner}")),
         }
     })?;
@@ -112,6 +115,34 @@ fn not_an_object(
         }
         _ => None,
     }
+}
+
+/// serde's message for a document of the wrong shape, in the words of the API: its Rust type
+/// names said as JSON ones (`expected f64` → `expected a number`), and without its line and
+/// column, which the JSON pointer beside it replaces.
+fn plain_message(error: &serde_json::Error) -> String {
+    let text = error.to_string();
+    let text = match text.rfind(" at line ") {
+        Some(at) if error.line() > 0 => &text[..at],
+        _ => &text[..],
+    };
+    let mut text = text.to_string();
+    for (rust, json) in [
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected u32", "expected a whole number ≥ 0"),
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected a boolean", "expected true or false"),
+    ] {
+        if let Some(at) = text.find(rust) {
+            if !text[at + rust.len()..].starts_with(|c: char| c.is_alphanumeric()) {
+                text.replace_range(at..at + rust.len(), json);
+            }
+        }
+    }
+    text
 }
 
 fn display_pointer(p: &str) -> &str {

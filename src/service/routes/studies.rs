@@ -4,7 +4,7 @@ use std::borrow::Cow;
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::rejection::BytesRejection;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
 use axum::http::{HeaderMap, HeaderValue, Response, StatusCode};
 use bytes::Bytes;
@@ -180,10 +180,14 @@ impl StudyRoute for ParametricRequest {
 /// for the request type `R` of its kind.
 pub(super) async fn study<R: StudyRoute>(
     state: AppState,
-    query: StudyQuery,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
+    // axum's own answer would be a bare 400 ("Bad Request"); its message names the parameter.
+    let Query(query) = query.map_err(|rejection| {
+        ApiError::new(StatusCode::BAD_REQUEST, "invalid-query", "Invalid query string", rejection.body_text())
+    })?;
     let body = StudyBody::<R>::parse(&headers, body)?;
     let run_async = query.run_async.or(body.run_async).unwrap_or(false);
     handle(state, headers, body.request.into_request(), run_async).await
@@ -215,6 +219,7 @@ pub(super) async fn study<R: StudyRoute>(
         (status = 200, description = "The sweep.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
          body = ImpactSweepResult, content_type = "application/json"),
         StudyResponses,
@@ -222,7 +227,7 @@ pub(super) async fn study<R: StudyRoute>(
 )]
 pub async fn impact_sweep(
     State(state): State<AppState>,
-    Query(query): Query<StudyQuery>,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
@@ -252,6 +257,7 @@ pub async fn impact_sweep(
         (status = 200, description = "The worst cases.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
          body = WorstCaseResult, content_type = "application/json"),
         StudyResponses,
@@ -259,7 +265,7 @@ pub async fn impact_sweep(
 )]
 pub async fn worst_case(
     State(state): State<AppState>,
-    Query(query): Query<StudyQuery>,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
@@ -290,6 +296,7 @@ pub async fn worst_case(
         (status = 200, description = "The study.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
          body = ParametricResult, content_type = "application/json"),
         StudyResponses,
@@ -297,7 +304,7 @@ pub async fn worst_case(
 )]
 pub async fn parametric(
     State(state): State<AppState>,
-    Query(query): Query<StudyQuery>,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
@@ -355,6 +362,7 @@ async fn handle(
     if let Some(json) = state.results.lookup(&id).await {
         let mut res = represent(&state, format, json, kind.csv()).await?;
         decorate(&mut res, &tag, true);
+        locate(&mut res, &id);
         return Ok(res);
     }
     if run_async || plan.cost().expected_events > state.settings.studies.max_sync_events {
@@ -365,13 +373,21 @@ async fn handle(
     let claim = state.settings.redis.claim_ttl();
     let json = state
         .results
-        .compute(id, claim, move || async move {
+        .compute(id.clone(), claim, move || async move {
             st.study_pool.run(Arc::new(plan), Arc::new(Progress::new())).await.map_err(RunError::into_problem)
         })
         .await?;
     let mut res = represent(&state, format, json, kind.csv()).await?;
     decorate(&mut res, &tag, false);
+    locate(&mut res, &id);
     Ok(res)
+}
+
+/// `Location` of a result answered at once: where `GET` finds it again (as single cases').
+fn locate(res: &mut Response<Body>, id: &str) {
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/studies/{id}")) {
+        res.headers_mut().insert(axum::http::header::LOCATION, v);
+    }
 }
 
 /// 202 Accepted for a job, with its status and `Location`.

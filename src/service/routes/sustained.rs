@@ -7,7 +7,7 @@
 //! `/v1/jobs/{id}`.
 
 use axum::body::Body;
-use axum::extract::rejection::BytesRejection;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Query, State};
 use axum::http::{HeaderMap, Response};
 use bytes::Bytes;
@@ -46,9 +46,12 @@ pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
 /// classification with its criterion), resampled histories — SI throughout. `Accept:
 /// text/csv` gives the contact table as CSV.
 ///
-/// The example is the datum skip of sustained.md §6 over 100 spans with a seeded 2 mm RMS
-/// misalignment. A run that does not finish within its bounds (`[sustained]` contacts and
-/// steps, `solver.max_spans` per contact) is answered 422 naming the bound, never truncated.
+/// The run covers exactly its distance: a contact still in progress there is cut
+/// (`contacts.ended` false). The example is the datum skip of sustained.md §6 (100 spans,
+/// straight guides). A run that does not finish within its bounds (`[sustained]` contacts
+/// and steps per span asked for, at most their totals; `solver.max_spans` per contact) is
+/// answered 422 naming the bound, never truncated. The result stays fetchable by its `id` at
+/// `GET /v1/studies/{id}` (…/csv, …/report) while the cache keeps it.
 #[utoipa::path(
     post,
     path = "/v1/sustained-slamming",
@@ -61,6 +64,7 @@ pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
         (status = 200, description = "The run.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
          content((SustainedResult = "application/json"), (String = "text/csv"))),
         StudyResponses,
@@ -68,7 +72,7 @@ pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
 )]
 pub async fn create(
     State(state): State<AppState>,
-    Query(query): Query<StudyQuery>,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
@@ -96,6 +100,7 @@ pub async fn create(
         (status = 200, description = "The distribution over seeds.", headers(
              ("etag" = String, description = "`\"<id>\"` (`\"<id>.csv\"` for CSV)."),
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
+             ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
          content((MonteCarloResult = "application/json"), (String = "text/csv"))),
         StudyResponses,
@@ -103,7 +108,7 @@ pub async fn create(
 )]
 pub async fn monte_carlo(
     State(state): State<AppState>,
-    Query(query): Query<StudyQuery>,
+    query: Result<Query<StudyQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response<Body>, ApiError> {
