@@ -58,7 +58,10 @@ fn envelopes_and_summary_agree_with_the_contact_table() {
     }
     // The regime's statistics are those of its own energies.
     let g = &r.regime;
-    assert_eq!(g.kinetic_energy_j.len(), c.len());
+    // One energy per contact that ended (those cut at the run's end have no "after").
+    let ended = c.ended.iter().filter(|e| **e).count();
+    assert!(ended < c.len(), "the 12-span run ends in contact");
+    assert_eq!(g.kinetic_energy_j.len(), ended);
     assert_eq!(g.max_j, table_max(&g.kinetic_energy_j));
     assert!(["decaying", "bounded", "growing"].contains(&g.classification.as_str()));
     assert!(g.criterion.contains("last half"));
@@ -81,4 +84,18 @@ fn the_result_crosses_json_to_the_bit() {
     let text = serde_json::to_string(&r).unwrap();
     let back: SustainedResult = serde_json::from_str(&text).unwrap();
     assert_eq!(back, r);
+}
+
+#[test]
+fn histories_too_coarse_for_the_contacts_say_so() {
+    // 100 spans of the datum skip: contacts last ~1.5–3 m of height. 50 samples (one every
+    // 12 m) pass between their peaks and the result warns; 4000 (one every 0.15 m) do not.
+    let warned = |points: usize| {
+        let mut document = datum_json("rigid_skip", 0.0, 0.01, 100.0);
+        document["history"] = json!({ "points": points });
+        let r = simulate(&normalised(document), &|_| true).unwrap();
+        r.warnings.iter().any(|w| w.contains("history.points"))
+    };
+    assert!(warned(50));
+    assert!(!warned(4000));
 }

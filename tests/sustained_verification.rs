@@ -199,6 +199,34 @@ fn the_run_covers_its_distance_and_no_plate_passes_through_a_guide() {
 }
 
 #[test]
+fn every_sharing_of_a_bunton_by_two_plates_is_counted() {
+    // Recount from the segments: on a guide, both plates in contact on adjacent spans. Each
+    // stretch of it counts once, however it began (a contact starting, or a plate crossing a
+    // bunton while in contact; engine 0.7.1 missed the latter: 23 of 80 here).
+    let run = run(&normalised(datum_json("rigid_skip", 0.0, 0.01, 100.0)), &|_| true).unwrap();
+    let face = |plate: &str, guide: &str| {
+        FACES.iter().position(|f| f.plate.name() == plate && f.guide.name() == guide).unwrap()
+    };
+    let (mut before, mut count, mut length) = ([false; 2], 0, 0.0);
+    for s in &run.segments {
+        let now: [bool; 2] = std::array::from_fn(|g| {
+            let guide = ["A", "B"][g];
+            s.active[face("top", guide)]
+                && s.active[face("bottom", guide)]
+                && (s.span[0] - s.span[1]).abs() == 1
+        });
+        count += (0..2).filter(|&g| now[g] && !before[g]).count();
+        if now.iter().any(|&x| x) {
+            length += s.tau[1] - s.tau[0];
+        }
+        before = now;
+    }
+    assert!(count > 30, "the datum skip shares buntons often: {count}");
+    assert_eq!(run.adjacent_overlaps, count);
+    close("time shared", run.adjacent_overlap_tau, length, 1e-12, 0.0);
+}
+
+#[test]
 fn energy_identity_holds_over_every_contact() {
     for (model, p, damping, misaligned) in [
         ("corner", 0.3, 0.0, false),

@@ -508,9 +508,12 @@ export interface paths {
          *     classification with its criterion), resampled histories — SI throughout. `Accept:
          *     text/csv` gives the contact table as CSV.
          *
-         *     The example is the datum skip of sustained.md §6 over 100 spans with a seeded 2 mm RMS
-         *     misalignment. A run that does not finish within its bounds (`[sustained]` contacts and
-         *     steps, `solver.max_spans` per contact) is answered 422 naming the bound, never truncated.
+         *     The run covers exactly its distance: a contact still in progress there is cut
+         *     (`contacts.ended` false). The example is the datum skip of sustained.md §6 (100 spans,
+         *     straight guides). A run that does not finish within its bounds (`[sustained]` contacts
+         *     and steps per span asked for, at most their totals; `solver.max_spans` per contact) is
+         *     answered 422 naming the bound, never truncated. The result stays fetchable by its `id` at
+         *     `GET /v1/studies/{id}` (…/csv, …/report) while the cache keeps it.
          */
         post: operations["runSustainedSlamming"];
         delete?: never;
@@ -669,7 +672,7 @@ export interface components {
             plate: string[];
             /** @description Hoisted distance since the first impact at the contact's start, m. */
             start_height_m: number[];
-            /** @description Hoisted distance at its end, m. */
+            /** @description Hoisted distance at its end, m (the run's end for a contact that had not ended). */
             end_height_m: number[];
             /**
              * @description The span the plate was on at the start (span k lies between bunton levels k and k+1;
@@ -678,7 +681,10 @@ export interface components {
             span: number[];
             /** @description Normal velocity of the plate into the guide at the start, m/s. */
             impact_velocity_m_s: number[];
-            /** @description Normal velocity of the plate away from the guide at the end, m/s. */
+            /**
+             * @description Normal velocity of the plate away from the guide at the end, m/s (for a contact that
+             *     had not ended, at the run's end: it may be negative, the plate still moving in).
+             */
             rebound_velocity_m_s: number[];
             /** @description Largest contact force on the skip (guide plus dashpot), N. */
             max_skip_force_n: number[];
@@ -690,8 +696,13 @@ export interface components {
             max_bending_moment_n_m: number[];
             /** @description Largest penetration of the plate into the guide's nominal (unloaded) face, m. */
             max_penetration_m: number[];
-            /** @description Contact time, s. */
+            /** @description Contact time, s (until the run's end for a contact that had not ended). */
             contact_time_s: number[];
+            /**
+             * @description `false` for a contact still in progress when the run reached its hoisting distance: the
+             *     run covers exactly that distance, so such a contact is cut there, with its maxima so far.
+             */
+            ended: boolean[];
         };
         /**
          * DimensionlessCase
@@ -1238,7 +1249,8 @@ export interface components {
             bottom_plate_offset_m?: number | null;
             /**
              * Format: double
-             * @description Lateral velocity, towards guide A positive, m/s. Default 0 (the skip pivots about it).
+             * @description Lateral velocity, towards guide A positive, m/s (−100 ≤ v ≤ 100, as the impact
+             *     velocity). Default 0 (the skip pivots about it).
              * @example 0
              */
             bottom_plate_velocity_m_s?: number | null;
@@ -1987,10 +1999,10 @@ export interface components {
         Regime: {
             /**
              * @description Lateral kinetic energy of the skip (`½m·ḋ² + ½I_G·θ̇²`; corner `½m_e·ẏ²`) at the end of
-             *     each contact, J.
+             *     each contact that ended (not those cut at the run's end: `contacts.ended`), J.
              */
             kinetic_energy_j: number[];
-            /** @description Hoisted distance at the end of each contact, m. */
+            /** @description Hoisted distance at the end of each of those contacts, m. */
             end_height_m: number[];
             /**
              * Format: double
@@ -2591,7 +2603,8 @@ export interface components {
             hoisting_speed_m_s?: number | null;
             /**
              * Format: double
-             * @description Lateral velocity of the top plate into guide A at the first impact, m/s (> 0).
+             * @description Lateral velocity of the top plate into guide A at the first impact, m/s
+             *     (0 < u0 ≤ 100: far beyond any failed roller; the thesis uses 1 m/s).
              * @example 1
              */
             impact_velocity_m_s?: number | null;
@@ -2604,13 +2617,14 @@ export interface components {
             impact_position?: number | null;
             /**
              * Format: double
-             * @description Free play between each plate face and guide A with the skip centred, m (> 0).
+             * @description Free play between each plate face and guide A with the skip centred, m (0 < c ≤ 1000:
+             *     the upper end only stands for "no second contact", the free-play → ∞ check).
              * @example 0.01
              */
             clearance_a_m?: number | null;
             /**
              * Format: double
-             * @description Free play between each plate face and guide B with the skip centred, m (> 0).
+             * @description Free play between each plate face and guide B with the skip centred, m (0 < c ≤ 1000).
              * @example 0.01
              */
             clearance_b_m?: number | null;
@@ -2648,8 +2662,8 @@ export interface components {
             /**
              * Format: double
              * @description Hoisting distance in spans from the first impact (0 < spans ≤ the service's
-             *     `max_spans`, default limit 1000), or give `duration_s`. Contacts begun within it are
-             *     followed to their end.
+             *     `max_spans`, default limit 1000), or give `duration_s`. The run covers exactly this
+             *     distance: a contact still in progress there is cut at it (`contacts.ended` false).
              * @example 100
              */
             spans?: number | null;
@@ -2720,9 +2734,9 @@ export interface components {
              * @description Spans one contact may last.
              */
             max_contact_spans: number;
-            /** @description Most contacts. */
+            /** @description Most contacts (`SustainedLimits::max_contacts`, or its per-span bound times the spans). */
             max_contacts: number;
-            /** @description Most attempted steps. */
+            /** @description Most attempted steps (`SustainedLimits::max_steps`, or its per-span bound times the spans). */
             max_steps: number;
             /** @description History points over the run (0: none). */
             history_points: number;
@@ -3765,6 +3779,8 @@ export interface operations {
                 headers: {
                     /** @description `"<id>"` (`"<id>.csv"` for CSV). */
                     etag?: string;
+                    /** @description `/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report). */
+                    location?: string;
                     /** @description `hit` if answered from the cache, else `miss`. */
                     "x-cache"?: string;
                     [name: string]: unknown;
@@ -3901,6 +3917,8 @@ export interface operations {
                 headers: {
                     /** @description `"<id>"` (`"<id>.csv"` for CSV). */
                     etag?: string;
+                    /** @description `/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report). */
+                    location?: string;
                     /** @description `hit` if answered from the cache, else `miss`. */
                     "x-cache"?: string;
                     [name: string]: unknown;
@@ -4037,6 +4055,8 @@ export interface operations {
                 headers: {
                     /** @description `"<id>"` (`"<id>.csv"` for CSV). */
                     etag?: string;
+                    /** @description `/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report). */
+                    location?: string;
                     /** @description `hit` if answered from the cache, else `miss`. */
                     "x-cache"?: string;
                     [name: string]: unknown;
@@ -4174,6 +4194,8 @@ export interface operations {
                 headers: {
                     /** @description `"<id>"` (`"<id>.csv"` for CSV). */
                     etag?: string;
+                    /** @description `/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report). */
+                    location?: string;
                     /** @description `hit` if answered from the cache, else `miss`. */
                     "x-cache"?: string;
                     [name: string]: unknown;
@@ -4462,6 +4484,8 @@ export interface operations {
                 headers: {
                     /** @description `"<id>"` (`"<id>.csv"` for CSV). */
                     etag?: string;
+                    /** @description `/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report). */
+                    location?: string;
                     /** @description `hit` if answered from the cache, else `miss`. */
                     "x-cache"?: string;
                     [name: string]: unknown;

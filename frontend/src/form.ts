@@ -174,6 +174,28 @@ export function parseValue(kind: string, raw: string): unknown {
   return isNumber(v) ? Number(v) : v;
 }
 
+/**
+ * The visible text fields under `root` whose text is not a number (a list: any of its
+ * items), each as a problem at its field. The server stops at the first such field (a
+ * document that does not parse has no further fields to judge), so the page finds all of
+ * them itself and shows them together; ranges stay the server's to judge.
+ */
+export function nonNumbers(root: HTMLElement): FieldProblem[] {
+  const found: FieldProblem[] = [];
+  for (const el of root.querySelectorAll<HTMLInputElement>("input[data-pointer]")) {
+    if (el.type === "checkbox" || el.closest("[hidden]")) continue;
+    const kind = el.dataset.kind ?? "number";
+    const value = parseValue(kind, el.value);
+    const items = Array.isArray(value) ? value : [value];
+    const text = items.find((v) => typeof v === "string" && !(kind === "terms" && v === "exact"));
+    if (typeof text === "string") {
+      const expected = kind === "terms" ? "a whole number or “exact”" : kind === "list" ? "numbers separated by commas" : "a number";
+      found.push({ pointer: el.dataset.pointer!, message: `“${text}” is not a number`, allowed: expected, value: el.value });
+    }
+  }
+  return found;
+}
+
 function isNumber(s: string): boolean {
   return /^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$/.test(s);
 }

@@ -11,6 +11,7 @@ import {
   clearErrors,
   getAt,
   mode,
+  nonNumbers,
   readCase,
   readControls,
   setMode,
@@ -91,6 +92,12 @@ async function runCase(doc: CaseDoc): Promise<void> {
   const status = $("run-status");
   const form = $("case-form");
   clearErrors(form, $("form-errors"));
+  const notNumbers = nonNumbers(form);
+  if (notNumbers.length) {
+    status.textContent = "Some fields are not numbers.";
+    showErrors(form, $("form-errors"), `${notNumbers.length} field${notNumbers.length > 1 ? "s" : ""} to correct`, notNumbers);
+    return;
+  }
   status.textContent = "Computing…";
   $("run").setAttribute("aria-busy", "true");
   try {
@@ -802,7 +809,8 @@ function init(): void {
       url.hash = `sustained=${b64url(JSON.stringify(body))}`;
       return url.href;
     },
-    reportHref: (jobId) => `${BASE}/v1/jobs/${encodeURIComponent(jobId)}/report`,
+    reportHref: (jobId, id) =>
+      jobId ? `${BASE}/v1/jobs/${encodeURIComponent(jobId)}/report` : `${BASE}/v1/studies/${encodeURIComponent(id)}/report`,
     table,
   });
   watchSizes();

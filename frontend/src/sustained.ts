@@ -5,7 +5,7 @@
 // one progress bar (main.ts).
 
 import type { components } from "./api";
-import { buildFields, clearErrors, getAt, readControls, type FieldDef } from "./form";
+import { buildFields, clearErrors, getAt, nonNumbers, readControls, showErrors, type FieldDef } from "./form";
 import { clearPlots, format, plots as drawPlots, type PlotSpec, type Series } from "./plot";
 
 type Schemas = components["schemas"];
@@ -24,8 +24,8 @@ export interface SustainedContext {
   save(name: string, type: string, text: string): void;
   /** A link that runs `body` again (from the cache while the service keeps it). */
   link(body: Record<string, unknown>): string;
-  /** The printable report of a finished job. */
-  reportHref(jobId: string): string;
+  /** The printable report of a finished job, or (`jobId` undefined) of result `id` in the cache. */
+  reportHref(jobId: string | undefined, id: string): string;
   table(caption: string, head: string[], rows: (string | number)[][]): HTMLElement;
 }
 
@@ -77,7 +77,7 @@ const GENERATED: FieldDef[] = [
 ];
 
 const TABLE: FieldDef[] = [
-  { pointer: "/misalignment/a_m", label: "Guide A offsets", unit: "m", kind: "list", help: "one per bunton level, comma-separated" },
+  { pointer: "/misalignment/a_m", label: "Guide A offsets", unit: "m", kind: "list", help: "one per bunton level, comma-separated, from below the bottom plate's start to above the top plate's end (a wrong count is answered with the count needed)" },
   { pointer: "/misalignment/b_m", label: "Guide B offsets", unit: "m", kind: "list" },
 ];
 
@@ -170,6 +170,12 @@ export function runSustainedBody(body: Record<string, unknown>): Promise<void> {
 async function run(body: Record<string, unknown>): Promise<void> {
   const status = $("sustained-status");
   clearErrors($("sustained-form"), $("sustained-errors"));
+  const notNumbers = nonNumbers($("sustained-form"));
+  if (notNumbers.length) {
+    status.textContent = "Some fields are not numbers.";
+    showErrors($("sustained-form"), $("sustained-errors"), `${notNumbers.length} field${notNumbers.length > 1 ? "s" : ""} to correct`, notNumbers);
+    return;
+  }
   status.textContent = "Running…";
   $("run-sustained").setAttribute("aria-busy", "true");
   try {
@@ -208,8 +214,8 @@ export function showSustained(r: SustainedResult, body: Record<string, unknown> 
   link.value = current.body ? ctx.link(current.body) : "";
   if (current.body && !jobId) history.replaceState(null, "", link.value);
   const report = $("sustained-report") as HTMLAnchorElement;
-  report.hidden = !jobId;
-  if (jobId) report.href = ctx.reportHref(jobId);
+  report.hidden = false;
+  report.href = ctx.reportHref(jobId, r.id);
   $("sustained-warnings").replaceChildren(...r.warnings.map((w) => Object.assign(document.createElement("li"), { textContent: w })));
   renderSummary(r);
   renderPlots(r);
@@ -224,7 +230,7 @@ function renderSummary(r: SustainedResult): void {
   const rows: [string, string, string, number?][] = [
     ["contacts", "Contacts", String(s.contacts), s.contacts],
     ["max_bunton_force_n", "Largest bunton force", kN(s.max_bunton_force_n), s.max_bunton_force_n],
-    ["max_bunton_force_over_weight", "Largest bunton force over the skip weight m·g", `${format(s.max_bunton_force_over_weight * 100)} %`, s.max_bunton_force_over_weight],
+    ["max_bunton_force_over_weight", "Largest bunton force over the skip weight m·g", `${format(s.max_bunton_force_over_weight)} × the skip's weight`, s.max_bunton_force_over_weight],
     ["max_skip_force_n", "Largest contact force on the skip", kN(s.max_skip_force_n), s.max_skip_force_n],
     ["max_bending_moment_n_m", "Largest bending moment", `${format(s.max_bending_moment_n_m / 1e3)} kN·m`, s.max_bending_moment_n_m],
     ["max_impact_velocity_m_s", "Largest impact velocity", `${format(s.max_impact_velocity_m_s)} m/s`, s.max_impact_velocity_m_s],
@@ -232,9 +238,12 @@ function renderSummary(r: SustainedResult): void {
     ["classification", "Regime", g.classification],
     ["criterion", "Criterion", g.criterion],
     ["growth_per_span", "Energy growth per span (whole run; last half)", `${format(g.growth_per_span * 100)} %; ${format(g.last_half_growth_per_span * 100)} %`, g.growth_per_span],
-    ["last_half_mean_j", "Lateral energy after contacts, last half: mean; max", `${format(g.last_half_mean_j)} J; ${format(g.last_half_max_j)} J`, g.last_half_mean_j],
-    ["adjacent", "Two plates on adjacent spans of one guide (shared bunton)", `${o.count} times, ${format(o.fraction_of_run * 100)} % of the run`, o.count],
+    ["last_half_mean_j", "Lateral energy after contacts, last half: mean; max", `${format(g.last_half_mean_j / 1e3)} kJ; ${format(g.last_half_max_j / 1e3)} kJ`, g.last_half_mean_j],
   ];
+  const cut = r.contacts.ended.filter((e) => !e).length;
+  if (cut) rows.splice(1, 0, ["cut", "Contacts still in progress at the run's end (cut there)", String(cut), cut]);
+  // The corner model has one plate: no two plates to share a bunton.
+  if (r.model !== "corner") rows.push(["adjacent", "Two plates on adjacent spans of one guide (shared bunton)", `${o.count} times, ${format(o.fraction_of_run * 100)} % of the run`, o.count]);
   const body = $("sustained-summary").querySelector("tbody")!;
   body.replaceChildren();
   for (const [key, label, text, value] of rows) {
@@ -330,8 +339,8 @@ function renderPlots(r: SustainedResult): void {
   const b = r.envelopes.buntons;
   if (b.level.length) {
     specs.push({
-      title: "Largest bunton force per bunton level",
-      xLabel: "height of the bunton level [m]",
+      title: "Largest bunton force per bunton level (level 0: the bunton below the first impact)",
+      xLabel: "height of the level above level 0 [m]",
       yLabel: "kN",
       x: b.height_m,
       series: [
@@ -380,9 +389,9 @@ function renderPlots(r: SustainedResult): void {
     regimeSpecs.push({
       title: `Lateral kinetic energy after each contact (${g.classification})`,
       xLabel: "height at the contact's end [m]",
-      yLabel: "J",
+      yLabel: "kJ",
       x: order.map((i) => g.end_height_m[i]),
-      series: [{ label: "energy", values: order.map((i) => g.kinetic_energy_j[i]), marks: "both" }],
+      series: [{ label: "energy", values: order.map((i) => g.kinetic_energy_j[i] / 1e3), marks: "both" }],
     });
   }
   if (regimeSpecs.length) drawPlots(regime, regimeSpecs);
@@ -401,11 +410,12 @@ function renderContacts(r: SustainedResult): void {
       String(i + 1), c.guide[i], c.plate[i], c.start_height_m[i], c.end_height_m[i], String(c.span[i]),
       c.impact_velocity_m_s[i], c.rebound_velocity_m_s[i], c.max_skip_force_n[i] / 1e3, c.max_bunton_force_n[i] / 1e3,
       String(c.bunton_level[i]), c.max_bending_moment_n_m[i] / 1e3, c.max_penetration_m[i] * 1e3, c.contact_time_s[i] * 1e3,
+      c.ended[i] ? "yes" : "no: cut at the run's end",
     ]);
   }
   const caption = n > CONTACT_ROWS ? `The first ${CONTACT_ROWS} of ${n} contacts (all of them in the downloads)` : `${n} contact${n === 1 ? "" : "s"}`;
   $("sustained-contacts").replaceChildren(
-    ctx.table(caption, ["#", "guide", "plate", "start [m]", "end [m]", "span", "impact [m/s]", "rebound [m/s]", "skip force [kN]", "bunton force [kN]", "bunton level", "bending moment [kN·m]", "penetration [mm]", "contact time [ms]"], rows),
+    ctx.table(caption, ["#", "guide", "plate", "start [m]", "end [m]", "span", "impact [m/s]", "rebound [m/s]", "skip force [kN]", "bunton force [kN]", "bunton level", "bending moment [kN·m]", "penetration [mm]", "contact time [ms]", "ended"], rows),
   );
 }
 

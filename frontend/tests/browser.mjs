@@ -417,6 +417,20 @@ try {
     assert(close(parseFloat(shown.forceText), json.summary.max_bunton_force_n / 1e3, 6e-6), `largest bunton force shown "${shown.forceText}", API ${json.summary.max_bunton_force_n} N`);
     assert(shown.regime === json.regime.classification, `regime: page ${shown.regime}, API ${json.regime.classification}`);
     assert(shown.rows === Math.min(n, 20), `contact table rows ${shown.rows} of ${n}`);
+    // A run answered at once has its printable report too (the cached result's).
+    const reportHref = await page.getAttribute("#sustained-report", "href");
+    assert(!(await page.isHidden("#sustained-report")) && reportHref.endsWith(`/v1/studies/${json.id}/report`), `report link ${reportHref}`);
+    const reportAnswer = await fetch(new URL(reportHref, base));
+    assert(reportAnswer.status === 200, `report of the run: ${reportAnswer.status}`);
+    // Text in a number field: said at that field by the page, with every other such field.
+    await page.fill("#u-physical-skip-mass_kg", "abc");
+    await page.fill("#u-physical-span_m", "6,1x");
+    await page.click("#run-sustained");
+    await page.waitForSelector('#u-physical-span_m[aria-invalid="true"]', { timeout: T });
+    assert((await page.getAttribute("#u-physical-skip-mass_kg", "aria-invalid")) === "true", "both non-numbers are marked");
+    assert((await page.textContent("#sustained-errors")).includes("“abc” is not a number"), "the message names the text");
+    await page.fill("#u-physical-skip-mass_kg", "20000");
+    await page.fill("#u-physical-span_m", "6.1");
     figures.sustained = { contacts: n, max_bunton_force_n: shown.force, regime: shown.regime };
     // Every plot drew: the paths (contacts marked), two envelopes, the return map and the energy.
     await page.waitForFunction(() => document.querySelectorAll("#sustained-paths canvas").length >= 1 && document.querySelectorAll("#sustained-envelopes canvas").length >= 2 && document.querySelectorAll("#sustained-regime canvas").length >= 2, null, { timeout: T });
@@ -469,9 +483,11 @@ try {
     await page.check("#u-async");
     await page.click("#run-sustained");
     await page.waitForSelector("#sustained-job-slot #job:not([hidden])", { timeout: T });
-    await page.waitForSelector("#sustained-report:not([hidden])", { timeout: 60_000 });
+    // (The report link is shown for a run answered at once too: wait for the job's end.)
+    await page.waitForFunction(() => ["succeeded", "failed", "cancelled"].includes(document.getElementById("job-state")?.textContent ?? ""), null, { timeout: 60_000 });
     const state = await page.textContent("#job-state");
     assert(state === "succeeded", `sustained job ${state}`);
+    await page.waitForFunction(() => document.getElementById("sustained-report")?.getAttribute("href")?.includes("/v1/jobs/"), null, { timeout: T });
     const report = await fetch(new URL(await page.getAttribute("#sustained-report", "href"), base));
     assert(report.status === 200 && (await report.text()).includes("Sustained slamming report"), `sustained report ${report.status}`);
     await page.uncheck("#u-async");

@@ -120,6 +120,11 @@ figcaption { font-size: 8.5pt; color: #444; margin-top: 0.5mm; }
 .note { color: #555; font-size: 8.8pt; }
 ul { margin: 1mm 0 2mm; padding-left: 5mm; }
 footer { margin-top: 8mm; border-top: 1px solid #bbb; padding-top: 1mm; font-size: 8pt; color: #555; }
+@media screen and (max-width: 640px) {
+  body { padding: 4mm 2mm; }
+  .figs { grid-template-columns: 1fr; }
+  table:not(.meta) { display: block; overflow-x: auto; }
+}
 @media print {
   body { padding: 0; max-width: none; }
   h2 { margin-top: 4mm; }
@@ -141,6 +146,7 @@ impl Page {
             html,
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
              <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+             <link rel=\"icon\" href=\"data:,\">\n\
              <title>{} — {}</title>\n<style>\n{STYLE}</style>\n</head>\n<body>\n<header>\n<h1>{}</h1>\n\
              <p class=\"subtitle\">{}</p>\n</header>\n",
             escape(title),

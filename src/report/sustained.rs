@@ -5,7 +5,7 @@
 
 use super::plot::{Plot, Series};
 use super::{escape, num, Page};
-use crate::sustained::result::SustainedInputs;
+use crate::sustained::result::{SustainedHistory, SustainedInputs};
 use crate::sustained::{request::Misalignment, MonteCarloResult, SustainedModel, SustainedResult};
 
 /// Contact rows printed (the CSV has them all).
@@ -160,11 +160,11 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         (
             "Lateral kinetic energy, last half",
             format!(
-                "mean {} kJ, largest {} kJ (largest of the run {} kJ); trend {} per span",
+                "mean {} kJ, largest {} kJ (largest of the run {} kJ); trend {} % per span",
                 num(r.regime.last_half_mean_j * 1e-3),
                 num(r.regime.last_half_max_j * 1e-3),
                 num(r.regime.max_j * 1e-3),
-                num(r.regime.last_half_growth_per_span)
+                num(r.regime.last_half_growth_per_span * 100.0)
             ),
         ),
         (
@@ -179,15 +179,27 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
 
     page.raw("<section class=\"plots\">\n");
     page.h2("Plots");
-    let (top_x, top_y, bottom_x, bottom_y);
+    let (a_x, a_y, b_x, b_y);
     let mut plots: Vec<(Plot<'_>, String)> = Vec::new();
     let c = &r.contacts;
-    // Contacts marked where they start, on the path of the plate that made them.
-    let marks = |plate: &str, path: Option<(&[f64], &[f64])>| -> (Vec<f64>, Vec<f64>) {
-        let Some((heights, ys)) = path else { return (Vec::new(), Vec::new()) };
+    // Contacts marked where they start: on the face of the guide struck, at the plate that
+    // struck it (a plate meets a face at penetration 0). The faces are straight between bunton
+    // levels, so reading them off the samples is exact but at a level between two samples,
+    // where reading the plate's own coarse path was not (a dot up to 0.5 m off the face).
+    let marks = |guide: &str, h: &SustainedHistory| -> (Vec<f64>, Vec<f64>) {
         (0..c.len())
-            .filter(|&k| c.plate[k] == plate)
-            .map(|k| (c.start_height_m[k], interpolate(heights, ys, c.start_height_m[k]) * 1e3))
+            .filter(|&k| c.guide[k] == guide)
+            .filter_map(|k| {
+                let (y, gap) = match (c.plate[k].as_str(), guide) {
+                    ("top", "A") => (&h.top_plate_y_m, &h.top_gap_a_m),
+                    ("top", _) => (&h.top_plate_y_m, &h.top_gap_b_m),
+                    (_, "A") => (h.bottom_plate_y_m.as_ref()?, h.bottom_gap_a_m.as_ref()?),
+                    _ => (h.bottom_plate_y_m.as_ref()?, h.bottom_gap_b_m.as_ref()?),
+                };
+                let sign = if guide == "A" { 1.0 } else { -1.0 };
+                let face: Vec<f64> = y.iter().zip(gap).map(|(y, g)| y + sign * g).collect();
+                Some((c.start_height_m[k], interpolate(&h.height_m, &face, c.start_height_m[k]) * 1e3))
+            })
             .unzip()
     };
     if let Some(h) = &r.history {
@@ -201,9 +213,8 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
             Series { label: "guide A face at the top plate".into(), x: &h.height_m, y: face_a },
             Series { label: "guide B face at the top plate".into(), x: &h.height_m, y: face_b },
         ];
-        (top_x, top_y) = marks("top", Some((&h.height_m, &h.top_plate_y_m)));
-        (bottom_x, bottom_y) =
-            marks("bottom", h.bottom_plate_y_m.as_deref().map(|y| (h.height_m.as_slice(), y)));
+        (a_x, a_y) = marks("A", h);
+        (b_x, b_y) = marks("B", h);
         if let Some(bottom) = &h.bottom_plate_y_m {
             series.push(Series {
                 label: "bottom plate".into(),
@@ -211,9 +222,11 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 y: bottom.iter().map(|y| y * 1e3).collect(),
             });
         }
-        let mut points = vec![Series { label: "contacts, top".into(), x: &top_x, y: top_y.clone() }];
-        if !bottom_x.is_empty() {
-            points.push(Series { label: "contacts, bottom".into(), x: &bottom_x, y: bottom_y.clone() });
+        let mut points = Vec::new();
+        for (label, x, y) in [("contacts on A", &a_x, &a_y), ("contacts on B", &b_x, &b_y)] {
+            if !x.is_empty() {
+                points.push(Series { label: label.into(), x, y: y.clone() });
+            }
         }
         plots.push((
             Plot {
@@ -225,7 +238,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 points,
             },
             "Both plates' lateral positions against height, between the faces of guides A and B (shown at \
-             the top plate; they move with misalignment); dots: contact starts."
+             the top plate; they move with misalignment); dots: contact starts, on the face struck."
                 .into(),
         ));
     } else {

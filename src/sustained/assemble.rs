@@ -119,6 +119,23 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
             run.adjacent_overlaps
         ));
     }
+    // Evenly spaced samples of a long run can fall between the contacts' peaks: say so, with
+    // what to ask for, rather than let the paths understate the penetrations.
+    let points = case.settings.history_points;
+    if points > 1 && !table.is_empty() {
+        let spacing_m = height(tau_end) / (points - 1) as f64;
+        let mut lengths: Vec<f64> =
+            table.end_height_m.iter().zip(&table.start_height_m).map(|(end, start)| end - start).collect();
+        lengths.sort_by(f64::total_cmp);
+        let median_m = lengths[lengths.len() / 2];
+        if spacing_m > 0.25 * median_m {
+            warnings.push(format!(
+                "the histories have a sample every {spacing_m:.3} m of height against contacts {median_m:.3} m long \
+                 (the median): their paths pass between the contacts' peaks (the contact table has each contact's \
+                 maxima); ask for more history.points, or fewer spans"
+            ));
+        }
+    }
     let result = SustainedResult {
         id: case.id(),
         engine_version: ENGINE_VERSION.to_string(),

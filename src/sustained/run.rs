@@ -955,6 +955,15 @@ impl OpenPiece {
     }
 }
 
+/// The plates-on-adjacent-spans state `now`, with each guide's new sharing (false before,
+/// true now) counted in `overlaps`: wherever it begins — a contact starting, or a plate in
+/// contact crossing a bunton onto the span next to the other's (0.7.1 counted only the
+/// first, and reported "0 times" over runs that spent 2 % of their length so).
+fn count_adjacent(before: [bool; 2], now: [bool; 2], overlaps: &mut usize) -> [bool; 2] {
+    *overlaps += (0..2).filter(|&g| now[g] && !before[g]).count();
+    now
+}
+
 /// The bottom plate's position at the start (rigid skip, dimensionless): the middle of its
 /// free play at its level, plus the offset asked for; an error where a misaligned guide
 /// reaches into it there.
@@ -1273,7 +1282,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     active[f] = true;
                     armed[f] = false;
                     let spans = span_of(&next_crossing);
-                    adjacent_now = check_same_span(&active, &spans, tau)?;
+                    adjacent_now = count_adjacent(
+                        adjacent_now,
+                        check_same_span(&active, &spans, tau)?,
+                        &mut adjacent_overlaps,
+                    );
                     start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
                     a = integrator.node_acceleration(tau, &z, &active, &spans);
                     integrator.record_nodes(&mut open, &z, tau, &spans);
@@ -1290,8 +1303,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // went on for up to 200 spans more).
         if tau >= tau_distance {
             let spans = span_of(&next_crossing);
-            for f in 0..2 * plates {
-                if active[f] {
+            for (f, face_active) in active.iter_mut().enumerate().take(2 * plates) {
+                if *face_active {
                     end_contact(
                         f,
                         false,
@@ -1303,7 +1316,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         &segments,
                         &mut integrator.solves,
                     );
-                    active[f] = false;
+                    *face_active = false;
                 }
             }
             break;
@@ -1345,7 +1358,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             if t - tau <= 1e-13 * tau.abs().max(1.0) {
                 next_crossing[j] += 1;
                 let spans = span_of(&next_crossing);
-                adjacent_now = check_same_span(&active, &spans, tau)?;
+                adjacent_now = count_adjacent(
+                    adjacent_now,
+                    check_same_span(&active, &spans, tau)?,
+                    &mut adjacent_overlaps,
+                );
                 for o in open.iter_mut().flatten() {
                     let c = &contacts[o.contact];
                     if c.face.plate.index() == j {
@@ -1614,7 +1631,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         if let Some(j) = landing {
             next_crossing[j] += 1;
             let spans = span_of(&next_crossing);
-            adjacent_now = check_same_span(&active, &spans, tau)?;
+            adjacent_now =
+                count_adjacent(adjacent_now, check_same_span(&active, &spans, tau)?, &mut adjacent_overlaps);
             for o in open.iter_mut().flatten() {
                 if contacts[o.contact].face.plate.index() == j {
                     o.pieces.push(OpenPiece::new(spans[j], segments.len()));
@@ -1652,20 +1670,22 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 let j = FACES[f].plate.index();
                 armed[f] =
                     guides.kinematics(FACES[f], z[j], z[2 + j], tau, Some(spans[j])).penetration <= 0.0;
-                adjacent_now = check_same_span(&active, &spans, tau)?;
+                adjacent_now = count_adjacent(
+                    adjacent_now,
+                    check_same_span(&active, &spans, tau)?,
+                    &mut adjacent_overlaps,
+                );
                 if !progress((tau / tau_distance).min(1.0)) {
                     return Err(SustainedError::Cancelled);
                 }
             } else {
                 active[f] = true;
                 armed[f] = false;
-                let before = adjacent_now;
-                adjacent_now = check_same_span(&active, &spans, tau)?;
-                for g in 0..2 {
-                    if adjacent_now[g] && !before[g] {
-                        adjacent_overlaps += 1;
-                    }
-                }
+                adjacent_now = count_adjacent(
+                    adjacent_now,
+                    check_same_span(&active, &spans, tau)?,
+                    &mut adjacent_overlaps,
+                );
                 start_contact(f, tau, &z, &spans, &mut contacts, &mut open, segments.len())?;
             }
             a = integrator.node_acceleration(tau, &z, &active, &spans);
