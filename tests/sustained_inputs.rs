@@ -130,6 +130,14 @@ fn a_hoisting_time_is_the_run_of_that_distance() {
     let (a, b) = (simulate(&time_run, &|_| true).unwrap(), simulate(&distance_run, &|_| true).unwrap());
     assert_eq!(serde_json::to_value(&a).unwrap(), serde_json::to_value(&b).unwrap());
     assert!(a.contacts.start_height_m.iter().all(|&h| h <= duration * speed), "contacts start within v_s·t");
+    // A time that is a whole number of spans is that number's run, whatever the rounding of
+    // `t·v_s/l` (5 · 6.1 / 15.24 · 15.24 / 6.1 is 5.000000000000001 in floating point).
+    let mut five_spans_of_time = by_time.clone();
+    five_spans_of_time["duration_s"] = (5.0 * span / speed).into();
+    assert_eq!(
+        normalised(five_spans_of_time).id(),
+        normalised(datum_json("rigid_skip", 0.3, 0.01, 5.0)).id()
+    );
 
     // Both, neither, or a time beyond max_spans at this speed: the field and its range.
     let mut both = by_time.clone();

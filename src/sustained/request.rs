@@ -672,6 +672,17 @@ impl SustainedRequest {
                 }
             },
         };
+        // Spans to a billionth of a span (nanometres of hoisting): a time that is a whole
+        // number of spans at the hoisting speed, 5 · 6.1 m / 15.24 m/s say, comes out as
+        // 5.000000000000001 spans in floating point, and is the run of 5 spans (the same id).
+        let spans = spans.map(|s| {
+            let snapped = (s * 1e9).round() / 1e9;
+            if snapped > 0.0 {
+                snapped
+            } else {
+                s
+            }
+        });
 
         let damping = problems
             .optional(
