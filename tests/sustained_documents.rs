@@ -99,3 +99,15 @@ fn histories_too_coarse_for_the_contacts_say_so() {
     assert!(warned(50));
     assert!(!warned(4000));
 }
+
+#[test]
+fn a_run_beyond_small_deflections_says_so() {
+    // The datum skip's penetrations reach 0.26 m (4 % of the span) in 100 spans and 1.1 m
+    // (18 %) in 1000, far beyond the beam theory of the guide model: only the latter warns.
+    let warned = |spans: f64| {
+        let r = simulate(&normalised(datum_json("rigid_skip", 0.0, 0.01, spans)), &|_| true).unwrap();
+        r.warnings.iter().any(|w| w.contains("small-deflection"))
+    };
+    assert!(!warned(100.0));
+    assert!(warned(1000.0));
+}

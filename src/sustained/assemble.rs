@@ -119,6 +119,18 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
             run.adjacent_overlaps
         ));
     }
+    // The guide model is small-deflection beam theory (model.md §4): a growing run can carry the
+    // penetration far beyond it, and a regime classified over the last half does not show it.
+    let deepest = table.max_penetration_m.iter().copied().fold(0.0f64, f64::max);
+    if deepest > MAX_PENETRATION_OVER_SPAN * span_m {
+        warnings.push(format!(
+            "the largest penetration, {deepest:.3} m, is {:.0} % of the span: far outside the small-deflection \
+             beam theory of the guide model (over {:.0} %); read this run's later contacts as the model's, not \
+             as a shaft's",
+            100.0 * deepest / span_m,
+            100.0 * MAX_PENETRATION_OVER_SPAN
+        ));
+    }
     // Evenly spaced samples of a long run can fall between the contacts' peaks: say so, with
     // what to ask for, rather than let the paths understate the penetrations.
     let points = case.settings.history_points;
@@ -204,6 +216,11 @@ fn log_slope(points: &[(f64, f64)]) -> f64 {
         0.0
     }
 }
+
+/// Penetration over span above which a result warns that it has left the guide model's
+/// small-deflection theory. A tenth of the span: the datum skip's 100 spans reach 4 %, its
+/// 1000 spans 18 %.
+const MAX_PENETRATION_OVER_SPAN: f64 = 0.1;
 
 fn regime(run: &Run, energy: f64, table: &ContactTable, spans: f64, span_m: f64) -> Regime {
     // After each contact that ended: one cut at the run's end has no "after" (part of the energy
