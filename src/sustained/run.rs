@@ -1150,7 +1150,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     };
 
     // Closes the open contact of face `f` at the current instant: where it ends (`ended`), or
-    // where the run reaches its distance with the contact still in progress.
+    // where the run reaches its distance with the contact still in progress. Returns the
+    // face's penetration there (≤ 0 unless a damped plate left a guide still recovering).
     #[allow(clippy::too_many_arguments)]
     let end_contact = |f: usize,
                        ended: bool,
@@ -1191,6 +1192,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         c.max_skip_force = closed.1;
         c.max_penetration = closed.2;
         c.pieces = closed.3;
+        k.penetration
     };
 
     start_contact(first_face, tau, &z, &span_of(&next_crossing), &mut contacts, &mut open, 0)?;
@@ -1536,10 +1538,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             } else if armed[f] {
                 let mut previous = (tau, checked_penetration(0));
                 let mut rise = None;
-                // No cut at the requested distance: while a contact is still open the run
-                // goes on, and a plate that strikes a guide meanwhile is in contact like any
-                // other (it must not pass through the guide unopposed). The run ends at the
-                // first instant after the distance with no plate in contact (free flight).
+                // (A step ends at the run's distance at the latest, so every start found here
+                // is within the run.)
                 for (q, &t) in checked_tau.iter().enumerate().skip(1) {
                     let value = checked_penetration(q);
                     if value > 0.0 {
@@ -1655,7 +1655,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             let spans = span_of(&next_crossing);
             if active[f] {
                 // The contact ends.
-                end_contact(
+                let penetration = end_contact(
                     f,
                     true,
                     &z,
@@ -1667,9 +1667,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     &mut integrator.solves,
                 );
                 active[f] = false;
-                let j = FACES[f].plate.index();
-                armed[f] =
-                    guides.kinematics(FACES[f], z[j], z[2 + j], tau, Some(spans[j])).penetration <= 0.0;
+                armed[f] = penetration <= 0.0;
                 adjacent_now = count_adjacent(
                     adjacent_now,
                     check_same_span(&active, &spans, tau)?,
@@ -1778,10 +1776,9 @@ fn close_contact(
 impl Guides<'_> {
     /// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
     /// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
-    /// the step's checks looked at: the Bernstein search of
-    /// [`super::bernstein`] on the penetration, the plate's quintic Hermite less the clearance and
-    /// the guide face's offset (linear on each span: the step is cut where the plate crosses a
-    /// bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
+    /// the step's checks looked at: the Bernstein search of [`super::bernstein`] on the
+    /// penetration, the plate's quintic Hermite less the clearance and the guide face's offset
+    /// (linear on each span: the step is cut where the plate crosses a bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
     /// the plate's position.
     fn hidden_bracket(
         &self,
