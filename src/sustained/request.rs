@@ -237,7 +237,7 @@ pub struct SustainedLimits {
     /// of the survey needs ~300 per span, a 0.5 m/s hoist ~3 000); the guide-sum work
     /// budget is 600 Fourier terms per allowed step, as for single events.
     pub max_steps: usize,
-    /// Most steps per span asked for (default 20 000, ~100 times what the slowest hoist of the
+    /// Most steps per span asked for (default 20 000, ~70 times what the slowest hoist of the
     /// survey takes): a run's bound is the smaller of `max_steps` and this times its spans. A
     /// run of extreme but valid inputs (a skip of almost no effective mass, say) then fails
     /// within seconds with the bound named, not after the request's time limit.
