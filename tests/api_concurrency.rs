@@ -116,6 +116,8 @@ async fn a_panicking_simulation_is_a_500_and_the_server_keeps_serving() {
     assert_eq!(res.status(), 500);
     assert_eq!(res.headers()["content-type"], "application/problem+json");
     assert_eq!(s.metric("shaftslam_simulations_total{outcome=\"panicked\"}").await, 1.0);
+    let panicked = "shaftslam_http_requests_total{method=\"POST\",route=\"/v1/simulations\",status=\"500\"}";
+    assert_eq!(s.metric(panicked).await, 1.0);
     // The failure was not cached: the same case now computes.
     let res = s.post_json("/v1/simulations", &case(0.5, 0)).send().await.unwrap();
     assert_eq!(res.status(), 200);
@@ -133,6 +135,9 @@ async fn a_request_over_the_time_limit_is_a_503_problem() {
     assert_eq!(res.status(), 503);
     assert_eq!(res.headers()["content-type"], "application/problem+json");
     assert!(res.headers().contains_key("retry-after"));
+    // Counted under its route, not as an unknown path.
+    let timed_out = "shaftslam_http_requests_total{method=\"POST\",route=\"/v1/simulations\",status=\"503\"}";
+    assert_eq!(s.metric(timed_out).await, 1.0);
     engine.open();
     // The simulation finished in the background and was cached.
     eventually("result cached", || async {

@@ -199,5 +199,7 @@ pub async fn problemify(req: axum::extract::Request, next: axum::middleware::Nex
     for (name, value) in parts.headers.iter() {
         problem.headers_mut().append(name.clone(), value.clone());
     }
+    // The extensions too: the matched route the metrics count the answer under is one.
+    problem.extensions_mut().extend(parts.extensions);
     problem
 }

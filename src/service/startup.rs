@@ -174,6 +174,18 @@ pub fn router(state: AppState) -> Router {
         .route("/openapi.json", get(routes::meta::openapi))
         .merge(docs::router())
         .merge(routes::frontend::router())
+        // The time limit and the panic catcher are per route, inside the route's tag, so that
+        // their 503 and 500 answers are counted under the route that gave them (outside the
+        // router the tag is lost with the dropped handler: they counted as `unmatched`).
+        // The fallback's 404 needs neither.
+        .route_layer(TimeoutLayer::with_status_code(
+            StatusCode::SERVICE_UNAVAILABLE,
+            Duration::from_millis(s.server.request_timeout_ms),
+        ))
+        .route_layer(CatchPanicLayer::custom(|_| {
+            use axum::response::IntoResponse;
+            ApiError::internal("the request handler panicked; the server keeps serving").into_response()
+        }))
         .route_layer(axum::middleware::from_fn(metrics::tag_route))
         .fallback(not_found)
         .layer(DefaultBodyLimit::disable())
@@ -191,14 +203,6 @@ pub fn router(state: AppState) -> Router {
     // Router::layer: the last layer added is the outermost.
     let api = api
         .layer(RequestBodyLimitLayer::new(s.server.body_limit_bytes))
-        .layer(TimeoutLayer::with_status_code(
-            StatusCode::SERVICE_UNAVAILABLE,
-            Duration::from_millis(s.server.request_timeout_ms),
-        ))
-        .layer(CatchPanicLayer::custom(|_| {
-            use axum::response::IntoResponse;
-            ApiError::internal("the request handler panicked; the server keeps serving").into_response()
-        }))
         .layer(axum::middleware::from_fn(problem::problemify))
         .layer(CompressionLayer::new().gzip(true).br(true));
     let api = match cors(s) {
