@@ -2418,6 +2418,10 @@ export interface components {
             /**
              * Format: double
              * @description Sum of the accepted steps' local error estimates relative to the solution's scale.
+             *     A measure of the integration, not a bound on the results: each contact's start
+             *     depends on all before it, so in a growing (or chaotic) run late contacts can differ
+             *     far more than this between tolerances. Rerun at a tighter `solver.tolerance` and
+             *     compare, as docs/sustained-slamming.md ("How far one run can be trusted") does.
              */
             estimated_relative_error: number;
             /** @description Whether contact starts, ends and maxima were located between steps (always true). */

@@ -195,6 +195,10 @@ pub struct SustainedAccuracy {
     /// Force-law solves.
     pub force_solves: usize,
     /// Sum of the accepted steps' local error estimates relative to the solution's scale.
+    /// A measure of the integration, not a bound on the results: each contact's start
+    /// depends on all before it, so in a growing (or chaotic) run late contacts can differ
+    /// far more than this between tolerances. Rerun at a tighter `solver.tolerance` and
+    /// compare, as docs/sustained-slamming.md ("How far one run can be trusted") does.
     pub estimated_relative_error: f64,
     /// Whether contact starts, ends and maxima were located between steps (always true).
     pub located_between_steps: bool,
