@@ -3,10 +3,15 @@
 //! Each plot is a string starting `<svg` that goes straight into the report's HTML. The
 //! backend's `xmlns` attribute is removed: inline SVG in HTML needs none, and a report names
 //! no address at all (nothing to fetch, nothing that looks like a link when printed).
+//!
+//! The legend is a strip below the plot area, never inside it: a legend box in a corner hid a
+//! quarter of a plot whose curves fill it (a sustained run's paths span their whole height).
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// One curve of a plot.
+#[derive(Default)]
 pub struct Series<'a> {
     /// Legend text; empty for a plot of one curve.
     pub label: String,
@@ -17,6 +22,7 @@ pub struct Series<'a> {
 }
 
 /// What a plot shows.
+#[derive(Default)]
 pub struct Plot<'a> {
     /// Caption above the plot.
     pub title: String,
@@ -31,11 +37,38 @@ pub struct Plot<'a> {
     /// Point sets drawn as dots (scatter: a return map, contacts marked on a path), after the
     /// curves, in the palette's following colours.
     pub points: Vec<Series<'a>>,
+    /// Curves drawn dashed, after the others: what the data is read against (the guide faces,
+    /// an identity line), not data of their own.
+    pub references: Vec<Reference<'a>>,
+    /// The ordinates shown, when not those of the data: curves are cut where they leave it
+    /// and dots outside it left out (a zoom on part of the data, e.g. the free play between
+    /// two guide faces, with the paths beyond it running off the plot).
+    pub y_range: Option<(f64, f64)>,
 }
 
-/// Size of every plot in SVG user units; the CSS scales it to its column.
+/// A dashed curve of a plot.
+pub struct Reference<'a> {
+    pub curve: Series<'a>,
+    /// The colour of the data curve (by index into `series`) it belongs to; `None`: grey, for
+    /// a reference shared by all of them.
+    pub colour_of: Option<usize>,
+}
+
+/// Size of every plot in SVG user units; the CSS scales it to its column. The legend strip,
+/// when there is one, adds its rows below `HEIGHT`.
 const WIDTH: u32 = 560;
 const HEIGHT: u32 = 300;
+
+/// Legend rows: their height, the font size, the width of an entry's sample.
+const LEGEND_ROW: u32 = 22;
+const LEGEND_FONT: u32 = 15;
+const LEGEND_SAMPLE: i32 = 22;
+
+/// Dash and gap of a reference curve, in SVG user units.
+const DASH: (u32, u32) = (6, 4);
+
+/// Grey of the references shared by all curves.
+const REFERENCE_GREY: RGBColor = RGBColor(0x55, 0x55, 0x55);
 
 /// A colour palette that stays distinct when printed in grey.
 const PALETTE: [RGBColor; 6] = [
@@ -96,14 +129,112 @@ pub fn svg(plot: &Plot<'_>) -> String {
     }
 }
 
+/// How a legend entry shows its curve.
+enum Sample {
+    Line(RGBColor),
+    Dashed(RGBColor),
+    Dot(RGBColor),
+}
+
+/// The legend's entries: every labelled curve, reference and point set, in drawing order.
+fn legend_entries<'p>(plot: &'p Plot<'_>) -> Vec<(Sample, &'p str)> {
+    let series = plot.series.iter().enumerate().map(|(i, s)| (Sample::Line(PALETTE[i % PALETTE.len()]), s));
+    let references = plot.references.iter().map(|r| (Sample::Dashed(reference_colour(r)), &r.curve));
+    let points = plot
+        .points
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (Sample::Dot(PALETTE[(plot.series.len() + i) % PALETTE.len()]), s));
+    series
+        .chain(references)
+        .chain(points)
+        .filter(|(_, s)| !s.label.is_empty())
+        .map(|(k, s)| (k, s.label.as_str()))
+        .collect()
+}
+
+fn reference_colour(r: &Reference<'_>) -> RGBColor {
+    r.colour_of.map_or(REFERENCE_GREY, |i| PALETTE[i % PALETTE.len()])
+}
+
+/// Width of a legend entry in SVG user units: its sample, its text, the space to the next
+/// entry. The SVG backend writes a font of size s as `font-size` s/1.24, and sans-serif
+/// averages about 0.55 of that per character: 0.45·s, a little more to be safe.
+fn entry_width(label: &str) -> i32 {
+    LEGEND_SAMPLE + 6 + (label.chars().count() as i32 * LEGEND_FONT as i32 * 10) / 20 + 18
+}
+
+/// The legend's entries laid out in rows across the plot's width: the entries' left edges,
+/// by row.
+fn legend_rows(entries: &[(Sample, &str)]) -> Vec<Vec<(i32, usize)>> {
+    let usable = WIDTH as i32 - 20;
+    let mut rows: Vec<Vec<(i32, usize)>> = Vec::new();
+    let mut x = usable;
+    for (k, (_, label)) in entries.iter().enumerate() {
+        let w = entry_width(label);
+        if x + w > usable && x > 0 {
+            rows.push(Vec::new());
+            x = 0;
+        }
+        rows.last_mut().expect("a row was started").push((x, k));
+        x += w;
+    }
+    rows
+}
+
+/// The parts of the polyline `points` inside `lo..=hi` in y, each a polyline of its own,
+/// the points where it leaves and re-enters the range interpolated on its segments.
+fn clipped(points: &[(f64, f64)], (lo, hi): (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    if let [p] = points {
+        return if (lo..=hi).contains(&p.1) { vec![vec![*p]] } else { Vec::new() };
+    }
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    // Whether the last run reaches the current segment's first point.
+    let mut open = false;
+    for w in points.windows(2) {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        let dy = y1 - y0;
+        // The segment's visible part, as fractions of it.
+        let (t0, t1) = if dy == 0.0 {
+            if (lo..=hi).contains(&y0) {
+                (0.0, 1.0)
+            } else {
+                (1.0, 0.0)
+            }
+        } else {
+            let (a, b) = ((lo - y0) / dy, (hi - y0) / dy);
+            (a.min(b).max(0.0), a.max(b).min(1.0))
+        };
+        if t0 > t1 {
+            open = false;
+            continue;
+        }
+        let at = |t: f64| match t {
+            0.0 => w[0],
+            1.0 => w[1],
+            t => (x0 + (x1 - x0) * t, y0 + dy * t),
+        };
+        if !(open && t0 == 0.0) {
+            runs.push(vec![at(t0)]);
+        }
+        runs.last_mut().expect("a run was started").push(at(t1));
+        open = t1 == 1.0;
+    }
+    runs
+}
+
 fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
     let e = |err: &dyn std::fmt::Display| err.to_string();
-    let all = || plot.series.iter().chain(&plot.points);
+    let all = || plot.series.iter().chain(&plot.points).chain(plot.references.iter().map(|r| &r.curve));
     let (x0, x1) = range(all().flat_map(|s| s.x.iter().copied()), !plot.points.is_empty());
-    let (y0, y1) = range(all().flat_map(|s| s.y.iter().copied()), true);
-    let root = SVGBackend::with_string(out, (WIDTH, HEIGHT)).into_drawing_area();
+    let (y0, y1) = plot.y_range.unwrap_or_else(|| range(all().flat_map(|s| s.y.iter().copied()), true));
+    let entries = legend_entries(plot);
+    let rows = legend_rows(&entries);
+    let legend_height = if rows.is_empty() { 0 } else { rows.len() as u32 * LEGEND_ROW + 8 };
+    let root = SVGBackend::with_string(out, (WIDTH, HEIGHT + legend_height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let mut chart = ChartBuilder::on(&root)
+    let (area, legend) = root.split_vertically(HEIGHT);
+    let mut chart = ChartBuilder::on(&area)
         .caption(&plot.title, ("sans-serif", 20))
         .margin(10)
         .margin_right(26)
@@ -130,37 +261,58 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
             .draw_series(DashedLineSeries::new([(m, y0), (m, y1)], 4, 4, grey.stroke_width(1)))
             .map_err(|x| e(&x))?;
     }
-    let labelled = all().any(|s| !s.label.is_empty());
+    let finite = |s: &Series<'_>| -> Vec<(f64, f64)> {
+        s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite()).collect()
+    };
+    // The polylines of a curve: the curve itself, or its parts inside a y range given.
+    let runs = |s: &Series<'_>| match plot.y_range {
+        None => vec![finite(s)],
+        Some(r) => clipped(&finite(s), r),
+    };
     for (i, s) in plot.series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
-        let points =
-            s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
-        let drawn = chart.draw_series(LineSeries::new(points, colour.stroke_width(2))).map_err(|x| e(&x))?;
-        if labelled && !s.label.is_empty() {
-            drawn
-                .label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+        for run in runs(s) {
+            chart.draw_series(LineSeries::new(run, colour.stroke_width(2))).map_err(|x| e(&x))?;
+        }
+    }
+    for r in &plot.references {
+        let colour = reference_colour(r);
+        for run in runs(&r.curve) {
+            chart
+                .draw_series(DashedLineSeries::new(run, DASH.0, DASH.1, colour.stroke_width(2)))
+                .map_err(|x| e(&x))?;
         }
     }
     for (i, s) in plot.points.iter().enumerate() {
         let colour = PALETTE[(plot.series.len() + i) % PALETTE.len()];
-        let points =
-            s.x.iter().copied().zip(s.y.iter().copied()).filter(|(x, y)| x.is_finite() && y.is_finite());
-        let drawn =
-            chart.draw_series(points.map(|p| Circle::new(p, 2, colour.filled()))).map_err(|x| e(&x))?;
-        if labelled && !s.label.is_empty() {
-            drawn.label(s.label.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 3, colour.filled()));
-        }
+        let shown = finite(s).into_iter().filter(|(_, y)| (y0..=y1).contains(y));
+        chart.draw_series(shown.map(|p| Circle::new(p, 2, colour.filled()))).map_err(|x| e(&x))?;
     }
-    if labelled {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(grey)
-            .label_font(("sans-serif", 15))
-            .draw()
+    for (row, entries_of_row) in rows.iter().enumerate() {
+        let y = 4 + row as i32 * LEGEND_ROW as i32 + LEGEND_ROW as i32 / 2;
+        for &(left, k) in entries_of_row {
+            let x = 10 + left;
+            let (sample, label) = &entries[k];
+            match *sample {
+                Sample::Line(c) => {
+                    legend.draw(&PathElement::new(vec![(x, y), (x + LEGEND_SAMPLE, y)], c.stroke_width(2)))
+                }
+                Sample::Dashed(c) => {
+                    let (dash, gap) = (DASH.0 as i32, DASH.1 as i32);
+                    (0..LEGEND_SAMPLE).step_by((dash + gap) as usize).try_for_each(|a| {
+                        let b = (a + dash).min(LEGEND_SAMPLE);
+                        legend.draw(&PathElement::new(vec![(x + a, y), (x + b, y)], c.stroke_width(2)))
+                    })
+                }
+                Sample::Dot(c) => legend.draw(&Circle::new((x + LEGEND_SAMPLE / 2, y), 3, c.filled())),
+            }
             .map_err(|x| e(&x))?;
+            let style =
+                ("sans-serif", LEGEND_FONT).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+            legend
+                .draw(&Text::new(label.to_string(), (x + LEGEND_SAMPLE + 6, y), style))
+                .map_err(|x| e(&x))?;
+        }
     }
     root.present().map_err(|x| e(&x))?;
     Ok(())
@@ -189,11 +341,77 @@ mod tests {
             y_label: "y".into(),
             series: vec![Series { label: String::new(), x: &x, y: vec![0.0, 1.0, 0.5] }],
             markers: vec![1.0],
-            points: Vec::new(),
+            ..Default::default()
         };
         let s = svg(&plot);
         assert!(s.starts_with("<svg"), "{s}");
         assert!(!s.contains("http"), "{s}");
         assert!(s.contains("<polyline") || s.contains("<path"), "{s}");
+        assert!(s.contains(&format!("height=\"{HEIGHT}\"")), "no legend, no strip: {s}");
+    }
+
+    /// The `y` of every `<text>` with `label` as its content.
+    fn text_y(svg: &str, label: &str) -> Vec<f64> {
+        svg.match_indices(&format!(">\n{label}\n</text>"))
+            .map(|(end, _)| {
+                let tag = &svg[svg[..end].rfind("<text").unwrap()..end];
+                let y = &tag[tag.find(" y=\"").unwrap() + 4..];
+                y[..y.find('"').unwrap()].parse().unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_legend_is_below_the_plot_area() {
+        let x: Vec<f64> = (0..50).map(f64::from).collect();
+        let plot = Plot {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![
+                Series { label: "first curve".into(), x: &x, y: x.iter().map(|v| v.sin()).collect() },
+                Series { label: "second curve".into(), x: &x, y: x.iter().map(|v| v.cos()).collect() },
+            ],
+            references: vec![Reference {
+                curve: Series { label: "a face".into(), x: &x, y: vec![0.5; x.len()] },
+                colour_of: None,
+            }],
+            points: vec![Series { label: "dots".into(), x: &x[..3], y: vec![0.0; 3] }],
+            ..Default::default()
+        };
+        let s = svg(&plot);
+        for label in ["first curve", "second curve", "a face", "dots"] {
+            let y = text_y(&s, label);
+            assert!(y.len() == 1 && y[0] > f64::from(HEIGHT), "{label} at {y:?}: below the plot area");
+        }
+        assert!(!s.contains(&format!("height=\"{HEIGHT}\"")), "the strip adds to the height");
+    }
+
+    #[test]
+    fn a_long_legend_wraps_into_rows() {
+        let x = [0.0, 1.0];
+        let series = (0..8)
+            .map(|i| Series { label: format!("a rather long legend entry {i}"), x: &x, y: vec![0.0, 1.0] })
+            .collect();
+        let s = svg(&Plot { title: "t".into(), series, ..Default::default() });
+        let rows: std::collections::BTreeSet<u64> =
+            (0..8).map(|i| text_y(&s, &format!("a rather long legend entry {i}"))[0] as u64).collect();
+        assert!(rows.len() >= 3, "rows at {rows:?}");
+    }
+
+    #[test]
+    fn a_y_range_cuts_curves_where_they_leave_it() {
+        // Up through the range and out, back in, a point on its edge.
+        let runs = clipped(&[(0.0, -2.0), (1.0, 0.0), (2.0, 2.0), (3.0, 0.5), (4.0, 1.0)], (-1.0, 1.0));
+        assert_eq!(
+            runs,
+            vec![
+                vec![(0.5, -1.0), (1.0, 0.0), (1.5, 1.0)],
+                vec![(2.0 + 1.0 / 1.5, 1.0), (3.0, 0.5), (4.0, 1.0)]
+            ]
+        );
+        assert!(clipped(&[(0.0, 2.0), (1.0, 3.0)], (-1.0, 1.0)).is_empty());
+        assert_eq!(clipped(&[(0.0, 2.0), (1.0, -2.0)], (-1.0, 1.0)), vec![vec![(0.25, 1.0), (0.75, -1.0)]]);
+        assert_eq!(clipped(&[(0.0, 0.0)], (-1.0, 1.0)), vec![vec![(0.0, 0.0)]]);
     }
 }

@@ -447,7 +447,7 @@ pub fn simulation(r: &SimulationResult, generated: &str) -> String {
                             .map(|(s, y)| Series { label: label(s), x: position, y: y.clone() })
                             .collect(),
                         markers: buntons.clone(),
-                        points: Vec::new(),
+                        ..Default::default()
                     },
                     format!("{} against position (thesis {}); dashed: buntons.", q.name, q.thesis),
                 ));
@@ -462,7 +462,7 @@ pub fn simulation(r: &SimulationResult, generated: &str) -> String {
                             .map(|(s, y)| Series { label: label(s), x: &time, y: y.clone() })
                             .collect(),
                         markers: Vec::new(),
-                        points: Vec::new(),
+                        ..Default::default()
                     },
                     format!("{} against time (thesis {}).", q.name, q.thesis),
                 ));

@@ -186,7 +186,7 @@ fn sweep(page: &mut Page, r: &ImpactSweepResult) {
                         })
                         .collect(),
                     markers: Vec::new(),
-                    points: Vec::new(),
+                    ..Default::default()
                 },
                 format!("{name} against the impact position, one curve per axial load ratio p."),
             )
@@ -208,7 +208,7 @@ fn sweep(page: &mut Page, r: &ImpactSweepResult) {
                 })
                 .collect(),
             markers: Vec::new(),
-            points: Vec::new(),
+            ..Default::default()
         };
         page.figures(&[(
             plot,
@@ -266,7 +266,7 @@ fn worst_case(page: &mut Page, r: &WorstCaseResult) {
                             y_label: format!("max {}, {unit}", target_name(*t)),
                             series: vec![Series { label: String::new(), x: p, y: values.clone() }],
                             markers: Vec::new(),
-                            points: Vec::new(),
+                            ..Default::default()
                         },
                         format!("Largest {} over all impact positions against p.", target_name(*t)),
                     ),
@@ -277,7 +277,7 @@ fn worst_case(page: &mut Page, r: &WorstCaseResult) {
                             y_label: "ξ₀".into(),
                             series: vec![Series { label: String::new(), x: p, y: xi0.clone() }],
                             markers: Vec::new(),
-                            points: Vec::new(),
+                            ..Default::default()
                         },
                         format!("Impact position of the largest {} against p.", target_name(*t)),
                     ),
@@ -348,7 +348,7 @@ fn parametric(page: &mut Page, r: &ParametricResult) {
                         .map(|(p, x, y)| Series { label: format!("p = {}", num(*p)), x, y: y.clone() })
                         .collect(),
                     markers: Vec::new(),
-                    points: Vec::new(),
+                    ..Default::default()
                 },
                 format!("Largest {} over all impact positions, one curve per p.", target_name(*t)),
             )

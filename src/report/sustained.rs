@@ -236,6 +236,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 series,
                 markers: Vec::new(),
                 points,
+                ..Default::default()
             },
             "Both plates' lateral positions against height, between the faces of guides A and B (shown at \
              the top plate; they move with misalignment); dots: contact starts, on the face struck."
@@ -264,6 +265,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                     y: e.buntons.guide_b_max_bunton_force_n.iter().map(|f| f * 1e-3).collect(),
                 },
             ],
+            ..Default::default()
         },
         "The largest force on each bunton level of each guide over the run (0 where never loaded).".into(),
     ));
@@ -287,6 +289,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                     y: e.spans.guide_b_max_bending_moment_n_m.iter().map(|m| m * 1e-3).collect(),
                 },
             ],
+            ..Default::default()
         },
         "The largest bending moment in each span of each guide over the run.".into(),
     ));
@@ -311,6 +314,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 x: &map.impact_velocity_m_s,
                 y: map.next_impact_velocity_m_s.clone(),
             }],
+            ..Default::default()
         },
         "Impact velocity of each contact against the previous one: a bounded regime gathers, a growing \
          one climbs away from the origin."
@@ -328,6 +332,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
             }],
             markers: Vec::new(),
             points: Vec::new(),
+            ..Default::default()
         },
         "The skip's lateral kinetic energy as each contact ends: its trend decides the regime.".into(),
     ));
@@ -454,6 +459,7 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
                 series: vec![Series { label: String::new(), x: &x, y }],
                 markers: Vec::new(),
                 points: Vec::new(),
+                ..Default::default()
             },
             "How many runs reached each largest bunton force.".into(),
         ),
@@ -469,6 +475,7 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
                     x: &seeds,
                     y: r.max_bunton_force_n.iter().map(|f| f * 1e-3).collect(),
                 }],
+                ..Default::default()
             },
             "Each run's largest bunton force.".into(),
         ),
