@@ -238,10 +238,16 @@ async fn runs_and_monte_carlo_studies_have_printable_reports() {
     assert!(res.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
     let html = res.text().await.unwrap();
     assert!(html.contains("Sustained slamming report") && html.contains(id), "title and id");
-    for what in ["Plates across the free play", "Envelope per bunton level", "Return map", "Criterion"] {
+    for what in [
+        "paths against height",
+        "Plates across the free play",
+        "Envelope per bunton level",
+        "Return map",
+        "Criterion",
+    ] {
         assert!(html.contains(what), "{what}");
     }
-    assert_eq!(html.matches("<svg").count(), 5, "paths, buntons, spans, return map, energy");
+    assert_eq!(html.matches("<svg").count(), 6, "paths, the free play, buntons, spans, return map, energy");
     assert!(html.contains("<circle"), "contacts and the return map are drawn as dots");
     assert!(!html.contains("http://") && !html.contains("https://"), "self-contained");
     let contacts = doc["contacts"]["guide"].as_array().unwrap().len();

@@ -219,6 +219,11 @@ impl Page {
         self.html.push_str("</tbody>\n</table>\n");
     }
 
+    /// Figures numbered so far (the next is this plus one).
+    pub(crate) fn figure_count(&self) -> usize {
+        self.figures
+    }
+
     /// Plots two to a row, each numbered with its caption.
     pub(crate) fn figures(&mut self, plots: &[(plot::Plot<'_>, String)]) {
         self.html.push_str("<div class=\"figs\">\n");

@@ -3,13 +3,18 @@
 //! per bunton level, the bending moment per span, the return map and the energy after each
 //! contact, the contact table, the regime with its criterion.
 
-use super::plot::{Plot, Series};
+use super::plot::{Plot, Reference, Series};
 use super::{escape, num, Page};
-use crate::sustained::result::{SustainedHistory, SustainedInputs};
+use crate::sustained::result::{ContactTable, SustainedHistory, SustainedInputs};
 use crate::sustained::{request::Misalignment, MonteCarloResult, SustainedModel, SustainedResult};
 
 /// Contact rows printed (the CSV has them all).
 const MAX_CONTACT_ROWS: usize = 60;
+
+/// Spans of the run the free-play figure shows: a few crossings of the free play, each a
+/// small fraction of a span, stay apart at the figure's width (over a run of 100 spans they
+/// merge into a band). The page's free-play view opens on the same spans.
+const FREE_PLAY_SPANS: f64 = 5.0;
 
 /// The sustained model in a few lines.
 fn model_lines(model: SustainedModel) -> Vec<String> {
@@ -51,6 +56,152 @@ fn interpolate(xs: &[f64], ys: &[f64], at: f64) -> f64 {
             } else {
                 y1
             }
+        }
+    }
+}
+
+/// The plates' paths, the guide faces they meet and the contact starts, in mm against height:
+/// the data of the two path figures (the whole paths, and the free play between the faces).
+struct Paths<'a> {
+    height: &'a [f64],
+    /// (label, positions); the top plate first.
+    plates: Vec<(&'static str, Vec<f64>)>,
+    /// The guide faces: two when both plates meet the same faces, else two per plate.
+    faces: Vec<Face>,
+    /// (label, heights, positions) of the contact starts on each guide.
+    contacts: Vec<(&'static str, Vec<f64>, Vec<f64>)>,
+}
+
+/// A guide face where a plate meets it, in mm against height.
+struct Face {
+    label: &'static str,
+    mm: Vec<f64>,
+    /// Guide A's face (B's: false).
+    of_a: bool,
+    /// The plate (by index into `Paths::plates`) whose face it is; `None`: both plates'.
+    plate: Option<usize>,
+}
+
+impl<'a> Paths<'a> {
+    fn of(h: &'a SustainedHistory, c: &ContactTable) -> Self {
+        let mm = |v: &[f64]| v.iter().map(|y| y * 1e3).collect::<Vec<f64>>();
+        // A face where a plate meets it: the plate's position plus its gap (towards A positive).
+        let face = |y: &[f64], gap: &[f64], sign: f64| -> Vec<f64> {
+            y.iter().zip(gap).map(|(y, g)| (y + sign * g) * 1e3).collect()
+        };
+        let top = [face(&h.top_plate_y_m, &h.top_gap_a_m, 1.0), face(&h.top_plate_y_m, &h.top_gap_b_m, -1.0)];
+        let bottom = match (&h.bottom_plate_y_m, &h.bottom_gap_a_m, &h.bottom_gap_b_m) {
+            (Some(y), Some(a), Some(b)) => Some([face(y, a, 1.0), face(y, b, -1.0)]),
+            _ => None,
+        };
+        let mut plates = vec![("top plate", mm(&h.top_plate_y_m))];
+        if let Some(y) = &h.bottom_plate_y_m {
+            plates.push(("bottom plate", mm(y)));
+        }
+        // The plates meet the same faces unless the guides are misaligned (the plates are at
+        // different heights, so at different bunton levels); a micrometre is far below a
+        // misalignment anyone asks for and far above the rounding of y + gap.
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(a, b)| (a - b).abs() <= 1e-3);
+        let faces = match &bottom {
+            Some(b) if !(same(&top[0], &b[0]) && same(&top[1], &b[1])) => {
+                let [top_a, top_b] = top.clone();
+                let [bottom_a, bottom_b] = b.clone();
+                vec![
+                    Face { label: "guide A face at the top plate", mm: top_a, of_a: true, plate: Some(0) },
+                    Face { label: "guide B face at the top plate", mm: top_b, of_a: false, plate: Some(0) },
+                    Face {
+                        label: "guide A face at the bottom plate",
+                        mm: bottom_a,
+                        of_a: true,
+                        plate: Some(1),
+                    },
+                    Face {
+                        label: "guide B face at the bottom plate",
+                        mm: bottom_b,
+                        of_a: false,
+                        plate: Some(1),
+                    },
+                ]
+            }
+            _ => {
+                let [a, b] = top.clone();
+                vec![
+                    Face { label: "guide A face", mm: a, of_a: true, plate: None },
+                    Face { label: "guide B face", mm: b, of_a: false, plate: None },
+                ]
+            }
+        };
+        // Contacts marked where they start: on the face of the guide struck, at the plate that
+        // struck it (a plate meets a face at penetration 0). The faces are straight between bunton
+        // levels, so reading them off the samples is exact but at a level between two samples,
+        // where reading the plate's own coarse path was not (a dot up to 0.5 m off the face).
+        let contacts = [("contacts on A", "A", 0), ("contacts on B", "B", 1)]
+            .into_iter()
+            .map(|(label, guide, side)| {
+                let (x, y) = (0..c.len())
+                    .filter(|&k| c.guide[k] == guide)
+                    .filter_map(|k| {
+                        let faces = if c.plate[k] == "top" { &top } else { bottom.as_ref()? };
+                        Some((
+                            c.start_height_m[k],
+                            interpolate(&h.height_m, &faces[side], c.start_height_m[k]),
+                        ))
+                    })
+                    .unzip();
+                (label, x, y)
+            })
+            .filter(|(_, x, _): &(_, Vec<f64>, _)| !x.is_empty())
+            .collect();
+        Paths { height: &h.height_m, plates, faces, contacts }
+    }
+
+    /// The samples up to `height_m`: the whole run when it is shorter.
+    fn samples_to(&self, height_m: f64) -> usize {
+        self.height.partition_point(|&z| z <= height_m).max(1)
+    }
+
+    /// The free play in mm over the first `n` samples: from the lowest face of B to the
+    /// highest of A, with a quarter of that again on either side to show where the plates go
+    /// beyond the faces.
+    fn free_play(&self, n: usize) -> (f64, f64) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for f in &self.faces {
+            let face = &f.mm[..n];
+            if f.of_a {
+                hi = face.iter().copied().fold(hi, f64::max);
+            } else {
+                lo = face.iter().copied().fold(lo, f64::min);
+            }
+        }
+        let pad = ((hi - lo) / 4.0).max(0.5);
+        (lo - pad, hi + pad)
+    }
+
+    /// The first `n` samples' plot, its ordinates `y_range` when given.
+    fn plot(&'a self, title: &str, n: usize, y_range: Option<(f64, f64)>) -> Plot<'a> {
+        let height = &self.height[..n];
+        let end = height[n - 1];
+        let curve = |label: &str, y: &[f64]| Series { label: label.into(), x: height, y: y[..n].to_vec() };
+        Plot {
+            title: title.into(),
+            x_label: "height hoisted since the first impact, m".into(),
+            y_label: "lateral position, mm (towards A +)".into(),
+            series: self.plates.iter().map(|(label, y)| curve(label, y)).collect(),
+            references: self
+                .faces
+                .iter()
+                .map(|f| Reference { curve: curve(f.label, &f.mm), colour_of: f.plate })
+                .collect(),
+            points: self
+                .contacts
+                .iter()
+                .map(|(label, x, y)| {
+                    let k = x.partition_point(|&z| z <= end);
+                    Series { label: (*label).into(), x: &x[..k], y: y[..k].to_vec() }
+                })
+                .collect(),
+            y_range,
+            markers: Vec::new(),
         }
     }
 }
@@ -179,68 +330,41 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
 
     page.raw("<section class=\"plots\">\n");
     page.h2("Plots");
-    let (a_x, a_y, b_x, b_y);
+    let paths = r.history.as_ref().map(|h| Paths::of(h, &r.contacts));
     let mut plots: Vec<(Plot<'_>, String)> = Vec::new();
-    let c = &r.contacts;
-    // Contacts marked where they start: on the face of the guide struck, at the plate that
-    // struck it (a plate meets a face at penetration 0). The faces are straight between bunton
-    // levels, so reading them off the samples is exact but at a level between two samples,
-    // where reading the plate's own coarse path was not (a dot up to 0.5 m off the face).
-    let marks = |guide: &str, h: &SustainedHistory| -> (Vec<f64>, Vec<f64>) {
-        (0..c.len())
-            .filter(|&k| c.guide[k] == guide)
-            .filter_map(|k| {
-                let (y, gap) = match (c.plate[k].as_str(), guide) {
-                    ("top", "A") => (&h.top_plate_y_m, &h.top_gap_a_m),
-                    ("top", _) => (&h.top_plate_y_m, &h.top_gap_b_m),
-                    (_, "A") => (h.bottom_plate_y_m.as_ref()?, h.bottom_gap_a_m.as_ref()?),
-                    _ => (h.bottom_plate_y_m.as_ref()?, h.bottom_gap_b_m.as_ref()?),
-                };
-                let sign = if guide == "A" { 1.0 } else { -1.0 };
-                let face: Vec<f64> = y.iter().zip(gap).map(|(y, g)| y + sign * g).collect();
-                Some((c.start_height_m[k], interpolate(&h.height_m, &face, c.start_height_m[k]) * 1e3))
-            })
-            .unzip()
-    };
-    if let Some(h) = &r.history {
-        let top: Vec<f64> = h.top_plate_y_m.iter().map(|y| y * 1e3).collect();
-        let face_a: Vec<f64> =
-            h.top_plate_y_m.iter().zip(&h.top_gap_a_m).map(|(y, g)| (y + g) * 1e3).collect();
-        let face_b: Vec<f64> =
-            h.top_plate_y_m.iter().zip(&h.top_gap_b_m).map(|(y, g)| (y - g) * 1e3).collect();
-        let mut series = vec![
-            Series { label: "top plate".into(), x: &h.height_m, y: top },
-            Series { label: "guide A face at the top plate".into(), x: &h.height_m, y: face_a },
-            Series { label: "guide B face at the top plate".into(), x: &h.height_m, y: face_b },
-        ];
-        (a_x, a_y) = marks("A", h);
-        (b_x, b_y) = marks("B", h);
-        if let Some(bottom) = &h.bottom_plate_y_m {
-            series.push(Series {
-                label: "bottom plate".into(),
-                x: &h.height_m,
-                y: bottom.iter().map(|y| y * 1e3).collect(),
-            });
-        }
-        let mut points = Vec::new();
-        for (label, x, y) in [("contacts on A", &a_x, &a_y), ("contacts on B", &b_x, &b_y)] {
-            if !x.is_empty() {
-                points.push(Series { label: label.into(), x, y: y.clone() });
-            }
-        }
+    if let Some(paths) = &paths {
+        let all = paths.height.len();
+        let first = paths.samples_to(FREE_PLAY_SPANS * r.scales.span_m);
+        let free_play = paths.free_play(first);
+        let faces = if paths.faces.len() > 2 {
+            "dashed: the faces of guides A and B each plate meets (they move with the misalignment, \
+             level by level)"
+        } else {
+            "dashed: the faces of guides A and B"
+        };
         plots.push((
-            Plot {
-                title: "Plates across the free play".into(),
-                x_label: "height hoisted since the first impact, m".into(),
-                y_label: "lateral position, mm (towards A +)".into(),
-                series,
-                markers: Vec::new(),
-                points,
-                ..Default::default()
-            },
-            "Both plates' lateral positions against height, between the faces of guides A and B (shown at \
-             the top plate; they move with misalignment); dots: contact starts, on the face struck."
-                .into(),
+            paths.plot("Plates' paths against height", all, None),
+            format!(
+                "Both plates' lateral positions against height; {faces}; dots: contact starts, on the face \
+                 struck. Beyond a face a plate is in contact, pushing the guide aside; Fig. {} zooms to the \
+                 free play.",
+                page.figure_count() + 2
+            ),
+        ));
+        plots.push((
+            paths.plot("Plates across the free play", first, Some(free_play)),
+            format!(
+                "Fig. {} {}between the guide faces ({} mm to {} mm): the plates crossing from face to face; \
+                 where a path leaves the plot the plate is in contact, beyond the face.",
+                page.figure_count() + 1,
+                if first < all {
+                    format!("over the first {} spans, ", num(FREE_PLAY_SPANS))
+                } else {
+                    String::new()
+                },
+                num(free_play.0),
+                num(free_play.1)
+            ),
         ));
     } else {
         page.note("The run was computed without histories (history.points 0): no path plots.");
@@ -330,8 +454,6 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 x: &r.regime.end_height_m,
                 y: r.regime.kinetic_energy_j.iter().map(|j| j * 1e-3).collect(),
             }],
-            markers: Vec::new(),
-            points: Vec::new(),
             ..Default::default()
         },
         "The skip's lateral kinetic energy as each contact ends: its trend decides the regime.".into(),
@@ -340,6 +462,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
     page.raw("</section>\n");
 
     page.h2("Contacts");
+    let c = &r.contacts;
     let rows: Vec<Vec<String>> = (0..c.len().min(MAX_CONTACT_ROWS))
         .map(|k| {
             vec![
@@ -457,8 +580,6 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
                 x_label: "largest bunton force of a run, kN".into(),
                 y_label: "runs".into(),
                 series: vec![Series { label: String::new(), x: &x, y }],
-                markers: Vec::new(),
-                points: Vec::new(),
                 ..Default::default()
             },
             "How many runs reached each largest bunton force.".into(),
