@@ -18,13 +18,47 @@ async fn problem(res: reqwest::Response, status: u16) -> Value {
     p
 }
 
-/// Whether the HTML references anything outside itself: any address, or any `src`/`href`
-/// attribute, or a CSS `url(`/`@import`.
-fn external_references(html: &str) -> Vec<&str> {
-    ["http://", "https://", " src=", " href=", "url(", "@import", "<link", "<script"]
+/// What the HTML references outside itself: any address, any `src`/`href` attribute whose
+/// value is not a `data:` URI, a CSS `url(`/`@import`, a script.
+///
+/// A `data:` URI is the document's own bytes, so it fetches nothing and stays the same when
+/// the report is saved or mailed: the report's `<link rel="icon" href="data:,">` (an empty
+/// icon) is allowed by it, and it keeps the browser from asking the server for /favicon.ico.
+/// Every other value — `http:`, `https:`, `//host`, a relative or absolute path — is external.
+fn external_references(html: &str) -> Vec<String> {
+    let mut found: Vec<String> = ["http://", "https://", "url(", "@import", "<script"]
         .into_iter()
         .filter(|needle| html.contains(needle))
-        .collect()
+        .map(String::from)
+        .collect();
+    for attribute in [" src=", " href="] {
+        for (at, _) in html.match_indices(attribute) {
+            let value = &html[at + attribute.len()..];
+            let value = value.strip_prefix(['"', '\'']).unwrap_or(value);
+            if !value.starts_with("data:") {
+                found.push(html[at..(at + attribute.len() + 40).min(html.len())].to_string());
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn only_data_uris_pass_as_self_contained() {
+    let page = |head: &str| format!("<html><head>{head}</head><body><svg></svg></body></html>");
+    assert!(external_references(&page(r#"<link rel="icon" href="data:,">"#)).is_empty());
+    for external in [
+        r#"<link rel="icon" href="/favicon.ico">"#,
+        r#"<link rel="icon" href="favicon.ico">"#,
+        r#"<link rel="stylesheet" href="//example.org/a.css">"#,
+        r#"<link rel="stylesheet" href="https://example.org/a.css">"#,
+        r#"<img src='logo.png'>"#,
+        r#"<img src=logo.png>"#,
+        "<style>@import 'a.css';</style>",
+        "<style>body { background: url(a.png) }</style>",
+    ] {
+        assert!(!external_references(&page(external)).is_empty(), "{external}");
+    }
 }
 
 async fn report_of(s: &TestServer, path: &str) -> (reqwest::header::HeaderMap, String) {

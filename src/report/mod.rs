@@ -6,12 +6,14 @@
 //!
 //! Self-contained means the document references nothing outside itself: the style sheet is
 //! inline, the plots are inline SVG drawn here with `plotters` (its SVG backend only), and no
-//! `src`, `href` or URL appears at all — a report saved, mailed or archived prints the same
-//! in ten years, and opening it fetches nothing. It is laid out for A4 (`@page { size: A4 }`,
-//! print rules below): "Print → Save as PDF" in any browser gives the PDF. A PDF made on the
-//! server would need a layout engine and embedded fonts (no well-kept Rust crate renders HTML
-//! and SVG to PDF; writing the PDF by hand with a low-level crate would duplicate this layout),
-//! so the service serves the HTML only.
+//! URL appears at all but one `data:` URI, the empty icon (`<link rel="icon" href="data:,">`),
+//! without which a browser opening the report asks its server for /favicon.ico — a report
+//! saved, mailed or archived prints the same in ten years, and opening it fetches nothing.
+//! It is laid out for A4 (`@page { size: A4 }`, print rules below): "Print → Save as PDF" in
+//! any browser gives the PDF. A PDF made on the server would need a layout engine and
+//! embedded fonts (no well-kept Rust crate renders HTML and SVG to PDF; writing the PDF by
+//! hand with a low-level crate would duplicate this layout), so the service serves the HTML
+//! only.
 //!
 //! One function per kind of result ([`simulation`], [`study`]); a new kind of result (the
 //! sustained runs) adds a module and a function here and a variant to [`StudyDocument`]'s
@@ -146,6 +148,7 @@ impl Page {
             html,
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
              <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+             <link rel=\"icon\" href=\"data:,\">\n\
              <title>{} — {}</title>\n<style>\n{STYLE}</style>\n</head>\n<body>\n<header>\n<h1>{}</h1>\n\
              <p class=\"subtitle\">{}</p>\n</header>\n",
             escape(title),
