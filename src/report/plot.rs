@@ -285,8 +285,13 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
     }
     for (i, s) in plot.points.iter().enumerate() {
         let colour = PALETTE[(plot.series.len() + i) % PALETTE.len()];
-        let shown = finite(s).into_iter().filter(|(_, y)| (y0..=y1).contains(y));
-        chart.draw_series(shown.map(|p| Circle::new(p, 2, colour.filled()))).map_err(|x| e(&x))?;
+        let shown: Vec<(f64, f64)> = finite(s).into_iter().filter(|(_, y)| (y0..=y1).contains(y)).collect();
+        // A few dots are drawn larger, to be found on the curves they mark; many stay small, not
+        // to merge into a blot.
+        let radius = if shown.len() <= 60 { 3 } else { 2 };
+        chart
+            .draw_series(shown.into_iter().map(|p| Circle::new(p, radius, colour.filled())))
+            .map_err(|x| e(&x))?;
     }
     for (row, entries_of_row) in rows.iter().enumerate() {
         let y = 4 + row as i32 * LEGEND_ROW as i32 + LEGEND_ROW as i32 / 2;

@@ -353,17 +353,18 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         ));
         plots.push((
             paths.plot("Plates across the free play", first, Some(free_play)),
+            // The range to a tenth of a millimetre: it is a view, not a result.
             format!(
-                "Fig. {} {}between the guide faces ({} mm to {} mm): the plates crossing from face to face; \
-                 where a path leaves the plot the plate is in contact, beyond the face.",
+                "Fig. {} {}between the guide faces ({:.1} mm to {:.1} mm): the plates crossing from face \
+                 to face; where a path leaves the plot the plate is in contact, beyond the face.",
                 page.figure_count() + 1,
                 if first < all {
                     format!("over the first {} spans, ", num(FREE_PLAY_SPANS))
                 } else {
                     String::new()
                 },
-                num(free_play.0),
-                num(free_play.1)
+                free_play.0,
+                free_play.1
             ),
         ));
     } else {
