@@ -19,6 +19,28 @@ const COLOURS = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d68910", "#117a8b
 
 const live = new Set<uPlot>();
 
+/** The x-axis labels of each plot, longest first: the longest that fits is drawn. */
+const xLabels = new WeakMap<uPlot, string[]>();
+
+/** uPlot's axis label font (its default), to measure labels with. */
+const LABEL_FONT = 'bold 12px system-ui, -apple-system, "Segoe UI", Roboto, "Helvetica Neue", Arial, "Noto Sans", sans-serif';
+/** Width of the y axis, beside the plot area. */
+const Y_AXIS = 64;
+let measure: CanvasRenderingContext2D | null = null;
+
+/**
+ * The first of `labels` that fits a plot `width` px wide, else the last. uPlot draws the x
+ * label on its canvas centred under the plot area and cuts what overflows: at a phone's
+ * width a long label lost both its ends.
+ */
+function fittingLabel(labels: string[], width: number): string {
+  measure ??= document.createElement("canvas").getContext("2d");
+  if (!measure) return labels[labels.length - 1];
+  measure.font = LABEL_FONT;
+  const room = width - Y_AXIS - 16;
+  return labels.find((l) => measure!.measureText(l).width <= room) ?? labels[labels.length - 1];
+}
+
 /** Destroys the plots under `parent` and empties it. */
 export function clearPlots(parent: HTMLElement): void {
   for (const u of [...live]) {
@@ -37,6 +59,8 @@ function widthOf(el: HTMLElement): number {
 export interface PlotSpec {
   title: string;
   xLabel: string;
+  /** A shorter x label, drawn when `xLabel` does not fit the plot's width (a phone's). */
+  xLabelShort?: string;
   yLabel: string;
   x: number[];
   series: Series[];
@@ -60,10 +84,12 @@ export function plots(parent: HTMLElement, specs: PlotSpec[]): uPlot[] {
 }
 
 /** One plot in `figure`. */
-function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: PlotSpec): uPlot {
+function plotInto(figure: HTMLElement, { title, xLabel, xLabelShort, yLabel, x, series }: PlotSpec): uPlot {
   const fmt = (v: number | null) => (v === null || v === undefined ? "–" : format(v));
+  const width = widthOf(figure);
+  const labels = xLabelShort ? [xLabel, xLabelShort] : [xLabel];
   const opts: uPlot.Options = {
-    width: widthOf(figure),
+    width,
     height: 240,
     scales: { x: { time: false } },
     cursor: { drag: { x: true, y: false } },
@@ -78,11 +104,12 @@ function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: Plo
       ],
     },
     axes: [
-      { label: xLabel, size: 44 },
+      { label: fittingLabel(labels, width), size: 44 },
       { label: yLabel, size: 64, values: (_u, ticks) => ticks.map((t) => format(t)) },
     ],
     series: [
-      { label: xLabel, value: (_u, v) => fmt(v) },
+      // The legend reads x beside the series: the short label, when there is one, fits a phone.
+      { label: xLabelShort ?? xLabel, value: (_u, v) => fmt(v) },
       ...series.map((s, i): uPlot.Series => {
         const colour = COLOURS[(s.colour ?? i) % COLOURS.length];
         return {
@@ -100,6 +127,7 @@ function plotInto(figure: HTMLElement, { title, xLabel, yLabel, x, series }: Plo
   };
   const data = [x, ...series.map((s) => s.values)] as uPlot.AlignedData;
   const u = new uPlot(opts, data, figure);
+  xLabels.set(u, labels);
   u.root.setAttribute("role", "img");
   u.root.setAttribute("aria-label", `${title}: ${series.map((s) => s.label).join(", ")} against ${xLabel}`);
   live.add(u);
@@ -116,7 +144,11 @@ export function watchSizes(): void {
       pending = false;
       for (const u of live) {
         const fig = u.root.parentElement;
-        if (fig) u.setSize({ width: widthOf(fig), height: 240 });
+        if (!fig) continue;
+        const width = widthOf(fig);
+        const labels = xLabels.get(u);
+        if (labels) u.axes[0].label = fittingLabel(labels, width);
+        u.setSize({ width, height: 240 });
       }
     });
   });

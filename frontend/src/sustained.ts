@@ -330,7 +330,7 @@ function renderPlots(r: SustainedResult): void {
     }
     const joined = join(grids, columns);
     const series = [...labels, ...marks].map((s, i) => ({ ...s, values: joined.values[i] }));
-    drawPlots(paths, [{ title: "Plates' lateral positions (towards guide A positive) across the free play against height, contacts marked", xLabel: "height hoisted since the first impact [m]", yLabel: "mm", x: joined.x, series }]);
+    drawPlots(paths, [{ title: "Plates' lateral positions (towards guide A positive) across the free play against height, contacts marked", xLabel: "height hoisted since the first impact [m]", xLabelShort: "height hoisted [m]", yLabel: "mm", x: joined.x, series }]);
   } else {
     paths.textContent = "No paths (history points 0).";
   }
