@@ -64,6 +64,10 @@ export interface PlotSpec {
   yLabel: string;
   x: number[];
   series: Series[];
+  /** The y range shown, instead of the data's: what leaves it runs off the plot. */
+  yRange?: [number, number];
+  /** The x range shown first (a double-click shows all of `x`). */
+  xWindow?: [number, number];
 }
 
 /**
@@ -84,22 +88,22 @@ export function plots(parent: HTMLElement, specs: PlotSpec[]): uPlot[] {
 }
 
 /** One plot in `figure`. */
-function plotInto(figure: HTMLElement, { title, xLabel, xLabelShort, yLabel, x, series }: PlotSpec): uPlot {
+function plotInto(figure: HTMLElement, { title, xLabel, xLabelShort, yLabel, x, series, yRange, xWindow }: PlotSpec): uPlot {
   const fmt = (v: number | null) => (v === null || v === undefined ? "–" : format(v));
   const width = widthOf(figure);
   const labels = xLabelShort ? [xLabel, xLabelShort] : [xLabel];
   const opts: uPlot.Options = {
     width,
     height: 240,
-    scales: { x: { time: false } },
+    scales: { x: { time: false }, ...(yRange ? { y: { auto: false, range: yRange } } : {}) },
     cursor: { drag: { x: true, y: false } },
-    // The x range shown, on the figure: what a zoom changed, readable without the canvas.
+    // The ranges shown, on the figure: what a zoom changed, readable without the canvas.
     hooks: {
       setScale: [
         (u: uPlot, key: string) => {
-          if (key !== "x") return;
-          figure.dataset.xMin = String(u.scales.x.min);
-          figure.dataset.xMax = String(u.scales.x.max);
+          if (key !== "x" && key !== "y") return;
+          figure.dataset[`${key}Min`] = String(u.scales[key].min);
+          figure.dataset[`${key}Max`] = String(u.scales[key].max);
         },
       ],
     },
@@ -128,6 +132,9 @@ function plotInto(figure: HTMLElement, { title, xLabel, xLabelShort, yLabel, x, 
   const data = [x, ...series.map((s) => s.values)] as uPlot.AlignedData;
   const u = new uPlot(opts, data, figure);
   xLabels.set(u, labels);
+  // In one batch with uPlot's own first fit of x to the data, which it would otherwise commit
+  // later, over this range.
+  if (xWindow) u.batch(() => u.setScale("x", { min: xWindow[0], max: xWindow[1] }));
   u.root.setAttribute("role", "img");
   u.root.setAttribute("aria-label", `${title}: ${series.map((s) => s.label).join(", ")} against ${xLabel}`);
   live.add(u);

@@ -294,46 +294,153 @@ function join(grids: number[][], columns: (number | null)[][][]): { x: number[];
   return { x, values };
 }
 
-function renderPlots(r: SustainedResult): void {
+/** What the paths plot shows: the whole paths, or the free play between the guide faces. */
+type PathsView = "whole" | "free-play";
+
+/**
+ * Spans of the run the free-play view opens on, as the report's free-play figure shows them:
+ * crossings of the free play, each a small fraction of a span, stay apart at a plot's width
+ * (over a run of 100 spans they merge into a band).
+ */
+const FREE_PLAY_SPANS = 5;
+
+function pathsView(): PathsView {
+  return document.querySelector<HTMLInputElement>('input[name="sustained-paths-view"]:checked')?.value === "free-play" ? "free-play" : "whole";
+}
+
+/** A guide face where a plate meets it, in mm. */
+interface Face {
+  label: string;
+  mm: number[];
+  /** Guide A's face (B's: false). */
+  ofA: boolean;
+  /** Palette index: the plate's colour when each plate meets faces of its own, else grey. */
+  colour: number;
+}
+
+/**
+ * The guide faces, in mm, where the plates meet them (a plate's position plus its gap): ±c
+ * for straight guides, the same for both plates. Misaligned guides have their faces offset
+ * per bunton level, and the two plates, 12 m or so apart, are at different levels: then each
+ * plate's faces, in its colour.
+ */
+function facesOf(h: NonNullable<SustainedResult["history"]>): { faces: Face[]; byPlate: { top: number[][]; bottom?: number[][] } } {
+  const face = (y: number[], gap: number[], sign: number) => y.map((v, i) => (v + sign * gap[i]) * 1e3);
+  const top = [face(h.top_plate_y_m, h.top_gap_a_m, 1), face(h.top_plate_y_m, h.top_gap_b_m, -1)];
+  const bottom = h.bottom_plate_y_m && h.bottom_gap_a_m && h.bottom_gap_b_m
+    ? [face(h.bottom_plate_y_m, h.bottom_gap_a_m, 1), face(h.bottom_plate_y_m, h.bottom_gap_b_m, -1)]
+    : undefined;
+  // A micrometre: far below any misalignment asked for, far above the rounding of y + gap.
+  const same = (a: number[], b: number[]) => a.every((v, i) => Math.abs(v - b[i]) <= 1e-3);
+  const faces: Face[] = bottom && !(same(top[0], bottom[0]) && same(top[1], bottom[1]))
+    ? [
+        { label: "guide A face at the top plate", mm: top[0], ofA: true, colour: 0 },
+        { label: "guide B face at the top plate", mm: top[1], ofA: false, colour: 0 },
+        { label: "guide A face at the bottom plate", mm: bottom[0], ofA: true, colour: 1 },
+        { label: "guide B face at the bottom plate", mm: bottom[1], ofA: false, colour: 1 },
+      ]
+    : [
+        { label: "guide A face", mm: top[0], ofA: true, colour: 6 },
+        { label: "guide B face", mm: top[1], ofA: false, colour: 6 },
+      ];
+  return { faces, byPlate: { top, bottom } };
+}
+
+/**
+ * The free play in mm over the heights up to `end`: from the lowest face of B to the highest
+ * of A, with a quarter of that again on either side to show where the plates go beyond the
+ * faces (the report's free-play figure has the same range).
+ */
+function freePlay(height: number[], faces: Face[], end: number): [number, number] {
+  let lo = Infinity;
+  let hi = -Infinity;
+  for (const f of faces) {
+    for (let i = 0; i < height.length && height[i] <= end; i++) {
+      if (f.ofA) hi = Math.max(hi, f.mm[i]);
+      else lo = Math.min(lo, f.mm[i]);
+    }
+  }
+  const pad = Math.max((hi - lo) / 4, 0.5);
+  return [lo - pad, hi + pad];
+}
+
+/** The paths plot of `r`; `keepZoom`: a change of view, which keeps an x range the user zoomed to. */
+function renderPaths(r: SustainedResult, keepZoom = false): void {
   const paths = $("sustained-paths");
+  const before = paths.querySelector<HTMLElement>("figure.plot");
+  const shown: [number, number] | undefined =
+    keepZoom && before?.dataset.xMin !== undefined ? [Number(before.dataset.xMin), Number(before.dataset.xMax)] : undefined;
+  // The x ranges the views opened on (the whole run, the free play's first spans) are theirs;
+  // any other range shown is a zoom of the user's, kept.
+  const opened: [number, number][] = keepZoom ? JSON.parse(paths.dataset.opened ?? "[]") : [];
+  const near = (a: number, b: number) => Math.abs(a - b) <= 1e-9 * Math.max(1, Math.abs(b));
+  const zoom = shown && !opened.some(([lo, hi]) => near(shown[0], lo) && near(shown[1], hi)) ? shown : undefined;
+  clearPlots(paths);
+  const h = r.history;
+  $("sustained-paths-view").hidden = !h || h.height_m.length === 0;
+  if (!h || h.height_m.length === 0) {
+    paths.textContent = "No paths (history points 0).";
+    return;
+  }
+  const c = r.contacts;
+  const mm = (a: number[]) => a.map((v) => v * 1e3);
+  const { faces, byPlate } = facesOf(h);
+  const lines: (number | null)[][] = [mm(h.top_plate_y_m)];
+  const labels: Series[] = [{ label: "top plate", values: [], spanGaps: true }];
+  if (h.bottom_plate_y_m) {
+    lines.push(mm(h.bottom_plate_y_m));
+    labels.push({ label: "bottom plate", values: [], spanGaps: true });
+  }
+  for (const f of faces) {
+    lines.push(f.mm);
+    labels.push({ label: f.label, values: [], dash: true, spanGaps: true, colour: f.colour });
+  }
+  // The contacts as points where they start, on the face struck by the plate that struck it
+  // (one series per guide).
+  const marks: Series[] = [];
+  const grids: number[][] = [h.height_m];
+  const columns: (number | null)[][][] = [lines];
+  for (const [guide, side, colour] of [["A", 0, GUIDE_A], ["B", 1, GUIDE_B]] as const) {
+    const at = new Map<number, number>();
+    c.start_height_m.forEach((z, i) => {
+      const plateFaces = c.plate[i] === "top" ? byPlate.top : byPlate.bottom;
+      if (c.guide[i] === guide && plateFaces && !at.has(z)) at.set(z, interpolate(h.height_m, plateFaces[side], z));
+    });
+    // Heights of one contact series must be distinct and ascending for the join.
+    const xs = [...at.keys()].sort((a, b) => a - b);
+    if (!xs.length) continue;
+    grids.push(xs);
+    columns.push([xs.map((z) => at.get(z)!)]);
+    marks.push({ label: `contacts on ${guide}`, values: [], marks: "points", colour });
+  }
+  const joined = join(grids, columns);
+  const series = [...labels, ...marks].map((s, i) => ({ ...s, values: joined.values[i] }));
+  const view = pathsView();
+  const last = h.height_m[h.height_m.length - 1];
+  const opening: [number, number] = view === "free-play" ? [0, Math.min(last, FREE_PLAY_SPANS * r.scales.span_m)] : [0, last];
+  paths.dataset.view = view;
+  const spec: PlotSpec = {
+    title: view === "free-play"
+      ? "The free play between the guide faces (dashed): the plates crossing it from face to face, contacts marked; beyond a face a plate is in contact"
+      : "Plates' lateral positions (towards guide A positive) against height, the guide faces dashed, contacts marked",
+    xLabel: "height hoisted since the first impact [m]",
+    xLabelShort: "height hoisted [m]",
+    yLabel: "mm",
+    x: joined.x,
+    series,
+    xWindow: zoom ?? (view === "free-play" ? opening : undefined),
+    yRange: view === "free-play" ? freePlay(h.height_m, faces, opening[1]) : undefined,
+  };
+  drawPlots(paths, [spec]);
+  // uPlot fits x to the data exactly.
+  if (!zoom) paths.dataset.opened = JSON.stringify([...opened, spec.xWindow ?? [joined.x[0], joined.x[joined.x.length - 1]]]);
+}
+
+function renderPlots(r: SustainedResult): void {
   const envelopes = $("sustained-envelopes");
   const regime = $("sustained-regime");
-  for (const p of [paths, envelopes, regime]) clearPlots(p);
-  const mm = (a: number[]) => a.map((v) => v * 1e3);
-  const c = r.contacts;
-  const h = r.history;
-  if (h && h.height_m.length > 0) {
-    // The guide faces as the top plate meets them (the plate's position plus its gap): ±c for
-    // straight guides, moving with a misalignment.
-    const faceA = h.top_plate_y_m.map((y, i) => y + h.top_gap_a_m[i]);
-    const faceB = h.top_plate_y_m.map((y, i) => y - h.top_gap_b_m[i]);
-    const lines: (number | null)[][] = [mm(h.top_plate_y_m)];
-    const labels: Series[] = [{ label: "top plate", values: [], spanGaps: true }];
-    if (h.bottom_plate_y_m) {
-      lines.push(mm(h.bottom_plate_y_m));
-      labels.push({ label: "bottom plate", values: [], spanGaps: true });
-    }
-    lines.push(mm(faceA), mm(faceB));
-    labels.push({ label: "guide A face", values: [], dash: true, spanGaps: true, colour: 6 }, { label: "guide B face", values: [], dash: true, spanGaps: true, colour: 6 });
-    // The contacts as points where they start, at the face they strike (one series per guide).
-    const marks: Series[] = [];
-    const grids: number[][] = [h.height_m];
-    const columns: (number | null)[][][] = [lines];
-    for (const [guide, face, colour] of [["A", faceA, GUIDE_A], ["B", faceB, GUIDE_B]] as const) {
-      const at = c.start_height_m.map((z, i) => (c.guide[i] === guide ? z : NaN)).filter((z) => Number.isFinite(z));
-      // Heights of one contact series must be distinct and ascending for the join.
-      const xs = [...new Set(at)].sort((a, b) => a - b);
-      if (!xs.length) continue;
-      grids.push(xs);
-      columns.push([xs.map((z) => interpolate(h.height_m, face, z) * 1e3)]);
-      marks.push({ label: `contacts on ${guide}`, values: [], marks: "points", colour });
-    }
-    const joined = join(grids, columns);
-    const series = [...labels, ...marks].map((s, i) => ({ ...s, values: joined.values[i] }));
-    drawPlots(paths, [{ title: "Plates' lateral positions (towards guide A positive) across the free play against height, contacts marked", xLabel: "height hoisted since the first impact [m]", xLabelShort: "height hoisted [m]", yLabel: "mm", x: joined.x, series }]);
-  } else {
-    paths.textContent = "No paths (history points 0).";
-  }
+  for (const p of [envelopes, regime]) clearPlots(p);
+  renderPaths(r);
 
   const specs: PlotSpec[] = [];
   const b = r.envelopes.buntons;
@@ -447,6 +554,8 @@ export function initSustained(context: SustainedContext): void {
     if (p) writeSustained(structuredClone(p.body));
   });
   for (const r of document.querySelectorAll<HTMLInputElement>('input[name="misalignment"]')) r.addEventListener("change", () => setMisalignmentMode(misalignmentMode()));
+  for (const r of document.querySelectorAll<HTMLInputElement>('input[name="sustained-paths-view"]'))
+    r.addEventListener("change", () => { if (current.result) renderPaths(current.result, true); });
   $("sustained-form").addEventListener("submit", (e) => {
     e.preventDefault();
     void run(readSustained());

@@ -88,6 +88,20 @@ async function plotsDrew(selector) {
   }, selector);
 }
 
+/** Pixels of the guide faces' grey (plot.ts' palette 6) drawn opaque on the canvases under `selector`. */
+async function greyPixels(selector) {
+  return page.evaluate((sel) => {
+    let grey = 0;
+    for (const c of document.querySelectorAll(`${sel} canvas`)) {
+      const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+      for (let i = 0; i < d.length; i += 4) {
+        if (d[i + 3] > 150 && Math.abs(d[i] - 0x7f) <= 20 && Math.abs(d[i + 1] - 0x8c) <= 20 && Math.abs(d[i + 2] - 0x8d) <= 20) grey++;
+      }
+    }
+    return grey;
+  }, selector);
+}
+
 /** The field-error messages `aria-describedby` links to the control `sel`. */
 async function messagesAt(sel) {
   return page.evaluate((sel) => {
@@ -440,6 +454,19 @@ try {
     }
     const legend = await page.evaluate(() => [...document.querySelectorAll("#sustained-paths .u-legend .u-series .u-label")].map((l) => l.textContent));
     assert(["top plate", "bottom plate", "guide A face", "guide B face", "contacts on A"].every((l) => legend.includes(l)), `paths legend: ${legend}`);
+    // The free play: y fixed around the faces at ±10 mm (far inside the paths' ±250 mm), the
+    // faces drawn across it, the first spans shown; and back to the whole paths.
+    await page.check('input[name="sustained-paths-view"][value="free-play"]');
+    await page.waitForFunction(() => document.getElementById("sustained-paths").dataset.view === "free-play", null, { timeout: T });
+    const free = await page.evaluate(() => ({ ...document.querySelector("#sustained-paths figure").dataset }));
+    assert(Number(free.yMin) < -10 && Number(free.yMin) > -20 && Number(free.yMax) > 10 && Number(free.yMax) < 20, `free-play y range ${free.yMin} to ${free.yMax} mm`);
+    assert(Number(free.xMin) === 0 && Number(free.xMax) <= 5 * 6.1 + 1e-9, `free-play x range ${free.xMin} to ${free.xMax} m`);
+    const faces = await greyPixels("#sustained-paths");
+    assert(faces > 200, `the guide faces drew ${faces} grey pixels in the free-play view`);
+    await page.check('input[name="sustained-paths-view"][value="whole"]');
+    await page.waitForFunction(() => document.getElementById("sustained-paths").dataset.view === "whole", null, { timeout: T });
+    const whole = await page.evaluate(() => ({ ...document.querySelector("#sustained-paths figure").dataset }));
+    assert(Number(whole.yMax) > 20, `the whole paths reach ${whole.yMax} mm`);
     await page.locator("#sustained").screenshot({ path: join(out, "sustained-desktop.png") });
     await page.setViewportSize({ width: 390, height: 844 });
     await page.waitForFunction(() => document.documentElement.scrollWidth <= 400, null, { timeout: T }).catch(() => undefined);
@@ -519,7 +546,6 @@ try {
     const shown = await page.textContent("#sustained-id");
     assert(shown === json.id, `page shows id ${shown}, the API ${json.id}`);
     // A table of the wrong length: the problem, which says how many entries, at its field.
-    await page.check('input[name="misalignment"][value="table"]');
     await page.fill("#u-misalignment-a_m", "0, 0.001");
     await page.fill("#u-misalignment-b_m", "0, 0");
     await page.click("#run-sustained");
