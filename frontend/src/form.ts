@@ -13,7 +13,17 @@ export interface FieldDef {
   options?: string[];
   /** A default the form starts with (blank: the server's default). */
   value?: string;
+  /** A text area instead of a one-line field (a list of many numbers). */
+  multiline?: boolean;
+  /** What an empty field shows, e.g. the form of its text. */
+  placeholder?: string;
 }
+
+/** The controls that carry a value at a JSON pointer. */
+export type Control = HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement;
+
+/** A selector of the controls under an element that carry a value at a pointer. */
+export const CONTROLS = "[data-pointer]:is(input, select, textarea)";
 
 const PHYSICAL: FieldDef[] = [
   { pointer: "/physical/effective_mass_kg", label: "Effective mass m_e", unit: "kg" },
@@ -81,8 +91,14 @@ export function buildFields(parent: HTMLElement, defs: FieldDef[], prefix: strin
       unit.textContent = ` [${def.unit}]`;
       label.append(unit);
     }
-    let control: HTMLInputElement | HTMLSelectElement;
-    if (def.kind === "select") {
+    let control: Control;
+    if (def.multiline) {
+      const area = document.createElement("textarea");
+      area.rows = 3;
+      area.autocomplete = "off";
+      area.spellcheck = false;
+      control = area;
+    } else if (def.kind === "select") {
       const select = document.createElement("select");
       for (const o of def.options ?? []) {
         const opt = document.createElement("option");
@@ -107,6 +123,7 @@ export function buildFields(parent: HTMLElement, defs: FieldDef[], prefix: strin
     control.name = def.pointer;
     control.dataset.pointer = def.pointer;
     control.dataset.kind = def.kind ?? "number";
+    if (def.placeholder && !(control instanceof HTMLSelectElement)) control.placeholder = def.placeholder;
     if (def.value !== undefined) {
       if (control instanceof HTMLInputElement && control.type === "checkbox") control.checked = def.value === "true";
       else control.value = def.value;
@@ -182,14 +199,14 @@ export function parseValue(kind: string, raw: string): unknown {
  */
 export function nonNumbers(root: HTMLElement): FieldProblem[] {
   const found: FieldProblem[] = [];
-  for (const el of root.querySelectorAll<HTMLInputElement>("input[data-pointer]")) {
+  for (const el of root.querySelectorAll<HTMLInputElement | HTMLTextAreaElement>("input[data-pointer], textarea[data-pointer]")) {
     if (el.type === "checkbox" || el.closest("[hidden]")) continue;
     const kind = el.dataset.kind ?? "number";
     const value = parseValue(kind, el.value);
     const items = Array.isArray(value) ? value : [value];
     const text = items.find((v) => typeof v === "string" && !(kind === "terms" && v === "exact"));
     if (typeof text === "string") {
-      const expected = kind === "terms" ? "a whole number or “exact”" : kind === "list" ? "numbers separated by commas" : "a number";
+      const expected = kind === "terms" ? "a whole number or “exact”" : kind === "list" ? "numbers separated by commas, spaces or new lines" : "a number";
       found.push({ pointer: el.dataset.pointer!, message: `“${text}” is not a number`, allowed: expected, value: el.value });
     }
   }
@@ -223,7 +240,7 @@ export function getAt(doc: unknown, pointer: string): unknown {
 
 /** Reads the controls under `root` (those with a pointer) into a document. */
 export function readControls(root: ParentNode, doc: Record<string, unknown> = {}): Record<string, unknown> {
-  for (const el of root.querySelectorAll<HTMLInputElement | HTMLSelectElement>("[data-pointer]:is(input, select)")) {
+  for (const el of root.querySelectorAll<Control>(CONTROLS)) {
     const kind = el.dataset.kind ?? "number";
     let value: unknown;
     if (el instanceof HTMLInputElement && el.type === "checkbox") value = el.checked ? true : undefined;
@@ -246,7 +263,7 @@ export function readCase(): CaseDoc {
 /** Fills the form with `doc` (every other field blank). */
 export function writeCase(doc: CaseDoc): void {
   setMode(doc.dimensionless !== undefined && doc.dimensionless !== null ? "dimensionless" : "physical");
-  for (const el of document.querySelectorAll<HTMLInputElement | HTMLSelectElement>("#case-form [data-pointer]:is(input, select)")) {
+  for (const el of document.querySelectorAll<Control>(`#case-form ${CONTROLS}`)) {
     const v = getAt(doc, el.dataset.pointer!);
     el.value = v === undefined || v === null ? "" : String(v);
   }
@@ -306,12 +323,12 @@ export function showErrors(
       msg.className = "field-error";
       msg.id = `err-${root.id}-${n++}`;
       msg.textContent = text;
-      const control = target.matches("input, select") ? target : target.querySelector<HTMLElement>("input, select");
+      const control = target.matches("input, select, textarea") ? target : target.querySelector<HTMLElement>("input, select, textarea");
       const host = control ?? target;
       host.setAttribute("aria-invalid", "true");
       const described = [host.getAttribute("aria-describedby") ?? "", msg.id].filter((s) => s).join(" ");
       host.setAttribute("aria-describedby", described);
-      if (target.matches("input, select")) target.closest(".row")?.append(msg);
+      if (target.matches("input, select, textarea")) target.closest(".row")?.append(msg);
       else target.append(msg);
       const link = document.createElement("a");
       link.href = "#" + host.id;

@@ -5,7 +5,7 @@
 // one progress bar (main.ts).
 
 import type { components } from "./api";
-import { buildFields, clearErrors, getAt, nonNumbers, readControls, showErrors, type FieldDef } from "./form";
+import { buildFields, clearErrors, CONTROLS, getAt, nonNumbers, readControls, showErrors, type Control, type FieldDef } from "./form";
 import { clearPlots, format, plots as drawPlots, type PlotSpec, type Series } from "./plot";
 
 type Schemas = components["schemas"];
@@ -76,9 +76,15 @@ const GENERATED: FieldDef[] = [
   { pointer: "/misalignment/seed", label: "Seed", unit: "–", help: "the same seed gives the same shaft" },
 ];
 
+/** What a misalignment table's empty field shows: the form of its text. */
+const OFFSETS_PLACEHOLDER = "0, 0.0012, -0.0008, 0.0005, …\n(or one per line)";
+
 const TABLE: FieldDef[] = [
-  { pointer: "/misalignment/a_m", label: "Guide A offsets", unit: "m", kind: "list", help: "one per bunton level, comma-separated, from below the bottom plate's start to above the top plate's end (a wrong count is answered with the count needed)" },
-  { pointer: "/misalignment/b_m", label: "Guide B offsets", unit: "m", kind: "list" },
+  {
+    pointer: "/misalignment/a_m", label: "Guide A offsets", unit: "m", kind: "list", multiline: true, placeholder: OFFSETS_PLACEHOLDER,
+    help: "one per bunton level, towards A positive, from below the bottom plate's start to above the top plate's end; separated by commas, spaces or new lines (a wrong count is answered with the count needed)",
+  },
+  { pointer: "/misalignment/b_m", label: "Guide B offsets", unit: "m", kind: "list", multiline: true, placeholder: OFFSETS_PLACEHOLDER },
 ];
 
 const OPTIONS: FieldDef[] = [
@@ -146,7 +152,7 @@ export function readSustained(): Record<string, unknown> {
 
 /** Fills the form with `body` (every other field blank). */
 export function writeSustained(body: Record<string, unknown>): void {
-  for (const el of document.querySelectorAll<HTMLInputElement | HTMLSelectElement>("#sustained-form [data-pointer]:is(input, select)")) {
+  for (const el of document.querySelectorAll<Control>(`#sustained-form ${CONTROLS}`)) {
     const v = getAt(body, el.dataset.pointer!);
     if (el instanceof HTMLInputElement && el.type === "checkbox") el.checked = v === true;
     else if (Array.isArray(v)) el.value = v.join(", ");

@@ -545,6 +545,20 @@ try {
     assert(status === 200, `API answered ${status}`);
     const shown = await page.textContent("#sustained-id");
     assert(shown === json.id, `page shows id ${shown}, the API ${json.id}`);
+    // A table is typed into a text area, one offset a line or separated by commas; text in
+    // it is said at that field by the page, naming the field.
+    await page.check('input[name="misalignment"][value="table"]');
+    const area = await page.evaluate(() => {
+      const el = document.getElementById("u-misalignment-a_m");
+      return { tag: el.tagName, placeholder: el.getAttribute("placeholder") ?? "" };
+    });
+    assert(area.tag === "TEXTAREA" && area.placeholder.length > 0, `the table field: ${JSON.stringify(area)}`);
+    await page.fill("#u-misalignment-a_m", "0\n0.001\nabc");
+    await page.fill("#u-misalignment-b_m", "0, 0, 0");
+    await page.click("#run-sustained");
+    await page.waitForSelector('#u-misalignment-a_m[aria-invalid="true"]', { timeout: T });
+    const said = await page.textContent("#sustained-errors");
+    assert(said.includes("Guide A offsets") && said.includes("“abc” is not a number"), `the table's text: ${said}`);
     // A table of the wrong length: the problem, which says how many entries, at its field.
     await page.fill("#u-misalignment-a_m", "0, 0.001");
     await page.fill("#u-misalignment-b_m", "0, 0");
