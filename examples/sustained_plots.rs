@@ -22,7 +22,8 @@ fn main() {
             prefix: "undamped-p0",
             changes: serde_json::json!({}),
             figures: &[
-                ("Plates across the free play", "paths"),
+                ("Plates' paths against height", "paths"),
+                ("Plates across the free play", "free-play"),
                 ("Envelope per bunton level", "buntons"),
                 ("Return map", "return-map"),
                 ("Lateral kinetic energy after each contact", "energy"),
@@ -83,8 +84,8 @@ fn figure(report: &str, title: &str) -> Option<String> {
     while let Some(start) = rest.find("<svg") {
         let end = rest[start..].find("</svg>")? + start + "</svg>".len();
         let svg = &rest[start..end];
-        // (plotters writes a text element's content on a line of its own)
-        if svg.lines().any(|line| line.trim() == title) {
+        // (plotters writes a text element's content on a line of its own, XML-escaped)
+        if svg.lines().any(|line| line.trim().replace("&apos;", "'").replace("&amp;", "&") == title) {
             let svg = if svg.contains("xmlns=") {
                 svg.to_string()
             } else {
