@@ -432,7 +432,11 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
             title: "Return map".into(),
             x_label: "impact velocity of contact n, m/s".into(),
             y_label: "of contact n + 1, m/s".into(),
-            series: vec![Series { label: "equal".into(), x: &diagonal, y: diagonal.to_vec() }],
+            // The diagonal is what the map is read against, dashed as on the page.
+            references: vec![Reference {
+                curve: Series { label: "equal".into(), x: &diagonal, y: diagonal.to_vec() },
+                colour_of: None,
+            }],
             markers: Vec::new(),
             points: vec![Series {
                 label: String::new(),
