@@ -128,6 +128,13 @@ impl TensionPredictor {
         }
     }
 
+    /// A prediction of `tension` wherever it is asked (a warm start known otherwise, e.g. from
+    /// a Taylor series of the tension along the path).
+    #[inline]
+    pub fn constant(tension: f64) -> Self {
+        TensionPredictor { tension, ..TensionPredictor::default() }
+    }
+
     /// The predicted tension at displacement `y`, position `xi`: a non-negative warm start.
     #[inline]
     pub fn predict(&self, y: f64, xi: f64) -> f64 {

@@ -12,6 +12,7 @@
 pub mod compliance;
 pub mod curve;
 pub mod force;
+pub mod force_series;
 pub mod integrate;
 mod lanes;
 pub mod peaks;

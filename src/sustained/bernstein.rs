@@ -20,15 +20,40 @@ pub(crate) fn quintic_hermite(p0: f64, d0: f64, a0: f64, p1: f64, d1: f64, a1: f
     [p0, p0 + d0 / 5.0, p0 + 2.0 * d0 / 5.0 + a0 / 20.0, p1 - 2.0 * d1 / 5.0 + a1 / 20.0, p1 - d1 / 5.0, p1]
 }
 
+/// The Bernstein coefficients on `[0, 1]` of the polynomial `Σ c_k·s^k` of degree `M − 1`:
+/// `b_i = Σ_{k ≤ i} C(i, k)/C(M−1, k)·c_k`, the weights from [`power_to_bernstein`].
+pub(crate) fn from_power<const M: usize>(c: &[f64; M], weights: &[[f64; M]; M]) -> [f64; M] {
+    std::array::from_fn(|i| weights[i][..=i].iter().zip(&c[..=i]).map(|(w, x)| w * x).sum())
+}
+
+/// The weights `C(i, k)/C(M−1, k)` of [`from_power`] (row `i`, column `k ≤ i`).
+pub(crate) const fn power_to_bernstein<const M: usize>() -> [[f64; M]; M] {
+    let degree = M - 1;
+    let mut weights = [[0.0; M]; M];
+    let mut i = 0;
+    while i < M {
+        // C(i, k)/C(degree, k) = Π_{m<k} (i − m)/(degree − m).
+        let mut k = 0;
+        let mut ratio = 1.0;
+        while k <= i {
+            weights[i][k] = ratio;
+            ratio = ratio * (i - k) as f64 / (degree - k) as f64;
+            k += 1;
+        }
+        i += 1;
+    }
+    weights
+}
+
 /// The control points of the polynomial on `[0, s]` and on `[s, 1]` (de Casteljau).
-pub(crate) fn split(b: &[f64; 6], s: f64) -> ([f64; 6], [f64; 6]) {
+pub(crate) fn split<const M: usize>(b: &[f64; M], s: f64) -> ([f64; M], [f64; M]) {
     let mut work = *b;
-    let mut left = [0.0; 6];
-    let mut right = [0.0; 6];
-    for level in 0..6 {
+    let mut left = [0.0; M];
+    let mut right = [0.0; M];
+    for level in 0..M {
         left[level] = work[0];
-        right[5 - level] = work[5 - level];
-        for i in 0..5 - level {
+        right[M - 1 - level] = work[M - 1 - level];
+        for i in 0..M - 1 - level {
             work[i] = work[i] + s * (work[i + 1] - work[i]);
         }
     }
@@ -40,9 +65,12 @@ pub(crate) fn split(b: &[f64; 6], s: f64) -> ([f64; 6], [f64; 6]) {
 /// or `None` if there is none (pieces of `2^−MAX_DEPTH` whose ends are both ≤ 0 are taken as
 /// ≤ 0). The caller locates the root inside the piece; a piece it refuses (its own evaluation
 /// disagrees at a rounding level) does not stop the search.
-pub(crate) fn first_positive(b: &[f64; 6], accept: &mut impl FnMut(f64, f64) -> bool) -> Option<(f64, f64)> {
-    fn search(
-        b: &[f64; 6],
+pub(crate) fn first_positive<const M: usize>(
+    b: &[f64; M],
+    accept: &mut impl FnMut(f64, f64) -> bool,
+) -> Option<(f64, f64)> {
+    fn search<const M: usize>(
+        b: &[f64; M],
         from: f64,
         to: f64,
         depth: u32,
@@ -52,7 +80,7 @@ pub(crate) fn first_positive(b: &[f64; 6], accept: &mut impl FnMut(f64, f64) -> 
             return None;
         }
         if depth == MAX_DEPTH {
-            return (b[5] > 0.0 && accept(from, to)).then_some((from, to));
+            return (b[M - 1] > 0.0 && accept(from, to)).then_some((from, to));
         }
         let middle = 0.5 * (from + to);
         let (left, right) = split(b, 0.5);
@@ -67,7 +95,7 @@ mod tests {
     use super::*;
 
     /// The polynomial of control points `b` at `s` (de Casteljau).
-    fn value(b: &[f64; 6], s: f64) -> f64 {
+    fn value<const M: usize>(b: &[f64; M], s: f64) -> f64 {
         split(b, s).1[0]
     }
 
@@ -81,6 +109,17 @@ mod tests {
         assert!((slope0 + 1.2).abs() < 1e-3 && (slope1 - 2.5).abs() < 1e-3, "{slope0} {slope1}");
         let curvature0 = (value(&b, 2.0 * h) - 2.0 * value(&b, h) + value(&b, 0.0)) / (h * h);
         assert!((curvature0 - 4.0).abs() < 1e-2, "{curvature0}");
+    }
+
+    #[test]
+    fn the_power_form_converts_to_the_same_polynomial() {
+        let c = [0.3, -1.0, 2.5, 0.7, -4.0, 1.5, 0.25, -0.125];
+        let b = from_power(&c, &power_to_bernstein());
+        for k in 0..=10 {
+            let s = k as f64 / 10.0;
+            let expected = c.iter().rev().fold(0.0, |acc, &x| acc * s + x);
+            assert!((split(&b, s).1[0] - expected).abs() < 1e-13, "{s}");
+        }
     }
 
     #[test]

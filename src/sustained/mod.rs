@@ -27,6 +27,7 @@ pub mod request;
 pub mod result;
 pub mod run;
 pub mod shaft;
+mod taylor;
 
 use std::fmt;
 

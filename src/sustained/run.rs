@@ -62,6 +62,7 @@
 use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
+use super::taylor::{self, Expand, Expansion, FaceStart, PathCoefficients};
 use super::SustainedError;
 use crate::engine::compliance::Station;
 use crate::engine::force::{
@@ -155,6 +156,22 @@ pub struct Segment {
     pub span: [i64; 2],
     /// Faces in contact along the segment.
     pub active: [bool; 4],
+    /// A Taylor step's own polynomial of each plate's position in `s = (τ − τ0)/h` (see
+    /// `sustained::taylor`); `None` for free flight and the Runge–Kutta steps, which the
+    /// quintic Hermite of the ends spans.
+    pub path: Option<[PathCoefficients; 2]>,
+}
+
+/// `Σ c_k·s^k` and `Σ k·c_k·s^(k−1)`.
+#[inline]
+fn power_sum_with_rate(c: &PathCoefficients, s: f64) -> (f64, f64) {
+    let last = c.len() - 1;
+    let (mut value, mut rate) = (c[last], last as f64 * c[last]);
+    for k in (1..last).rev() {
+        value = value * s + c[k];
+        rate = rate * s + k as f64 * c[k];
+    }
+    (value * s + c[0], rate)
 }
 
 impl Segment {
@@ -165,7 +182,11 @@ impl Segment {
         if h <= 0.0 {
             return self.y[1];
         }
-        let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(((tau - self.tau[0]) / h).clamp(0.0, 1.0));
+        let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
+        if let Some(paths) = &self.path {
+            return paths.map(|c| c.iter().rev().fold(0.0, |acc, &x| acc * s + x));
+        }
+        let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(s);
         std::array::from_fn(|j| {
             let (y0, y1) = (self.y[0][j], self.y[1][j]);
             let (v0, v1) = (self.v[0][j], self.v[1][j]);
@@ -178,6 +199,9 @@ impl Segment {
     /// magnitudes of the quintic's power-basis coefficients in `s = (τ − τ0)/h` (exact
     /// arithmetic; the caller allows for rounding).
     pub fn excursion_bound(&self, j: usize) -> f64 {
+        if let Some(paths) = &self.path {
+            return paths[j][1..].iter().map(|c| c.abs()).sum();
+        }
         let h = self.tau[1] - self.tau[0];
         let (y0, v0, a0) = (self.y[0][j], h * self.v[0][j], h * h * self.a[0][j]);
         let (y1, v1, a1) = (self.y[1][j], h * self.v[1][j], h * h * self.a[1][j]);
@@ -197,6 +221,10 @@ impl Segment {
             return (self.y[1], self.v[1]);
         }
         let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
+        if let Some(paths) = &self.path {
+            let [(y0, v0), (y1, v1)] = paths.map(|c| power_sum_with_rate(&c, s));
+            return ([y0, y1], [v0 / h, v1 / h]);
+        }
         let [d0, d1, d2, d4, d5] = quintic_velocity_weights(s);
         let y = self.positions_at(tau);
         let v = std::array::from_fn(|j| {
@@ -529,6 +557,10 @@ struct Integrator<'a> {
     /// The last right-hand side's face forces and states (stage 7 = the step's end).
     last_forces: [f64; 4],
     last_states: [Option<ContactState>; 4],
+    /// The Taylor-series steps' series arithmetic (`None`: this law has none, see
+    /// [`taylor::expander`]; a damped run never uses it), and the current step's series.
+    expander: Option<Box<dyn Expand>>,
+    expansion: Box<Expansion>,
 }
 
 /// The faces in contact along a step, in index order: the list every stage's right-hand side
@@ -867,7 +899,109 @@ impl Integrator<'_> {
         (end, k[LAST], error)
     }
 
-    /// One step by the method for these contacts: [`Integrator::nystrom_step`] without a
+    /// The series of a Taylor step from `(tau, z)`, acceleration `a0` there (the node's), with
+    /// faces `active` on `span`: the step's bound for the tolerances of position and velocity
+    /// (see [`Expansion::step_bound`]), or `None` where there is no Taylor step (no series for
+    /// this law, a dashpot, or series that are not finite) and the Runge–Kutta step is taken.
+    fn expand(
+        &mut self,
+        tau: f64,
+        z: &State,
+        a0: [f64; 2],
+        active: &[bool; 4],
+        span: &[i64; 2],
+        tolerances: (f64, f64),
+    ) -> Option<f64> {
+        self.expansion.tau = f64::NAN;
+        if self.dashpot != 0.0 {
+            return None;
+        }
+        let expander = self.expander.as_mut()?;
+        let mut faces = [None; 4];
+        let mut count = 0;
+        for (f, &on) in active.iter().enumerate() {
+            if !on {
+                continue;
+            }
+            let face = FACES[f];
+            let j = face.plate.index();
+            let k = self.guides.kinematics(face, z[j], z[2 + j], tau, Some(span[j]));
+            faces[count] = Some(FaceStart {
+                plate: j,
+                sign: match face.guide {
+                    Guide::A => 1.0,
+                    Guide::B => -1.0,
+                },
+                station: Station::new(k.xi_in_span),
+                penetration: k.penetration,
+                penetration_rate: k.penetration_rate,
+                state: self.last_states[f]?,
+            });
+            count += 1;
+        }
+        let faces: [FaceStart; 4] =
+            std::array::from_fn(|i| faces[i.min(count.max(1) - 1)].expect("a loaded face"));
+        expander.expand(
+            &self.law,
+            tau,
+            z,
+            a0,
+            &faces[..count],
+            &self.mobility,
+            self.guides.v_bar,
+            &mut self.expansion,
+        );
+        self.work += (taylor::ORDER as u64) * self.evaluation_cost * count as u64;
+        let bound = self.expansion.step_bound(self.plates, tolerances.0, tolerances.1);
+        if !(bound > 0.0 && bound.is_finite())
+            || !self.expansion.plates.iter().flatten().all(|c| c.is_finite())
+        {
+            return None;
+        }
+        self.expansion.tau = tau;
+        Some(bound)
+    }
+
+    /// The Taylor step of length `h` from the current expansion (see [`Integrator::expand`]):
+    /// the series summed at `h`, and the step's end solved with the force law's slopes (a
+    /// node, as the Runge–Kutta steps' last stage), warm-started from the tension's series.
+    /// The error estimate is the last term's.
+    fn taylor_step(
+        &mut self,
+        tau: f64,
+        h: f64,
+        active: &[bool; 4],
+        span: &[i64; 2],
+    ) -> (State, [f64; 2], State) {
+        let mut end = [0.0; 4];
+        let mut error = [0.0; 4];
+        for j in 0..self.plates {
+            let (y, v) = self.expansion.state_at(j, h);
+            end[j] = y;
+            end[2 + j] = v;
+            let (position_error, velocity_error) = self.expansion.truncation(j, h);
+            error[j] = position_error;
+            error[2 + j] = velocity_error;
+        }
+        let mut i = 0;
+        for (f, &on) in active.iter().enumerate() {
+            if on {
+                self.predictors[f] = TensionPredictor::constant(self.expansion.tension_at(i, h));
+                i += 1;
+            }
+        }
+        let (loaded, [instants]) = self.prepare(tau + h, 0.0, &[0.0], active, span);
+        let a = self.acceleration::<true>(tau + h, &end, &loaded, &instants, span);
+        (end, a, error)
+    }
+
+    /// The current Taylor step's paths over `[tau, tau + h]`, if the step from `tau` is one.
+    fn path(&self, tau: f64, h: f64) -> Option<[PathCoefficients; 2]> {
+        (self.expansion.tau == tau).then(|| [self.expansion.path(0, h), self.expansion.path(1, h)])
+    }
+
+    /// One step by the method for these contacts: a Taylor step where [`Integrator::expand`]
+    /// has just expanded from `tau`; otherwise [`Integrator::nystrom_step`] without a
     /// dashpot, [`Integrator::step`] (Dormand–Prince on the first-order system) with one.
     #[allow(clippy::too_many_arguments)]
     fn advance(
@@ -879,7 +1013,9 @@ impl Integrator<'_> {
         active: &[bool; 4],
         span: &[i64; 2],
     ) -> (State, [f64; 2], State) {
-        if self.dashpot == 0.0 {
+        if self.expansion.tau == tau {
+            self.taylor_step(tau, h, active, span)
+        } else if self.dashpot == 0.0 {
             self.nystrom_step(tau, z, a0, h, active, span)
         } else {
             self.step(tau, z, a0, h, active, span)
@@ -1069,6 +1205,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         evaluation_cost: evaluation_cost(law.series),
         last_forces: [0.0; 4],
         last_states: [None; 4],
+        expander: if dashpot == 0.0 && std::env::var_os("SHAFTSLAM_RKN").is_none() {
+            taylor::expander(&law)
+        } else {
+            None
+        },
+        expansion: Box::new(Expansion::new()),
     };
 
     // The start: the top plate touches A moving into it at Ẏ0; the bottom plate where asked.
@@ -1256,6 +1398,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 a: [[0.0; 2]; 2],
                 span: span_of(&next_crossing),
                 active,
+                path: None,
             });
             tau = until;
             z = end;
@@ -1356,6 +1499,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             }
         }
         let spans = span_of(&next_crossing);
+        let velocity_scale = open.iter().flatten().map(|o| o.velocity_scale).fold(1e-300, f64::max);
+        let displacement_scale = velocity_scale * period_scale;
         if let Some((t, j)) = crossing {
             if t - tau <= 1e-13 * tau.abs().max(1.0) {
                 next_crossing[j] += 1;
@@ -1376,6 +1521,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 continue;
             }
         }
+        // A Taylor step, where there is one, takes the length its series bear (`h` is then
+        // not carried from step to step).
+        let tolerances = (tolerance * displacement_scale, tolerance * velocity_scale);
+        if let Some(bound) = integrator.expand(tau, &z, a, &active, &spans, tolerances) {
+            h = bound;
+        }
         let mut length = h;
         let mut landing = None;
         if let Some((t, j)) = crossing {
@@ -1391,8 +1542,6 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             reaches_distance = true;
         }
         let (mut end, mut end_a, error) = integrator.advance(tau, &z, a, length, &active, &spans);
-        let velocity_scale = open.iter().flatten().map(|o| o.velocity_scale).fold(1e-300, f64::max);
-        let displacement_scale = velocity_scale * period_scale;
         let mut norm = 0.0f64;
         for j in 0..plates {
             norm = norm.max(error[j].abs() / (tolerance * displacement_scale));
@@ -1415,6 +1564,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             a: [a, end_a],
             span: spans,
             active,
+            path: integrator.path(tau, length),
         };
         let end_forces = integrator.last_forces;
         let mut event: Option<(f64, usize)> = None;
@@ -1525,7 +1675,30 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     guides.hidden_bracket(face, &candidate, span, true, &mut accept);
                 }
                 if let Some(((ta, fa), (tb, fb))) = found {
-                    let fa = if fa.is_finite() { fa } else { event_value(ta, &mut integrator) };
+                    let mut bracket = ((ta, fa), (tb, fb));
+                    if !fa.is_finite() {
+                        bracket.0 .1 = event_value(ta, &mut integrator);
+                        // A contact that has just begun at δ = 0 (a grazing touch, δ' ≥ 0 small)
+                        // ends at the next root, which may lie before the first checked point:
+                        // the step's own polynomial is searched for it (undamped contacts).
+                        if bracket.0 .1 <= 0.0 && dashpot == 0.0 {
+                            let mut later = None;
+                            let mut accept = |ta: f64, tb: f64| {
+                                let (fa, fb) =
+                                    (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                                let agrees = fa > 0.0 && fb <= 0.0;
+                                if agrees {
+                                    later = Some(((ta, fa), (tb, fb)));
+                                }
+                                agrees
+                            };
+                            guides.hidden_bracket(face, &candidate, Some(spans[j]), true, &mut accept);
+                            if let Some(found_later) = later.filter(|b| b.1 .0 <= tb) {
+                                bracket = found_later;
+                            }
+                        }
+                    }
+                    let ((ta, fa), (tb, fb)) = bracket;
                     let t = if fa <= 0.0 {
                         ta
                     } else {
@@ -1610,6 +1783,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 a: [a, end_a],
                 span: spans,
                 active,
+                path: integrator.path(tau, end_tau - tau),
             });
             if adjacent_now.iter().any(|&x| x) {
                 adjacent_overlap_tau += end_tau - tau;
@@ -1653,6 +1827,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         }
         if let Some((_, f)) = event {
             let spans = span_of(&next_crossing);
+            if std::env::var_os("DEBUG_EVENTS").is_some() {
+                let j = FACES[f].plate.index();
+                let k = guides.kinematics(FACES[f], z[j], z[2 + j], tau, Some(spans[j]));
+                eprintln!("event face {f} active {} tau {tau} step {step_length} of {length} penetration {:e} rate {:e}", active[f], k.penetration, k.penetration_rate);
+            }
             if active[f] {
                 // The contact ends.
                 let penetration = end_contact(
@@ -1793,14 +1972,42 @@ impl Guides<'_> {
         if h <= 0.0 {
             return None;
         }
-        let position = super::bernstein::quintic_hermite(
-            segment.y[0][j],
-            h * segment.v[0][j],
-            h * h * segment.a[0][j],
-            segment.y[1][j],
-            h * segment.v[1][j],
-            h * h * segment.a[1][j],
-        );
+        // The plate's path on the step in the Bernstein basis: its own polynomial (a Taylor
+        // step's), or the quintic Hermite of its ends.
+        match &segment.path {
+            Some(paths) => {
+                const WEIGHTS: [[f64; taylor::ORDER + 1]; taylor::ORDER + 1] =
+                    super::bernstein::power_to_bernstein();
+                let position = super::bernstein::from_power(&paths[j], &WEIGHTS);
+                self.bracket_on(face, segment, span, ending, position, accept)
+            }
+            None => {
+                let position = super::bernstein::quintic_hermite(
+                    segment.y[0][j],
+                    h * segment.v[0][j],
+                    h * h * segment.a[0][j],
+                    segment.y[1][j],
+                    h * segment.v[1][j],
+                    h * h * segment.a[1][j],
+                );
+                self.bracket_on(face, segment, span, ending, position, accept)
+            }
+        }
+    }
+
+    /// [`Guides::hidden_bracket`] given the plate's path on the step, `position`, in the
+    /// Bernstein basis of degree `M − 1`.
+    fn bracket_on<const M: usize>(
+        &self,
+        face: Face,
+        segment: &Segment,
+        span: Option<i64>,
+        ending: bool,
+        position: [f64; M],
+        accept: &mut impl FnMut(f64, f64) -> bool,
+    ) -> Option<(f64, f64)> {
+        let j = face.plate.index();
+        let h = segment.tau[1] - segment.tau[0];
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
         // The pieces: cut at the plate's bunton crossing (a face not in contact).
         let mut cuts = vec![0.0];
@@ -1827,8 +2034,8 @@ impl Guides<'_> {
             let piece_span = first_span + piece as i64;
             let (e_from, _) = self.shaft.on_span(face.guide, piece_span, xi_at(from));
             let (e_to, _) = self.shaft.on_span(face.guide, piece_span, xi_at(to));
-            let penetration: [f64; 6] = std::array::from_fn(|k| {
-                let offset = e_from + (e_to - e_from) * (k as f64 / 5.0);
+            let penetration: [f64; M] = std::array::from_fn(|k| {
+                let offset = e_from + (e_to - e_from) * (k as f64 / (M - 1) as f64);
                 let value = sign * (on_piece[k] - offset) - c;
                 if ending {
                     -value

@@ -1,0 +1,308 @@
+//! The contacts' Taylor-series steps: the plates' paths as power series in time.
+//!
+//! In contact (undamped, a Fourier guide) a plate obeys `Y_j'' = Σ_k G_jk·F_k(τ)` with each
+//! face's force `F = T̄(δ, ξ)` a smooth function of its penetration and position between events.
+//! Written as series in `τ` about a step's start, `Y_j,k+2 = (G·F_k)_j / ((k+1)(k+2))`, and the
+//! face's force series [`FaceSeries`] takes its order `k` from the penetration's order `k`,
+//! which `Y` already has: the series of every plate and face follow order by order. A step is
+//! then the series summed at its length, chosen from the last two coefficients so that the
+//! next terms are below the tolerance; nothing is rejected, and every event is found on the
+//! step's own polynomial (see [`Expansion::path`]).
+//!
+//! Against the Runge–Kutta–Nyström pair this takes ~3.5× fewer steps on the datum skip at the
+//! same accuracy: the path's radius of convergence (set by the force law's complex
+//! singularities, short near a bunton) bounds the step, not a method's error constants. It is
+//! used where the law's series exist: undamped contacts (a dashpot's force needs the plate's
+//! velocity, which the Dormand–Prince path keeps) on a Fourier guide (the exact guide's closed
+//! form has no recurrences here).
+
+use crate::engine::compliance::{GuideSeries, Station};
+use crate::engine::force::{ContactState, ForceLaw};
+use crate::engine::force_series::{FaceSeries, Pair, SeriesStart};
+
+/// The order of the plates' series (the faces' forces are taken to order `ORDER − 2`).
+///
+/// Higher orders lengthen a step only slowly (the radius of convergence bounds it) while a
+/// step's cost grows like the square of the order: 20 took the fewest instructions per run
+/// on the datum skip (BENCHMARKS.md).
+pub(super) const ORDER: usize = 14;
+
+/// Coefficients of a plate's path over a step: `y(s) = Σ c_k·s^k`, `s = (τ − τ0)/h ∈ [0, 1]`.
+pub type PathCoefficients = [f64; ORDER + 1];
+
+/// A loaded face at the step's start: what its series starts from.
+#[derive(Clone, Copy)]
+pub(super) struct FaceStart {
+    /// The plate.
+    pub plate: usize,
+    /// `+1` towards guide A (`δ = Y − …`), `−1` towards B.
+    pub sign: f64,
+    /// Its load position in its span.
+    pub station: Station,
+    /// `δ` and `δ'`.
+    pub penetration: f64,
+    pub penetration_rate: f64,
+    /// The law's solve there.
+    pub state: ContactState,
+}
+
+/// The series of a step from its start: the plates' paths in powers of `τ − τ0`.
+pub(super) struct Expansion {
+    /// `τ0`.
+    pub tau: f64,
+    /// `Y_j,k`, unscaled.
+    pub plates: [[f64; ORDER + 1]; 2],
+    /// Per loaded face (in the order given): its tension series, for the warm start of the
+    /// solve at the step's end.
+    tensions: [[f64; ORDER - 1]; 4],
+    faces: usize,
+}
+
+impl Expansion {
+    /// Plate `j`'s position and velocity at `τ0 + t`.
+    pub fn state_at(&self, j: usize, t: f64) -> (f64, f64) {
+        let c = &self.plates[j];
+        let (mut y, mut v) = (c[ORDER], ORDER as f64 * c[ORDER]);
+        for k in (1..ORDER).rev() {
+            y = y * t + c[k];
+            v = v * t + k as f64 * c[k];
+        }
+        // (v was built one power short of y.)
+        (y * t + c[0], v)
+    }
+
+    /// The tension of loaded face `i` at `τ0 + t`, by its series.
+    pub fn tension_at(&self, i: usize, t: f64) -> f64 {
+        self.tensions[i].iter().rev().fold(0.0, |acc, &c| acc * t + c)
+    }
+
+    /// Plate `j`'s path over `[τ0, τ0 + h]` in the step's own variable `s = t/h`.
+    pub fn path(&self, j: usize, h: f64) -> PathCoefficients {
+        let mut scale = 1.0;
+        std::array::from_fn(|k| {
+            let c = self.plates[j][k] * scale;
+            scale *= h;
+            c
+        })
+    }
+
+    /// The longest step whose truncation errs by at most `position_tolerance` in each
+    /// plate's position and `velocity_tolerance` in its velocity, judged by the last two
+    /// terms (the next ones are smaller still once the terms fall geometrically, which they
+    /// do within the radius of convergence), with a safety factor; and the error estimate of
+    /// a step of length `h` in the same terms.
+    pub fn step_bound(&self, plates: usize, position_tolerance: f64, velocity_tolerance: f64) -> f64 {
+        // The plates share the tolerances: their largest coefficients decide.
+        let largest = |k: usize| (0..plates).map(|j| self.plates[j][k].abs()).fold(0.0, f64::max);
+        // The smallest of the four bounds, compared by their logarithms: one power taken.
+        let mut log_bound = f64::INFINITY;
+        for k in [ORDER - 1, ORDER] {
+            let c = largest(k);
+            if c > 0.0 {
+                let kf = k as f64;
+                // Position: c·h^k ≤ tolerance; velocity: k·c·h^(k−1) ≤ tolerance.
+                let position = log2(position_tolerance / c) / kf;
+                let velocity = log2(velocity_tolerance / (kf * c)) / (kf - 1.0);
+                log_bound = log_bound.min(position).min(velocity);
+            }
+        }
+        let bound = if log_bound.is_finite() { exp2(log_bound) } else { log_bound.max(0.0) };
+        STEP_SAFETY * bound
+    }
+
+    /// The last term's size at `h` for plate `j`: position and velocity.
+    pub fn truncation(&self, j: usize, h: f64) -> (f64, f64) {
+        let c = self.plates[j][ORDER].abs() * h.powi(ORDER as i32 - 1);
+        (c * h, ORDER as f64 * c)
+    }
+}
+
+// The step bound's powers, `2^(log₂x / k)`, to ~1e-5 relative: a bound's precision (it is a
+// judgement of where the terms fall below the tolerance, with a safety factor), at a fraction
+// of `powf`'s cost, and arithmetic only, so the same on every machine.
+
+/// `log₂ x` for `x > 0` (normal), to ~1e-5 absolute; −∞ for `x ≤ 0` (or subnormal), +∞ for
+/// `x = ∞`, NaN for NaN.
+fn log2(x: f64) -> f64 {
+    if !(x >= f64::MIN_POSITIVE && x.is_finite()) {
+        return if x.is_nan() {
+            f64::NAN
+        } else if x > 1.0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        };
+    }
+    let bits = x.to_bits();
+    let exponent = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    // The mantissa m ∈ [1, 2), centred: m = √2·(1 + t)/(1 − t) ⇒ ln m = ln √2 + 2·atanh t.
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let t = (m - std::f64::consts::SQRT_2) / (m + std::f64::consts::SQRT_2);
+    let t2 = t * t;
+    let atanh = t * (1.0 + t2 * (1.0 / 3.0 + t2 * (0.2 + t2 / 7.0)));
+    exponent as f64 + 0.5 + 2.0 * atanh * std::f64::consts::LOG2_E
+}
+
+/// `2^y`, to ~1e-7 relative, for |y| < 1000.
+fn exp2(y: f64) -> f64 {
+    let whole = y.floor();
+    let fraction = (y - whole) * std::f64::consts::LN_2; // e^fraction ∈ [1, 2)
+                                                         // e^x = Σ x^n/n! to n = 10 (the rest < 5e-10 for x < ln 2), by Horner's rule.
+    const INVERSE_FACTORIALS: [f64; 11] = {
+        let mut table = [1.0; 11];
+        let mut n = 1;
+        while n < 11 {
+            table[n] = table[n - 1] / n as f64;
+            n += 1;
+        }
+        table
+    };
+    let sum = INVERSE_FACTORIALS.iter().rev().fold(0.0, |acc, &c| acc * fraction + c);
+    let whole = whole.clamp(-1020.0, 1020.0) as i64;
+    sum * f64::from_bits(((whole + 1023) as u64) << 52)
+}
+
+/// The factor a step's bound from its last two terms is taken at.
+const STEP_SAFETY: f64 = 0.8;
+
+/// The series arithmetic of a guide of `N` Fourier terms: the loaded faces two by two on the
+/// lanes of a [`Pair`] (the rigid skip's two plates in contact at once, 85 % of the datum
+/// skip's steps; a face alone shares a pair with a copy of itself).
+struct Kernel<const N: usize> {
+    pairs: Box<[FaceSeries<N, Pair>; 2]>,
+}
+
+/// [`Kernel`] for any `N`: one virtual call per step.
+pub(super) trait Expand {
+    /// The series of a step from `(z, a0)` at `tau` with the loaded `faces`; `mobility` is
+    /// `G`, `xi_rate` the plates' `dξ/dτ`.
+    #[allow(clippy::too_many_arguments)]
+    fn expand(
+        &mut self,
+        law: &ForceLaw,
+        tau: f64,
+        z: &[f64; 4],
+        a0: [f64; 2],
+        faces: &[FaceStart],
+        mobility: &[[f64; 2]; 2],
+        xi_rate: f64,
+        expansion: &mut Expansion,
+    );
+}
+
+impl<const N: usize> Expand for Kernel<N> {
+    fn expand(
+        &mut self,
+        law: &ForceLaw,
+        tau: f64,
+        z: &[f64; 4],
+        a0: [f64; 2],
+        faces: &[FaceStart],
+        mobility: &[[f64; 2]; 2],
+        xi_rate: f64,
+        expansion: &mut Expansion,
+    ) {
+        debug_assert!((1..=4).contains(&faces.len()));
+        expansion.tau = tau;
+        expansion.faces = faces.len();
+        let y = &mut expansion.plates;
+        for j in 0..2 {
+            y[j][0] = z[j];
+            y[j][1] = z[2 + j];
+            // The start's acceleration is the node's own (the force law's solve there).
+            y[j][2] = 0.5 * a0[j];
+        }
+        // Lane l of pair i is face 2i + l (or the pair's first face again).
+        let pairs = faces.len().div_ceil(2);
+        let lane_face = |i: usize, lane: usize| &faces[(2 * i + lane).min(faces.len() - 1)];
+        for (i, series) in self.pairs.iter_mut().take(pairs).enumerate() {
+            let pick =
+                |field: fn(&FaceStart) -> f64| Pair::new(field(lane_face(i, 0)), field(lane_face(i, 1)));
+            let at = SeriesStart {
+                xi: pick(|f| f.station.xi),
+                sin1: pick(|f| f.station.sin_cos().0),
+                cos1: pick(|f| f.station.sin_cos().1),
+                penetration: pick(|f| f.penetration),
+                tension: pick(|f| f.state.tension),
+            };
+            series.start(law, &at, xi_rate, ORDER - 2);
+        }
+        // Per lane of each pair: its face's plate, the sign of its penetration (and of its force
+        // on the plate, opposite), and whether it is a face of its own (not a copy).
+        let plate_of: [[usize; 2]; 2] =
+            std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).plate));
+        let sign_of: [[f64; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).sign));
+        let counted: [[f64; 2]; 2] =
+            std::array::from_fn(|i| std::array::from_fn(|l| if 2 * i + l < faces.len() { 1.0 } else { 0.0 }));
+        let rate_of =
+            |i: usize| Pair::new(lane_face(i, 0).penetration_rate, lane_face(i, 1).penetration_rate);
+        for k in 1..=ORDER - 2 {
+            let mut plate_force = [0.0; 2];
+            for i in 0..pairs {
+                let [plate0, plate1] = plate_of[i];
+                let [sign0, sign1] = sign_of[i];
+                let penetration =
+                    if k == 1 { rate_of(i) } else { Pair::new(sign0 * y[plate0][k], sign1 * y[plate1][k]) };
+                let [force0, force1] = self.pairs[i].next(k, penetration).lanes();
+                // A face towards A pushes its plate towards −y, one towards B towards +y.
+                plate_force[plate0] -= sign0 * force0;
+                plate_force[plate1] -= counted[i][1] * sign1 * force1;
+            }
+            let divisor = 1.0 / ((k + 1) * (k + 2)) as f64;
+            for j in 0..2 {
+                let a = mobility[j][0] * plate_force[0] + mobility[j][1] * plate_force[1];
+                y[j][k + 2] = a * divisor;
+            }
+        }
+        for (f, tensions) in expansion.tensions.iter_mut().take(faces.len()).enumerate() {
+            let (series, lane) = (&self.pairs[f / 2], f % 2);
+            for (coefficient, pair) in tensions.iter_mut().zip(series.tension(ORDER - 2)) {
+                *coefficient = pair.lanes()[lane];
+            }
+        }
+    }
+}
+
+/// The expander of `law`'s guide, or `None` where the law has no series here (the exact
+/// guide, or more terms than are compiled for).
+pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
+    fn boxed<const N: usize>() -> Option<Box<dyn Expand>> {
+        Some(Box::new(Kernel::<N> { pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())) }))
+    }
+    match law.series {
+        GuideSeries::Fourier(1) => boxed::<1>(),
+        GuideSeries::Fourier(2) => boxed::<2>(),
+        GuideSeries::Fourier(3) => boxed::<3>(),
+        GuideSeries::Fourier(4) => boxed::<4>(),
+        GuideSeries::Fourier(5) => boxed::<5>(),
+        GuideSeries::Fourier(6) => boxed::<6>(),
+        GuideSeries::Fourier(7) => boxed::<7>(),
+        GuideSeries::Fourier(8) => boxed::<8>(),
+        _ => None,
+    }
+}
+
+impl Expansion {
+    /// An empty expansion (no step yet).
+    pub fn new() -> Self {
+        Expansion { tau: f64::NAN, plates: [[0.0; ORDER + 1]; 2], tensions: [[0.0; ORDER - 1]; 4], faces: 0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bound_s_powers_are_powf_s_to_their_precision() {
+        for &x in &[1e-300, 3.7e-20, 1e-9, 0.5, 1.0, 2.0, 7.3e5, 1e200] {
+            for &k in &[13.0, 14.0, 19.0, 20.0] {
+                let (fast, exact) = (exp2(log2(x) / k), f64::powf(x, 1.0 / k));
+                assert!((fast / exact - 1.0).abs() < 1e-5, "{x} {k}: {fast} against {exact}");
+            }
+        }
+        assert_eq!(log2(0.0), f64::NEG_INFINITY);
+        assert_eq!(log2(f64::INFINITY), f64::INFINITY);
+        assert!(log2(f64::NAN).is_nan());
+    }
+}
