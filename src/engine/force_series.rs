@@ -158,7 +158,7 @@ fn inner_square<L: Lane>(a: &[L; LEN], k: usize) -> L {
         sum = sum + *x * *y;
     }
     let sum = sum + sum;
-    if k % 2 == 0 {
+    if k.is_multiple_of(2) {
         sum + a[k / 2] * a[k / 2]
     } else {
         sum
@@ -289,7 +289,9 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
         force
     }
 
-    /// The force's coefficients `T̄_0..=T̄_order`.
+    /// The force's coefficients `T̄_0..=T̄_order` (the integrator reads its plates' series; the
+    /// tests read this).
+    #[cfg(test)]
     pub fn force(&self, order: usize) -> &[L] {
         &self.force[..=order]
     }
@@ -305,6 +307,9 @@ mod tests {
     use super::*;
     use crate::engine::compliance::{GuideSeries, Station};
     use crate::engine::force::beta_from_k_bar;
+
+    /// The datum skip's `V̄s` (model.md §9), about 0.318.
+    const DATUM_XI_RATE: f64 = 0.3176;
 
     fn value(coefficients: &[f64], t: f64) -> f64 {
         coefficients.iter().rev().fold(0.0, |acc, &c| acc * t + c)
@@ -323,8 +328,7 @@ mod tests {
         series.start(&law, &at, rate, order);
         assert!((series.force(0)[0] - state.skip_force).abs() <= 1e-14 * state.skip_force.abs().max(1e-300));
         for k in 1..=order {
-            let penetration = if k < 4 { path[k] } else { 0.0 };
-            series.next(k, penetration);
+            series.next(k, path.get(k).copied().unwrap_or(0.0));
         }
         for i in 1..=8 {
             let t = reach * i as f64 / 8.0;
@@ -357,9 +361,9 @@ mod tests {
             series: GuideSeries::Fourier(3),
         };
         // Loading, near midspan, hoisted at the datum's V̄s.
-        check_path::<3>(datum, 0.45, 0.318, [2.0, 3.0, -1.5, 0.2], 0.1);
+        check_path::<3>(datum, 0.45, DATUM_XI_RATE, [2.0, 3.0, -1.5, 0.2], 0.1);
         // Deep in, riding towards the bunton above, unloading.
-        check_path::<3>(datum, 0.8, 0.318, [40.0, -5.0, -20.0, 3.0], 0.05);
+        check_path::<3>(datum, 0.8, DATUM_XI_RATE, [40.0, -5.0, -20.0, 3.0], 0.05);
         // High compression, more terms; from the contact's start (δ = 0).
         let compressed = ForceLaw { p: 0.9, ..datum };
         check_path::<5>(
@@ -370,9 +374,49 @@ mod tests {
             0.1,
         );
         // The linear guide (β = 0): q stays 0.
-        check_path::<3>(ForceLaw { beta: 0.0, ..datum }, 0.3, 0.318, [1.0, 2.0, -1.0, 0.0], 0.1);
+        check_path::<3>(ForceLaw { beta: 0.0, ..datum }, 0.3, DATUM_XI_RATE, [1.0, 2.0, -1.0, 0.0], 0.1);
         // Just off the bunton, where the series' radius of convergence is short (~0.03 here:
         // the steps there are short too).
-        check_path::<3>(datum, 1e-6, 0.318, [0.5, 3.0, -2.0, 0.0], 0.012);
+        check_path::<3>(datum, 1e-6, DATUM_XI_RATE, [0.5, 3.0, -2.0, 0.0], 0.012);
+    }
+
+    /// Two faces side by side on a pair's lanes are each what one face alone is, to the bit.
+    #[test]
+    fn a_pair_of_series_is_two_series() {
+        let law = ForceLaw {
+            r: 61.663,
+            p: 0.3,
+            beta: beta_from_k_bar(Some(4.812)),
+            series: GuideSeries::Fourier(3),
+        };
+        let faces = [(0.45, 2.0, [3.0, -1.5]), (0.8, 40.0, [-5.0, -20.0])];
+        let start = |(xi, y, _): (f64, f64, [f64; 2])| {
+            let station = Station::new(xi);
+            let mut hint = 0.0;
+            let state = law.solve(&station, y, &mut hint);
+            let (sin1, cos1) = station.sin_cos();
+            SeriesStart { xi: station.xi, sin1, cos1, penetration: y, tension: state.tension }
+        };
+        let [a, b] = faces.map(start);
+        let mut pair = FaceSeries::<3, Pair>::default();
+        let pick = |f: fn(&SeriesStart<f64>) -> f64| Pair::new(f(&a), f(&b));
+        let at = SeriesStart {
+            xi: pick(|s| s.xi),
+            sin1: pick(|s| s.sin1),
+            cos1: pick(|s| s.cos1),
+            penetration: pick(|s| s.penetration),
+            tension: pick(|s| s.tension),
+        };
+        let order = 14;
+        pair.start(&law, &at, DATUM_XI_RATE, order);
+        let mut alone = [FaceSeries::<3, f64>::default(), FaceSeries::<3, f64>::default()];
+        alone[0].start(&law, &a, DATUM_XI_RATE, order);
+        alone[1].start(&law, &b, DATUM_XI_RATE, order);
+        for k in 1..=order {
+            let rate = |i: usize| if k < 3 { faces[i].2[k - 1] } else { 0.0 };
+            let [first, second] = pair.next(k, Pair::new(rate(0), rate(1))).lanes();
+            assert_eq!(first.to_bits(), alone[0].next(k, rate(0)).to_bits(), "order {k}");
+            assert_eq!(second.to_bits(), alone[1].next(k, rate(1)).to_bits(), "order {k}");
+        }
     }
 }

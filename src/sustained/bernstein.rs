@@ -1,4 +1,5 @@
-//! Where a step's quintic can change sign: the Bernstein form of a plate's path along a step.
+//! Where a step's path can change sign: the Bernstein form of a plate's path along a step (a
+//! Runge–Kutta step's quintic Hermite, or a Taylor step's own polynomial).
 //!
 //! The integrator checks a face's penetration at the quarter points of each step; a grazing
 //! contact that begins and ends between two of them (or a contact that lets go and strikes

@@ -22,17 +22,23 @@
 //! ## Integration
 //! In free flight the motion is exact (straight lines), and since each guide face is straight
 //! between bunton levels every penetration is piecewise linear in time: the next contact start
-//! is found exactly, piece by piece. In contact the state is stepped with error control by
-//! the single-event engine's Runge–Kutta–Nyström pair RKN6(4)6FM (undamped: the forces
-//! depend on positions and time only) or by Dormand–Prince 5(4) on the first-order system
-//! (with a dashpot, whose force depends on the velocity), its steps landing on every bunton
-//! crossing of a plate in contact (the kink of the force law in ξ, and of a misaligned face).
-//! The last stage of a step is its end, solved with the force law's slopes: the node from
-//! which each contact's maxima are located (`sustained::maxima`) costs no solve. Every step
-//! is spanned by the quintic Hermite of position, velocity and acceleration at its ends. A
-//! step in which a face would start or end a contact has the event located on that
-//! interpolant (Illinois' regula falsi) and is taken again from its start with the length
-//! that lands on it, so that the state at every event is the integrator's own.
+//! is found exactly, piece by piece. In undamped contacts on a Fourier guide the plates are
+//! stepped by their Taylor series in time (`sustained::taylor`, the force law's series from
+//! `engine::force_series`): each step's length is the one its last terms allow at the
+//! tolerance, and its polynomial is kept with the segment, which every later reading of the
+//! step (events, maxima, histories) evaluates. Elsewhere — the exact guide, whose closed form
+//! has no series here, and contacts with a dashpot, whose force depends on the velocity — the
+//! state is stepped with error control by the single-event engine's Runge–Kutta–Nyström pair
+//! RKN6(4)6FM (undamped) or by Dormand–Prince 5(4) on the first-order system (damped). The
+//! steps land on every bunton crossing of a plate in contact (the kink of the force law in ξ,
+//! and of a misaligned face). Every step ends in a solve with the force law's slopes (a
+//! Runge–Kutta step's last stage is its end; a Taylor step's end is solved from the tension's
+//! series): the node from which each contact's maxima are located (`sustained::maxima`). A
+//! Runge–Kutta step is spanned by the quintic Hermite of position, velocity and acceleration
+//! at its ends. A step in which a face would start or end a contact has the event located on
+//! its polynomial (Illinois' regula falsi) and is taken again from its start with the length
+//! that lands on it (a Taylor step by summing its series there), so that the state at every
+//! event is the integrator's own.
 //!
 //! ## Dashpot release
 //! With ζ > 0 the plate leaves the guide where `F̄` reaches 0 while `δ > 0`: the massless guide
@@ -48,14 +54,14 @@
 //!
 //! ## Events between the checked points
 //! A step's penetrations are looked at its quarter points; where none changes sign there, the
-//! penetration along the step (the plate's quintic less the guide face's line) is searched in
+//! penetration along the step (the plate's polynomial less the guide face's line) is searched in
 //! the Bernstein basis (`sustained::bernstein`) for a grazing contact, or a contact letting go
 //! and striking again, between them: found down to 1/4096 of a step, and the step retaken onto
 //! it like any event (the test `a_grazing_contact_between_the_checked_points_is_found`). Not
 //! searched: the end of a damped contact, whose event function (the force with its dashpot)
 //! is not a polynomial along the step. A face whose
 //! penetration at a step's start is farther from 0 than its plate can move along the step (a
-//! bound of the step's quintic) plus its guide's drift is not checked at all: it cannot change
+//! bound of the step's polynomial) plus its guide's drift is not checked at all: it cannot change
 //! sign there, so the events are the same, found without interpolating (most faces of most
 //! steps are deep in contact or well clear).
 
@@ -196,7 +202,7 @@ impl Segment {
     }
 
     /// A bound on how far plate `j` moves from its start along the segment: the sum of the
-    /// magnitudes of the quintic's power-basis coefficients in `s = (τ − τ0)/h` (exact
+    /// magnitudes of the path's power-basis coefficients in `s = (τ − τ0)/h` (exact
     /// arithmetic; the caller allows for rounding).
     pub fn excursion_bound(&self, j: usize) -> f64 {
         if let Some(paths) = &self.path {
@@ -214,7 +220,7 @@ impl Segment {
         v0.abs() + 0.5 * a0.abs() + c3.abs() + c4.abs() + c5.abs()
     }
 
-    /// Positions and velocities of the plates at `tau` (quintic Hermite; exact for free flight).
+    /// Positions and velocities of the plates at `tau` (the step's polynomial, or the quintic Hermite of its ends; exact for free flight).
     pub fn state_at(&self, tau: f64) -> ([f64; 2], [f64; 2]) {
         let h = self.tau[1] - self.tau[0];
         if h <= 0.0 {
@@ -953,9 +959,8 @@ impl Integrator<'_> {
         );
         self.work += (taylor::ORDER as u64) * self.evaluation_cost * count as u64;
         let bound = self.expansion.step_bound(self.plates, tolerances.0, tolerances.1);
-        if !(bound > 0.0 && bound.is_finite())
-            || !self.expansion.plates.iter().flatten().all(|c| c.is_finite())
-        {
+        let finite = self.expansion.plates.iter().flatten().all(|c| c.is_finite());
+        if !(bound > 0.0 && bound.is_finite() && finite) {
             return None;
         }
         self.expansion.tau = tau;
@@ -1205,11 +1210,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         evaluation_cost: evaluation_cost(law.series),
         last_forces: [0.0; 4],
         last_states: [None; 4],
-        expander: if dashpot == 0.0 && std::env::var_os("SHAFTSLAM_RKN").is_none() {
-            taylor::expander(&law)
-        } else {
-            None
-        },
+        expander: if dashpot == 0.0 { taylor::expander(&law) } else { None },
         expansion: Box::new(Expansion::new()),
     };
 
@@ -1570,7 +1571,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         let mut event: Option<(f64, usize)> = None;
         // Which faces could start or end a contact within the step. A face whose penetration
         // at the start is farther from 0 than its plate can move along the step (the bound of
-        // the step's quintic, `Segment::excursion_bound`) plus what its guide's face can drift
+        // the step's polynomial, `Segment::excursion_bound`) plus what its guide's face can drift
         // (misalignment) cannot change sign at any checked point, so its checks are skipped:
         // the same events as checking it, without interpolating the plates (most steps, whose
         // faces are deep in contact or well clear).
@@ -1776,15 +1777,22 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             tau + step_length
         };
         if step_length > 0.0 {
-            segments.push(Segment {
-                tau: [tau, end_tau],
-                y: [[z[0], z[1]], [end[0], end[1]]],
-                v: [[z[2], z[3]], [end[2], end[3]]],
-                a: [a, end_a],
-                span: spans,
-                active,
-                path: integrator.path(tau, end_tau - tau),
-            });
+            if step_length == length {
+                // The step as checked (its end to the bit where it lands).
+                let mut segment = candidate;
+                segment.tau[1] = end_tau;
+                segments.push(segment);
+            } else {
+                segments.push(Segment {
+                    tau: [tau, end_tau],
+                    y: [[z[0], z[1]], [end[0], end[1]]],
+                    v: [[z[2], z[3]], [end[2], end[3]]],
+                    a: [a, end_a],
+                    span: spans,
+                    active,
+                    path: integrator.path(tau, end_tau - tau),
+                });
+            }
             if adjacent_now.iter().any(|&x| x) {
                 adjacent_overlap_tau += end_tau - tau;
             }
@@ -1827,11 +1835,6 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         }
         if let Some((_, f)) = event {
             let spans = span_of(&next_crossing);
-            if std::env::var_os("DEBUG_EVENTS").is_some() {
-                let j = FACES[f].plate.index();
-                let k = guides.kinematics(FACES[f], z[j], z[2 + j], tau, Some(spans[j]));
-                eprintln!("event face {f} active {} tau {tau} step {step_length} of {length} penetration {:e} rate {:e}", active[f], k.penetration, k.penetration_rate);
-            }
             if active[f] {
                 // The contact ends.
                 let penetration = end_contact(
@@ -1956,7 +1959,7 @@ impl Guides<'_> {
     /// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
     /// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
     /// the step's checks looked at: the Bernstein search of [`super::bernstein`] on the
-    /// penetration, the plate's quintic Hermite less the clearance and the guide face's offset
+    /// penetration, the plate's path (polynomial) less the clearance and the guide face's offset
     /// (linear on each span: the step is cut where the plate crosses a bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
     /// the plate's position.
     fn hidden_bracket(

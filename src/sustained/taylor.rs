@@ -9,12 +9,14 @@
 //! next terms are below the tolerance; nothing is rejected, and every event is found on the
 //! step's own polynomial (see [`Expansion::path`]).
 //!
-//! Against the Runge–Kutta–Nyström pair this takes ~3.5× fewer steps on the datum skip at the
-//! same accuracy: the path's radius of convergence (set by the force law's complex
-//! singularities, short near a bunton) bounds the step, not a method's error constants. It is
-//! used where the law's series exist: undamped contacts (a dashpot's force needs the plate's
-//! velocity, which the Dormand–Prince path keeps) on a Fourier guide (the exact guide's closed
-//! form has no recurrences here).
+//! Against the Runge–Kutta–Nyström pair RKN6(4) at the same tolerance this takes 2.3× fewer
+//! steps on the datum skip, and errs 2–8× less (BENCHMARKS.md): the path's radius of
+//! convergence (set by the force law's complex singularities, short near a bunton, where the
+//! total compliance `c_b + g` has zeros at complex `ξ` ~0.04 off the real axis) bounds the
+//! step, not a method's error constants, and the step's error estimate is its own truncation,
+//! not a lower-order companion's. It is used where the law's series exist: undamped contacts
+//! (a dashpot's force needs the plate's velocity, which the Dormand–Prince path keeps) on a
+//! Fourier guide (the exact guide's closed form has no recurrences here).
 
 use crate::engine::compliance::{GuideSeries, Station};
 use crate::engine::force::{ContactState, ForceLaw};
@@ -23,8 +25,8 @@ use crate::engine::force_series::{FaceSeries, Pair, SeriesStart};
 /// The order of the plates' series (the faces' forces are taken to order `ORDER − 2`).
 ///
 /// Higher orders lengthen a step only slowly (the radius of convergence bounds it) while a
-/// step's cost grows like the square of the order: 20 took the fewest instructions per run
-/// on the datum skip (BENCHMARKS.md).
+/// step's cost grows like the square of the order: 12–16 took the fewest instructions per run
+/// on the datum skip, 14 the fewest of those (BENCHMARKS.md).
 pub(super) const ORDER: usize = 14;
 
 /// Coefficients of a plate's path over a step: `y(s) = Σ c_k·s^k`, `s = (τ − τ0)/h ∈ [0, 1]`.
@@ -78,12 +80,13 @@ impl Expansion {
 
     /// Plate `j`'s path over `[τ0, τ0 + h]` in the step's own variable `s = t/h`.
     pub fn path(&self, j: usize, h: f64) -> PathCoefficients {
+        let mut path = self.plates[j];
         let mut scale = 1.0;
-        std::array::from_fn(|k| {
-            let c = self.plates[j][k] * scale;
+        for c in path.iter_mut().skip(1) {
             scale *= h;
-            c
-        })
+            *c *= scale;
+        }
+        path
     }
 
     /// The longest step whose truncation errs by at most `position_tolerance` in each
