@@ -43,6 +43,7 @@ def run(p, clearance_m, speed, misaligned, damping=0.0):
         "contacts": result["summary"]["contacts"],
         "bunton": result["summary"]["max_bunton_force_n"],
         "regime": result["regime"]["classification"],
+        "penetration": max(result["contacts"]["max_penetration_m"], default=0.0),
     }
 
 ps, clearances, speeds = [0.0, 0.3, 0.6, 0.9], [0.005, 0.01, 0.015, 0.025], [5.0, 15.24, 25.0]
@@ -90,6 +91,14 @@ for p in ps:
             straight, misaligned = results[(p, c, v, False)]["bunton"], results[(p, c, v, True)]["bunton"]
             ratios.append(max(straight, misaligned) / min(straight, misaligned))
 print(f"Straight against misaligned, the same shaft: largest bunton force changes by up to {max(ratios):.1f}×")
+
+span_m = 6.1
+print("\nLargest penetration of a run against a tenth of the span (0.61 m):\n")
+for v in speeds:
+    fractions = [results[k]["penetration"] / span_m for k in grid if k[2] == v]
+    beyond = [f for f in fractions if f > 0.1]
+    print(f"* v_s = {v:g} m/s: beyond in {len(beyond)} of {len(fractions)} runs"
+          + (f" ({min(beyond):.0%}–{max(beyond):.0%} of the span)" if beyond else ""))
 
 print("\n| ζ | p = 0: largest bunton force | regime | p = 0.9: largest bunton force | regime |\n| --- | ---: | --- | ---: | --- |")
 for z in (0.0, 0.01, 0.02, 0.05, 0.1, 0.2):

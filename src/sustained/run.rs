@@ -190,7 +190,8 @@ impl Segment {
         }
         let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
         if let Some(paths) = &self.path {
-            return paths.map(|c| c.iter().rev().fold(0.0, |acc, &x| acc * s + x));
+            let at = |c: &PathCoefficients| c.iter().rev().fold(0.0, |acc, &x| acc * s + x);
+            return [at(&paths[0]), at(&paths[1])];
         }
         let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(s);
         std::array::from_fn(|j| {
@@ -228,7 +229,7 @@ impl Segment {
         }
         let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
         if let Some(paths) = &self.path {
-            let [(y0, v0), (y1, v1)] = paths.map(|c| power_sum_with_rate(&c, s));
+            let ((y0, v0), (y1, v1)) = (power_sum_with_rate(&paths[0], s), power_sum_with_rate(&paths[1], s));
             return ([y0, y1], [v0 / h, v1 / h]);
         }
         let [d0, d1, d2, d4, d5] = quintic_velocity_weights(s);
@@ -923,7 +924,7 @@ impl Integrator<'_> {
             return None;
         }
         let expander = self.expander.as_mut()?;
-        let mut faces = [None; 4];
+        let mut faces: [Option<FaceStart>; 4] = [None; 4];
         let mut count = 0;
         for (f, &on) in active.iter().enumerate() {
             if !on {
@@ -945,8 +946,11 @@ impl Integrator<'_> {
             });
             count += 1;
         }
-        let faces: [FaceStart; 4] =
-            std::array::from_fn(|i| faces[i.min(count.max(1) - 1)].expect("a loaded face"));
+        let mut loaded = [faces[0]?; 4];
+        for (slot, face) in loaded.iter_mut().zip(&faces).take(count).skip(1) {
+            *slot = face.expect("a loaded face");
+        }
+        let faces = loaded;
         expander.expand(
             &self.law,
             tau,
@@ -1236,7 +1240,9 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
     active[first_face] = true;
     armed[first_face] = false;
     let mut tau = 0.0;
-    let mut segments: Vec<Segment> = Vec::with_capacity(1024);
+    // ~50 segments a span on the datum skip: room for them from the start (growing the vector
+    // would copy every segment several times), within a bound for long runs.
+    let mut segments: Vec<Segment> = Vec::with_capacity(((case.spans * 64.0) as usize).clamp(64, 1 << 16));
     let mut contacts: Vec<Contact> = Vec::new();
     let mut open: [Option<Open>; 4] = [None, None, None, None];
     let mut effort = RunEffort::default();
