@@ -68,7 +68,7 @@
 use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
-use super::taylor::{self, Expand, Expansion, FaceStart, PathCoefficients};
+use super::taylor::{self, Expand, Expansion, FaceStart, PathCoefficients, StepStart};
 use super::SustainedError;
 use crate::engine::compliance::Station;
 use crate::engine::force::{
@@ -951,16 +951,16 @@ impl Integrator<'_> {
             *slot = face.expect("a loaded face");
         }
         let faces = loaded;
-        expander.expand(
-            &self.law,
+        let start = StepStart {
+            law: &self.law,
             tau,
             z,
             a0,
-            &faces[..count],
-            &self.mobility,
-            self.guides.v_bar,
-            &mut self.expansion,
-        );
+            faces: &faces[..count],
+            mobility: &self.mobility,
+            xi_rate: self.guides.v_bar,
+        };
+        expander.expand(&start, &mut self.expansion);
         self.work += (taylor::ORDER as u64) * self.evaluation_cost * count as u64;
         let bound = self.expansion.step_bound(self.plates, tolerances.0, tolerances.1);
         let finite = self.expansion.plates.iter().flatten().all(|c| c.is_finite());

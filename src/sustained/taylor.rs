@@ -57,7 +57,6 @@ pub(super) struct Expansion {
     /// Per loaded face (in the order given): its tension series, for the warm start of the
     /// solve at the step's end.
     tensions: [[f64; ORDER - 1]; 4],
-    faces: usize,
 }
 
 impl Expansion {
@@ -175,39 +174,29 @@ struct Kernel<const N: usize> {
     pairs: Box<[FaceSeries<N, Pair>; 2]>,
 }
 
+/// Where a step's series start: the state `z` (`[y_top, y_bot, v_top, v_bot]`) and its
+/// acceleration `a0` at `tau`, the loaded `faces`, the mobility `G` and the plates' `dξ/dτ`.
+pub(super) struct StepStart<'a> {
+    pub law: &'a ForceLaw,
+    pub tau: f64,
+    pub z: &'a [f64; 4],
+    pub a0: [f64; 2],
+    pub faces: &'a [FaceStart],
+    pub mobility: &'a [[f64; 2]; 2],
+    pub xi_rate: f64,
+}
+
 /// [`Kernel`] for any `N`: one virtual call per step.
 pub(super) trait Expand {
-    /// The series of a step from `(z, a0)` at `tau` with the loaded `faces`; `mobility` is
-    /// `G`, `xi_rate` the plates' `dξ/dτ`.
-    #[allow(clippy::too_many_arguments)]
-    fn expand(
-        &mut self,
-        law: &ForceLaw,
-        tau: f64,
-        z: &[f64; 4],
-        a0: [f64; 2],
-        faces: &[FaceStart],
-        mobility: &[[f64; 2]; 2],
-        xi_rate: f64,
-        expansion: &mut Expansion,
-    );
+    /// The series of a step from `start` into `expansion`.
+    fn expand(&mut self, start: &StepStart<'_>, expansion: &mut Expansion);
 }
 
 impl<const N: usize> Expand for Kernel<N> {
-    fn expand(
-        &mut self,
-        law: &ForceLaw,
-        tau: f64,
-        z: &[f64; 4],
-        a0: [f64; 2],
-        faces: &[FaceStart],
-        mobility: &[[f64; 2]; 2],
-        xi_rate: f64,
-        expansion: &mut Expansion,
-    ) {
+    fn expand(&mut self, start: &StepStart<'_>, expansion: &mut Expansion) {
+        let StepStart { law, tau, z, a0, faces, mobility, xi_rate } = *start;
         debug_assert!((1..=4).contains(&faces.len()));
         expansion.tau = tau;
-        expansion.faces = faces.len();
         let y = &mut expansion.plates;
         for j in 0..2 {
             y[j][0] = z[j];
@@ -288,7 +277,7 @@ pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
 impl Expansion {
     /// An empty expansion (no step yet).
     pub fn new() -> Self {
-        Expansion { tau: f64::NAN, plates: [[0.0; ORDER + 1]; 2], tensions: [[0.0; ORDER - 1]; 4], faces: 0 }
+        Expansion { tau: f64::NAN, plates: [[0.0; ORDER + 1]; 2], tensions: [[0.0; ORDER - 1]; 4] }
     }
 }
 
