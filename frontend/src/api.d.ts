@@ -2399,9 +2399,12 @@ export interface components {
         /** @description Numerical effort and accuracy. */
         SustainedAccuracy: {
             /**
-             * @description The integrator in contact: `"rkn6_4"` (the Runge–Kutta–Nyström pair RKN6(4)6FM of the
-             *     single event, for undamped contacts) or `"dormand_prince_5_4"` (with a dashpot, whose
-             *     force depends on the velocity), with located contact starts and ends; free flight is exact.
+             * @description The integrator in contact: `"taylor_14"` (the plates' Taylor series to order 14, each
+             *     step as long as its last terms allow at the tolerance: undamped contacts on a Fourier
+             *     guide), `"rkn6_4"` (the Runge–Kutta–Nyström pair RKN6(4)6FM of the single event:
+             *     undamped contacts on the exact guide) or `"dormand_prince_5_4"` (with a dashpot, whose
+             *     force depends on the velocity), with located contact starts and ends; free flight is
+             *     exact.
              */
             method: string;
             /**

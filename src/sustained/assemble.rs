@@ -182,7 +182,7 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
         },
         history,
         accuracy: SustainedAccuracy {
-            method: if run.dashpot == 0.0 { "rkn6_4" } else { "dormand_prince_5_4" }.to_string(),
+            method: run.method.to_string(),
             tolerance: case.settings.tolerance,
             steps: run.effort.steps,
             rejected_steps: run.effort.rejected_steps,

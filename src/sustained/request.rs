@@ -265,11 +265,13 @@ impl Default for SustainedLimits {
     }
 }
 
-/// The default local tolerance of the sustained integrator. With the RKN6(4) pair of undamped
-/// contacts, against a run at 1e-13: the datum skip's first four contacts agree to ~3e-9 and
-/// the first twelve to ~2e-8 (p = 0.3, c = 15 mm; sustained.md §7 asks ~1e-6, and the tests
-/// hold 1e-6). 1e-7 leaves 4e-7 by the twelfth contact, too close; 1e-10 costs 2.4× the
-/// steps for errors nobody can use (BENCHMARKS.md, "Sustained slamming").
+/// The default local tolerance of the sustained integrator. With the Taylor steps of undamped
+/// contacts, against a run at 1e-13: the datum skip's first four contacts agree to ~4e-10 and
+/// the first twelve to ~8e-9 (p = 0.3, c = 15 mm; sustained.md §7 asks ~1e-6, and the tests
+/// hold 1e-6); the RKN6(4) pair, chosen at this tolerance before, left ~1e-9 and ~2e-8. A
+/// Taylor step's length grows only like the tolerance's 1/14th power, so a looser one buys
+/// few steps: 1e-6 takes 28 % fewer on 20 spans and leaves 4e-7 by the twelfth contact
+/// (BENCHMARKS.md, "Sustained slamming").
 pub const DEFAULT_SUSTAINED_TOLERANCE: f64 = 1e-8;
 /// Default history points of a run.
 pub const DEFAULT_HISTORY_POINTS: usize = 1000;

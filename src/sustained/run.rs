@@ -345,6 +345,8 @@ pub struct Run {
     pub adjacent_overlap_tau: f64,
     /// Effort.
     pub effort: RunEffort,
+    /// The integrator in contact (see `SustainedAccuracy::method`).
+    pub method: &'static str,
 }
 
 /// A face's penetration, its rate and the position in the span at an instant.
@@ -1878,6 +1880,13 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             integrator.record_nodes(&mut open, &z, tau, &spans);
         }
     }
+    let method = if dashpot > 0.0 {
+        "dormand_prince_5_4"
+    } else if integrator.expander.is_some() {
+        taylor::METHOD
+    } else {
+        "rkn6_4"
+    };
     // Done: the caller sees the whole distance covered (a cancellation now changes nothing).
     let _ = progress(1.0);
     effort.force_solves = integrator.solves;
@@ -1898,6 +1907,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         adjacent_overlaps,
         adjacent_overlap_tau,
         effort,
+        method,
     })
 }
 

@@ -28,6 +28,9 @@ use crate::engine::force_series::{FaceSeries, Pair, SeriesStart};
 /// step's cost grows like the square of the order: 12–16 took the fewest instructions per run
 /// on the datum skip, 14 the fewest of those (BENCHMARKS.md).
 pub(super) const ORDER: usize = 14;
+/// The method's name in a result's `accuracy.method`, which carries the order.
+pub(super) const METHOD: &str = "taylor_14";
+const _: () = assert!(ORDER == 14, "METHOD names the order");
 
 /// Coefficients of a plate's path over a step: `y(s) = Σ c_k·s^k`, `s = (τ − τ0)/h ∈ [0, 1]`.
 pub type PathCoefficients = [f64; ORDER + 1];
