@@ -44,6 +44,7 @@ def run(p, clearance_m, speed, misaligned, damping=0.0):
         "bunton": result["summary"]["max_bunton_force_n"],
         "regime": result["regime"]["classification"],
         "penetration": max(result["contacts"]["max_penetration_m"], default=0.0),
+        "sharing": result["adjacent_span_overlaps"]["fraction_of_run"],
     }
 
 ps, clearances, speeds = [0.0, 0.3, 0.6, 0.9], [0.005, 0.01, 0.015, 0.025], [5.0, 15.24, 25.0]
@@ -99,6 +100,9 @@ for v in speeds:
     beyond = [f for f in fractions if f > 0.1]
     print(f"* v_s = {v:g} m/s: beyond in {len(beyond)} of {len(fractions)} runs"
           + (f" ({min(beyond):.0%}–{max(beyond):.0%} of the span)" if beyond else ""))
+
+sharing = [results[k]["sharing"] for k in grid]
+print(f"\nTwo plates on adjacent spans of one guide: {min(sharing):.1%}–{max(sharing):.1%} of the run")
 
 print("\n| ζ | p = 0: largest bunton force | regime | p = 0.9: largest bunton force | regime |\n| --- | ---: | --- | ---: | --- |")
 for z in (0.0, 0.01, 0.02, 0.05, 0.1, 0.2):
