@@ -68,7 +68,7 @@
 use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
-use super::taylor::{self, Expand, Expansion, FaceStart, PathCoefficients, StepStart};
+use super::taylor::{self, power_sum_with_rate, Expand, Expansion, FaceStart, PathCoefficients, StepStart};
 use super::SustainedError;
 use crate::engine::compliance::Station;
 use crate::engine::force::{
@@ -166,18 +166,6 @@ pub struct Segment {
     /// `sustained::taylor`); `None` for free flight and the Runge–Kutta steps, which the
     /// quintic Hermite of the ends spans.
     pub path: Option<[PathCoefficients; 2]>,
-}
-
-/// `Σ c_k·s^k` and `Σ k·c_k·s^(k−1)`.
-#[inline]
-fn power_sum_with_rate(c: &PathCoefficients, s: f64) -> (f64, f64) {
-    let last = c.len() - 1;
-    let (mut value, mut rate) = (c[last], last as f64 * c[last]);
-    for k in (1..last).rev() {
-        value = value * s + c[k];
-        rate = rate * s + k as f64 * c[k];
-    }
-    (value * s + c[0], rate)
 }
 
 impl Segment {
@@ -1668,42 +1656,36 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     }
                     previous = (t, value);
                 }
-                // Between the checked points: a contact that lets go and strikes again.
-                if found.is_none() && dashpot == 0.0 {
-                    // (A bracket is kept only if the step's own interpolant agrees on both
-                    // sides: never at the instant a contact has just begun at δ = 0.)
+                // The first bracket of the contact's end on the step's own polynomial, between
+                // the checked points (undamped: δ is a polynomial along the step). A bracket is
+                // kept only if the step's own interpolant agrees on both sides: never at the
+                // instant a contact has just begun at δ = 0.
+                let polynomial_end = |integrator: &mut Integrator<'_>| {
+                    let mut bracket = None;
                     let mut accept = |ta: f64, tb: f64| {
-                        let (fa, fb) = (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                        let (fa, fb) = (event_value(ta, integrator), event_value(tb, integrator));
                         let agrees = fa > 0.0 && fb <= 0.0;
                         if agrees {
-                            found = Some(((ta, fa), (tb, fb)));
+                            bracket = Some(((ta, fa), (tb, fb)));
                         }
                         agrees
                     };
-                    let span = Some(spans[j]);
-                    guides.hidden_bracket(face, &candidate, span, true, &mut accept);
+                    guides.hidden_bracket(face, &candidate, Some(spans[j]), true, &mut accept);
+                    bracket
+                };
+                // Between the checked points: a contact that lets go and strikes again.
+                if found.is_none() && dashpot == 0.0 {
+                    found = polynomial_end(&mut integrator);
                 }
                 if let Some(((ta, fa), (tb, fb))) = found {
                     let mut bracket = ((ta, fa), (tb, fb));
                     if !fa.is_finite() {
                         bracket.0 .1 = event_value(ta, &mut integrator);
                         // A contact that has just begun at δ = 0 (a grazing touch, δ' ≥ 0 small)
-                        // ends at the next root, which may lie before the first checked point:
-                        // the step's own polynomial is searched for it (undamped contacts).
+                        // ends at the next root, which may lie before the first checked point.
                         if bracket.0 .1 <= 0.0 && dashpot == 0.0 {
-                            let mut later = None;
-                            let mut accept = |ta: f64, tb: f64| {
-                                let (fa, fb) =
-                                    (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
-                                let agrees = fa > 0.0 && fb <= 0.0;
-                                if agrees {
-                                    later = Some(((ta, fa), (tb, fb)));
-                                }
-                                agrees
-                            };
-                            guides.hidden_bracket(face, &candidate, Some(spans[j]), true, &mut accept);
-                            if let Some(found_later) = later.filter(|b| b.1 .0 <= tb) {
-                                bracket = found_later;
+                            if let Some(later) = polynomial_end(&mut integrator).filter(|b| b.1 .0 <= tb) {
+                                bracket = later;
                             }
                         }
                     }

@@ -35,6 +35,18 @@ const _: () = assert!(ORDER == 14, "METHOD names the order");
 /// Coefficients of a plate's path over a step: `y(s) = Σ c_k·s^k`, `s = (τ − τ0)/h ∈ [0, 1]`.
 pub type PathCoefficients = [f64; ORDER + 1];
 
+/// `Σ c_k·s^k` and its derivative `Σ k·c_k·s^(k−1)`, by Horner's rule (a path and its rate).
+#[inline]
+pub(super) fn power_sum_with_rate(c: &PathCoefficients, s: f64) -> (f64, f64) {
+    let (mut value, mut rate) = (c[ORDER], ORDER as f64 * c[ORDER]);
+    for k in (1..ORDER).rev() {
+        value = value * s + c[k];
+        rate = rate * s + k as f64 * c[k];
+    }
+    // (The rate was built one power short of the value.)
+    (value * s + c[0], rate)
+}
+
 /// A loaded face at the step's start: what its series starts from.
 #[derive(Clone, Copy)]
 pub(super) struct FaceStart {
@@ -65,14 +77,7 @@ pub(super) struct Expansion {
 impl Expansion {
     /// Plate `j`'s position and velocity at `τ0 + t`.
     pub fn state_at(&self, j: usize, t: f64) -> (f64, f64) {
-        let c = &self.plates[j];
-        let (mut y, mut v) = (c[ORDER], ORDER as f64 * c[ORDER]);
-        for k in (1..ORDER).rev() {
-            y = y * t + c[k];
-            v = v * t + k as f64 * c[k];
-        }
-        // (v was built one power short of y.)
-        (y * t + c[0], v)
+        power_sum_with_rate(&self.plates[j], t)
     }
 
     /// The tension of loaded face `i` at `τ0 + t`, by its series.
