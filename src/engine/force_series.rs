@@ -32,7 +32,7 @@
 
 use super::compliance::NINETY_SIX_OVER_PI4;
 use super::force::ForceLaw;
-use super::lanes::Lane;
+pub(crate) use super::lanes::Lane;
 pub(crate) use super::lanes::Pair;
 
 /// The highest order a series is computed to.
@@ -97,6 +97,10 @@ pub(crate) struct FaceSeries<const N: usize, L> {
     inv_compliance0: L,
     force_per_tension: L,
     tension_factor: L,
+    /// `ω_n^k/k!/(2n²)` with `ω_n = 2nπ·dξ/dτ`, the weights' magnitudes: the same at every
+    /// start of a run (one hoisting speed), so kept for the `(dξ/dτ, order)` they were made for.
+    powers: [[f64; N]; LEN],
+    powers_for: (f64, usize),
 }
 
 impl<const N: usize, L: Lane> Default for FaceSeries<N, L> {
@@ -118,6 +122,8 @@ impl<const N: usize, L: Lane> Default for FaceSeries<N, L> {
             inv_compliance0: zero,
             force_per_tension: zero,
             tension_factor: zero,
+            powers: [[0.0; N]; LEN],
+            powers_for: (f64::NAN, 0),
         }
     }
 }
@@ -168,7 +174,7 @@ fn inner_square<L: Lane>(a: &[L; LEN], k: usize) -> L {
 impl<const N: usize, L: Lane> FaceSeries<N, L> {
     /// Order 0 at the path's start `at`, the load moving along the guide at `xi_rate`
     /// (`dξ/dτ`); `order` bounds the orders later asked for.
-    #[inline]
+    #[inline(never)]
     pub fn start(&mut self, law: &ForceLaw, at: &SeriesStart<L>, xi_rate: f64, order: usize) {
         assert!(order <= MAX_ORDER);
         let splat = L::splat;
@@ -179,18 +185,27 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
         let (cos2, sin2) = (one - splat(2.0) * sin1 * sin1, splat(2.0) * sin1 * cos1);
         let (mut cos_n, mut sin_n) = (one, splat(0.0));
         let (mut sin_previous, mut sin_current) = (splat(0.0), sin1);
+        self.prepare_powers(xi_rate, order);
+        let powers = &self.powers;
         for n in 0..N {
             let terms = (n + 1) as f64;
             (cos_n, sin_n) = (cos_n * cos2 - sin_n * sin2, sin_n * cos2 + cos_n * sin2);
             let inv_2n2 = 0.5 / (terms * terms);
             self.weights[0][n] = sin_current * sin_current * splat(2.0 * inv_2n2);
-            let omega = 2.0 * std::f64::consts::PI * terms * xi_rate;
-            let mut power = inv_2n2;
-            // cos(θ + kπ/2) is cos, −sin, −cos, sin as k runs on: w_k = −cos(θ + kπ/2)·ω^k/k!/(2n²).
-            let phases = [-cos_n, sin_n, cos_n, -sin_n];
-            for k in 1..=order {
-                power *= omega * INVERSES[k];
-                self.weights[k][n] = phases[k % 4] * splat(power);
+            // cos(θ + kπ/2) is cos, −sin, −cos, sin as k runs on: w_k = −cos(θ + kπ/2)·ω^k/k!/(2n²),
+            // the phase of order k being `phases[(k − 1) % 4]`, written out four orders at a time.
+            let phases = [sin_n, cos_n, -sin_n, -cos_n];
+            let mut rows = self.weights[1..=order].chunks_exact_mut(4);
+            let mut k = 1;
+            for four in &mut rows {
+                for (row, phase) in four.iter_mut().zip(phases) {
+                    row[n] = phase * splat(powers[k][n]);
+                    k += 1;
+                }
+            }
+            for (row, phase) in rows.into_remainder().iter_mut().zip(phases) {
+                row[n] = phase * splat(powers[k][n]);
+                k += 1;
             }
             let sin_next = splat(2.0) * cos1 * sin_current - sin_previous;
             (sin_previous, sin_current) = (sin_current, sin_next);
@@ -236,9 +251,27 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
                 - beta * (force0 * force0 * self.dh_dq + splat(2.0) * force0 * self.force_per_tension * h0));
     }
 
+    /// Makes the weights' magnitudes `ω_n^k/k!/(2n²)` for `k ≤ order`, unless they are made
+    /// for this hoisting speed and order already.
+    #[inline]
+    fn prepare_powers(&mut self, xi_rate: f64, order: usize) {
+        if self.powers_for != (xi_rate, order) {
+            for n in 0..N {
+                let terms = (n + 1) as f64;
+                let omega = 2.0 * std::f64::consts::PI * terms * xi_rate;
+                let mut power = 0.5 / (terms * terms);
+                for (row, inverse) in self.powers[1..=order].iter_mut().zip(&INVERSES[1..]) {
+                    power *= omega * inverse;
+                    row[n] = power;
+                }
+            }
+            self.powers_for = (xi_rate, order);
+        }
+    }
+
     /// Order `k ≥ 1`, given the penetration's order-`k` coefficient: every series' order `k`.
     /// Returns the force's.
-    #[inline]
+    #[inline(never)]
     pub fn next(&mut self, k: usize, penetration: L) -> L {
         assert!((1..LEN).contains(&k));
         let splat = L::splat;
@@ -246,9 +279,9 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
         // The parts of u_n and v_n without q_k: (w − Σ_{1..k−1} q_j·u_{k−j})/λ_0.
         let mut spread_u = [splat(0.0); N];
         let mut spread_v = [splat(0.0); N];
-        for j in 1..k {
-            let q = self.tension[j];
-            let (u, v) = (&self.u[k - j], &self.v[k - j]);
+        // (j = 1..k−1 against k − j = k−1..1.)
+        let earlier = self.tension[1..k].iter().zip(self.u[1..k].iter().rev().zip(self.v[1..k].iter().rev()));
+        for (&q, (u, v)) in earlier {
             for n in 0..N {
                 spread_u[n] = spread_u[n] + q * u[n];
                 spread_v[n] = spread_v[n] + q * v[n];

@@ -11,8 +11,8 @@
 //!
 //! Map: [`request`] (the document, validation, reduction through the case's own physical
 //! reduction, id, cost) → [`shaft`] (guide face offsets per bunton level) → [`run`] (the
-//! integrator: RKN6(4) or, with a dashpot, Dormand–Prince 5(4) in contact, exact free flight,
-//! located events) → `maxima` (each contact's maxima between nodes, from their rates) →
+//! integrator: Taylor-series steps in contact (`taylor`; RKN6(4) for the exact guide,
+//! Dormand–Prince 5(4) with a dashpot), exact free flight, located events) → `maxima` (each contact's maxima between nodes, from their rates) →
 //! [`result`] (the SI document: contact table, envelopes, regime, histories).
 //!
 //! Two levels of model: `corner` (one degree of freedom with the effective mass
@@ -30,6 +30,16 @@ pub mod shaft;
 mod taylor;
 
 use std::fmt;
+
+/// `⌊x⌋` as an integer — the span a position lies on — as `x.floor() as i64` gives it
+/// (saturating beyond `i64`, 0 for NaN), without the library call that `floor` is on
+/// x86-64's baseline (no rounding instruction before SSE4.1): a step takes its plates' spans
+/// several times.
+#[inline(always)]
+pub(crate) fn floor_to_i64(x: f64) -> i64 {
+    let truncated = x as i64;
+    truncated.saturating_sub(i64::from(truncated as f64 > x))
+}
 
 pub use monte_carlo::{MonteCarloRequest, MonteCarloResult, NormalisedMonteCarlo, SeedsInput};
 pub use request::{
@@ -153,4 +163,21 @@ pub fn simulate(
 ) -> Result<SustainedResult, SustainedError> {
     let run = run::run(case, progress)?;
     assemble::result(case, &run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_to_i64;
+
+    #[test]
+    fn the_span_of_a_position_is_its_floor() {
+        for x in
+            [-1e300, -3.5, -1.0, -0.5, -0.0, 0.0, 1e-300, 0.999_999_999_999_999_9, 1.0, 2.7, 4.5e15, 1e300]
+        {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
+        assert_eq!(floor_to_i64(f64::NAN), 0);
+        assert_eq!(floor_to_i64(f64::NEG_INFINITY), i64::MIN);
+        assert_eq!(floor_to_i64(f64::INFINITY), i64::MAX);
+    }
 }

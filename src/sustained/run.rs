@@ -69,7 +69,7 @@ use super::maxima::{self, Node};
 use super::request::{NormalisedSustained, SustainedModel};
 use super::shaft::Shaft;
 use super::taylor::{self, power_sum_with_rate, Expand, Expansion, FaceStart, PathCoefficients, StepStart};
-use super::SustainedError;
+use super::{floor_to_i64, SustainedError};
 use crate::engine::compliance::Station;
 use crate::engine::force::{
     ContactState, ForceLaw, Stop, TensionPredictor, STAGE_TENSION_TOLERANCE, TENSION_TOLERANCE,
@@ -172,22 +172,26 @@ impl Segment {
     /// Positions of the plates at `tau`, as [`Segment::state_at`] gives them (the event
     /// checks of undamped contacts need no velocity).
     pub fn positions_at(&self, tau: f64) -> [f64; 2] {
+        [self.position_at(0, tau), self.position_at(1, tau)]
+    }
+
+    /// Plate `j`'s position at `tau`, as [`Segment::positions_at`] (the event function of one
+    /// face needs its own plate's alone).
+    #[inline]
+    pub fn position_at(&self, j: usize, tau: f64) -> f64 {
         let h = self.tau[1] - self.tau[0];
         if h <= 0.0 {
-            return self.y[1];
+            return self.y[1][j];
         }
         let s = ((tau - self.tau[0]) / h).clamp(0.0, 1.0);
         if let Some(paths) = &self.path {
-            let at = |c: &PathCoefficients| c.iter().rev().fold(0.0, |acc, &x| acc * s + x);
-            return [at(&paths[0]), at(&paths[1])];
+            return paths[j].iter().rev().fold(0.0, |acc, &x| acc * s + x);
         }
         let [h0, h1, h2, h3, h4, h5] = quintic_position_weights(s);
-        std::array::from_fn(|j| {
-            let (y0, y1) = (self.y[0][j], self.y[1][j]);
-            let (v0, v1) = (self.v[0][j], self.v[1][j]);
-            let (a0, a1) = (self.a[0][j], self.a[1][j]);
-            y0 * h0 + h * v0 * h1 + h * h * a0 * h2 + y1 * h3 + h * v1 * h4 + h * h * a1 * h5
-        })
+        let (y0, y1) = (self.y[0][j], self.y[1][j]);
+        let (v0, v1) = (self.v[0][j], self.v[1][j]);
+        let (a0, a1) = (self.a[0][j], self.a[1][j]);
+        y0 * h0 + h * v0 * h1 + h * h * a0 * h2 + y1 * h3 + h * v1 * h4 + h * h * a1 * h5
     }
 
     /// A bound on how far plate `j` moves from its start along the segment: the sum of the
@@ -493,7 +497,7 @@ impl Guides<'_> {
     #[inline]
     fn kinematics(&self, face: Face, y: f64, v: f64, tau: f64, span: Option<i64>) -> FaceKinematics {
         let xi = self.xi(face.plate.index(), tau);
-        let span = span.unwrap_or_else(|| xi.floor() as i64);
+        let span = span.unwrap_or_else(|| floor_to_i64(xi));
         let (offset, slope) = self.shaft.on_span(face.guide, span, xi);
         let (penetration, penetration_rate) = match face.guide {
             Guide::A => (y - self.clearance[0] - offset, v - slope * self.v_bar),
@@ -982,11 +986,13 @@ impl Integrator<'_> {
             error[j] = position_error;
             error[2 + j] = velocity_error;
         }
-        let mut i = 0;
-        for (f, &on) in active.iter().enumerate() {
-            if on {
-                self.predictors[f] = TensionPredictor::constant(self.expansion.tension_at(i, h));
-                i += 1;
+        if let Some(expander) = &self.expander {
+            let mut i = 0;
+            for (f, &on) in active.iter().enumerate() {
+                if on {
+                    self.predictors[f] = TensionPredictor::constant(expander.tension_at(i, h));
+                    i += 1;
+                }
             }
         }
         let (loaded, [instants]) = self.prepare(tau + h, 0.0, &[0.0], active, span);
@@ -1401,7 +1407,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             z = end;
             for (j, crossing) in next_crossing.iter_mut().enumerate() {
                 let xi = guides.xi(j, tau);
-                *crossing = (*crossing).max(xi.floor() as i64 + 1);
+                *crossing = (*crossing).max(floor_to_i64(xi) + 1);
             }
             for f in 0..2 * plates {
                 if !armed[f] {
@@ -1586,7 +1592,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             let j = face.plate.index();
             let span = if active[f] { Some(spans[j]) } else { None };
             let start = guides.kinematics(face, z[j], 0.0, tau, span);
-            let last_span = if active[f] { spans[j] } else { guides.xi(j, tau + length).floor() as i64 };
+            let last_span = if active[f] { spans[j] } else { floor_to_i64(guides.xi(j, tau + length)) };
             let drift = shaft.slope_bound(face.guide, start.span, last_span) * v_bar * length;
             let reach = excursion[j] + drift;
             let slack = 1e-9
@@ -1624,22 +1630,23 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 guides.kinematics(face, checked_y[q][j], 0.0, checked_tau[q], span).penetration
             };
             let event_value = |t: f64, integrator: &mut Integrator<'_>| -> f64 {
-                let (y, v) = candidate.state_at(t);
                 let span = if active[f] { Some(spans[j]) } else { None };
-                let k = guides.kinematics(face, y[j], v[j], t, span);
-                if active[f] && dashpot > 0.0 {
-                    let mut hint = integrator.hints[f];
-                    let (state, _) = integrator.law.solve_counted::<false>(
-                        &Station::new(k.xi_in_span),
-                        k.penetration,
-                        &mut hint,
-                        Stop::Tension(TENSION_TOLERANCE),
-                    );
-                    integrator.solves += 1;
-                    state.skip_force + dashpot * k.penetration_rate
-                } else {
-                    k.penetration
+                if !(active[f] && dashpot > 0.0) {
+                    // δ: the plate's position alone.
+                    return guides.kinematics(face, candidate.position_at(j, t), 0.0, t, span).penetration;
                 }
+                // A damped contact's end: F̄ = T̄ + 2ζ·δ' reaches 0.
+                let (y, v) = candidate.state_at(t);
+                let k = guides.kinematics(face, y[j], v[j], t, span);
+                let mut hint = integrator.hints[f];
+                let (state, _) = integrator.law.solve_counted::<false>(
+                    &Station::new(k.xi_in_span),
+                    k.penetration,
+                    &mut hint,
+                    Stop::Tension(TENSION_TOLERANCE),
+                );
+                integrator.solves += 1;
+                state.skip_force + dashpot * k.penetration_rate
             };
             if active[f] {
                 // The end: the event function (δ, or F̄ with a dashpot) reaches 0.
@@ -1794,7 +1801,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         for j in 0..plates {
             if !(active[2 * j] || active[2 * j + 1]) {
                 let xi = guides.xi(j, tau);
-                next_crossing[j] = next_crossing[j].max(xi.floor() as i64 + 1);
+                next_crossing[j] = next_crossing[j].max(floor_to_i64(xi) + 1);
             }
         }
         z = end;
@@ -2012,7 +2019,7 @@ impl Guides<'_> {
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
         // The pieces: cut at the plate's bunton crossing (a face not in contact).
         let mut cuts = vec![0.0];
-        let first_span = span.unwrap_or_else(|| xi_at(0.0).floor() as i64);
+        let first_span = span.unwrap_or_else(|| floor_to_i64(xi_at(0.0)));
         if span.is_none() {
             let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h);
             if crossing > 0.0 && crossing < 1.0 {
@@ -2062,7 +2069,7 @@ impl Guides<'_> {
         let position = |t: f64| y0 + v * (t - tau);
         let mut armed = armed;
         let mut ta = tau;
-        let mut span = self.xi(j, tau).floor() as i64;
+        let mut span = floor_to_i64(self.xi(j, tau));
         loop {
             let tb = self.tau_at_level(j, span + 1);
             let tb = tb.min(limit).max(ta);

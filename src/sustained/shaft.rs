@@ -115,6 +115,6 @@ impl Shaft {
     /// The offset at `xi` on the span containing it.
     #[inline]
     pub fn at(&self, guide: Guide, xi: f64) -> (f64, f64) {
-        self.on_span(guide, xi.floor() as i64, xi)
+        self.on_span(guide, super::floor_to_i64(xi), xi)
     }
 }

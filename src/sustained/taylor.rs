@@ -20,7 +20,7 @@
 
 use crate::engine::compliance::{GuideSeries, Station};
 use crate::engine::force::{ContactState, ForceLaw};
-use crate::engine::force_series::{FaceSeries, Pair, SeriesStart};
+use crate::engine::force_series::{FaceSeries, Lane, Pair, SeriesStart};
 
 /// The order of the plates' series (the faces' forces are taken to order `ORDER − 2`).
 ///
@@ -69,20 +69,12 @@ pub(super) struct Expansion {
     pub tau: f64,
     /// `Y_j,k`, unscaled.
     pub plates: [[f64; ORDER + 1]; 2],
-    /// Per loaded face (in the order given): its tension series, for the warm start of the
-    /// solve at the step's end.
-    tensions: [[f64; ORDER - 1]; 4],
 }
 
 impl Expansion {
     /// Plate `j`'s position and velocity at `τ0 + t`.
     pub fn state_at(&self, j: usize, t: f64) -> (f64, f64) {
         power_sum_with_rate(&self.plates[j], t)
-    }
-
-    /// The tension of loaded face `i` at `τ0 + t`, by its series.
-    pub fn tension_at(&self, i: usize, t: f64) -> f64 {
-        self.tensions[i].iter().rev().fold(0.0, |acc, &c| acc * t + c)
     }
 
     /// Plate `j`'s path over `[τ0, τ0 + h]` in the step's own variable `s = t/h`.
@@ -155,7 +147,9 @@ fn log2(x: f64) -> f64 {
 
 /// `2^y`, to ~1e-7 relative, for |y| < 1000.
 fn exp2(y: f64) -> f64 {
-    let whole = y.floor();
+    // (Beyond ±1100 the answer is 0 or the largest power either way.)
+    let y = y.clamp(-1100.0, 1100.0);
+    let whole = super::floor_to_i64(y) as f64;
     let fraction = (y - whole) * std::f64::consts::LN_2; // e^fraction ∈ [1, 2)
                                                          // e^x = Σ x^n/n! to n = 10 (the rest < 5e-10 for x < ln 2), by Horner's rule.
     const INVERSE_FACTORIALS: [f64; 11] = {
@@ -171,6 +165,17 @@ fn exp2(y: f64) -> f64 {
     let whole = whole.clamp(-1020.0, 1020.0) as i64;
     sum * f64::from_bits(((whole + 1023) as u64) << 52)
 }
+
+/// `1/((k + 1)(k + 2))`, which turns the force's order `k` into the path's order `k + 2`.
+const DIVISORS: [f64; ORDER - 1] = {
+    let mut table = [0.0; ORDER - 1];
+    let mut k = 1;
+    while k < ORDER - 1 {
+        table[k] = 1.0 / ((k + 1) * (k + 2)) as f64;
+        k += 1;
+    }
+    table
+};
 
 /// The factor a step's bound from its last two terms is taken at.
 const STEP_SAFETY: f64 = 0.8;
@@ -198,6 +203,9 @@ pub(super) struct StepStart<'a> {
 pub(super) trait Expand {
     /// The series of a step from `start` into `expansion`.
     fn expand(&mut self, start: &StepStart<'_>, expansion: &mut Expansion);
+    /// The tension of the last expansion's loaded face `i` (in the order given) at `τ0 + t`,
+    /// by its series: the warm start of the solve at the step's end.
+    fn tension_at(&self, i: usize, t: f64) -> f64;
 }
 
 impl<const N: usize> Expand for Kernel<N> {
@@ -248,18 +256,18 @@ impl<const N: usize> Expand for Kernel<N> {
                 plate_force[plate0] -= sign0 * force0;
                 plate_force[plate1] -= counted[i][1] * sign1 * force1;
             }
-            let divisor = 1.0 / ((k + 1) * (k + 2)) as f64;
+            let divisor = DIVISORS[k];
             for j in 0..2 {
                 let a = mobility[j][0] * plate_force[0] + mobility[j][1] * plate_force[1];
                 y[j][k + 2] = a * divisor;
             }
         }
-        for (f, tensions) in expansion.tensions.iter_mut().take(faces.len()).enumerate() {
-            let (series, lane) = (&self.pairs[f / 2], f % 2);
-            for (coefficient, pair) in tensions.iter_mut().zip(series.tension(ORDER - 2)) {
-                *coefficient = pair.lanes()[lane];
-            }
-        }
+    }
+
+    fn tension_at(&self, i: usize, t: f64) -> f64 {
+        let series = self.pairs[i / 2].tension(ORDER - 2);
+        let t = Pair::splat(t);
+        series.iter().rev().fold(Pair::splat(0.0), |acc, &c| acc * t + c).lanes()[i % 2]
     }
 }
 
@@ -285,7 +293,7 @@ pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
 impl Expansion {
     /// An empty expansion (no step yet).
     pub fn new() -> Self {
-        Expansion { tau: f64::NAN, plates: [[0.0; ORDER + 1]; 2], tensions: [[0.0; ORDER - 1]; 4] }
+        Expansion { tau: f64::NAN, plates: [[0.0; ORDER + 1]; 2] }
     }
 }
 
