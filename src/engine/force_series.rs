@@ -269,11 +269,33 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
         }
     }
 
-    /// Order `k ≥ 1`, given the penetration's order-`k` coefficient: every series' order `k`.
-    /// Returns the force's.
-    #[inline(never)]
+    /// Order `k ≥ 1` (`1..=MAX_ORDER`), given the penetration's order-`k` coefficient: every
+    /// series' order `k`. Returns the force's. [`FaceSeries::next_order`] for an order known
+    /// only at run time (the tests).
+    #[cfg(test)]
     pub fn next(&mut self, k: usize, penetration: L) -> L {
-        assert!((1..LEN).contains(&k));
+        macro_rules! dispatch {
+            ($($order:literal)+) => {
+                match k {
+                    $($order => self.next_order::<$order>(penetration),)+
+                    _ => panic!("order {k} is not in 1..={MAX_ORDER}"),
+                }
+            };
+        }
+        const _: () = assert!(MAX_ORDER == 24, "dispatch lists every order");
+        dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24)
+    }
+
+    /// Order `K ≥ 1`, given the penetration's order-`K` coefficient: every series' order `K`.
+    /// Returns the force's.
+    ///
+    /// The order is a constant so that each order's convolutions (`K − 1` terms) are loops of
+    /// known length, which the compiler writes out: the integrator calls the orders one after
+    /// the other (half the instructions of a loop over the orders, BENCHMARKS.md).
+    #[inline(always)]
+    pub fn next_order<const K: usize>(&mut self, penetration: L) -> L {
+        const { assert!(K >= 1 && K < LEN, "an order of the series") };
+        let k = K;
         let splat = L::splat;
         let kappa = splat(NINETY_SIX_OVER_PI4);
         // The parts of u_n and v_n without q_k: (w − Σ_{1..k−1} q_j·u_{k−j})/λ_0.

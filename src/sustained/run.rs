@@ -175,6 +175,28 @@ impl Segment {
         [self.position_at(0, tau), self.position_at(1, tau)]
     }
 
+    /// [`Segment::positions_at`] at several instants, the same numbers: a Taylor step's
+    /// polynomials summed side by side (independent chains of multiply-adds, which the
+    /// processor overlaps), the quintic Hermite instant by instant.
+    pub fn positions_at_each<const M: usize>(&self, taus: [f64; M]) -> [[f64; 2]; M] {
+        let h = self.tau[1] - self.tau[0];
+        match &self.path {
+            Some(paths) if h > 0.0 => {
+                let s = taus.map(|tau| ((tau - self.tau[0]) / h).clamp(0.0, 1.0));
+                let mut sums = [[0.0; 2]; M];
+                for k in (0..paths[0].len()).rev() {
+                    for (sum, &s) in sums.iter_mut().zip(&s) {
+                        for (value, path) in sum.iter_mut().zip(paths) {
+                            *value = *value * s + path[k];
+                        }
+                    }
+                }
+                sums
+            }
+            _ => taus.map(|tau| self.positions_at(tau)),
+        }
+    }
+
     /// Plate `j`'s position at `tau`, as [`Segment::positions_at`] (the event function of one
     /// face needs its own plate's alone).
     #[inline]
@@ -1527,9 +1549,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // A Taylor step, where there is one, takes the length its series bear (`h` is then
         // not carried from step to step).
         let tolerances = (tolerance * displacement_scale, tolerance * velocity_scale);
-        if let Some(bound) = integrator.expand(tau, &z, a, &active, &spans, tolerances) {
-            h = bound;
-        }
+        let taylor_step =
+            integrator.expand(tau, &z, a, &active, &spans, tolerances).map(|bound| h = bound).is_some();
         let mut length = h;
         let mut landing = None;
         if let Some((t, j)) = crossing {
@@ -1553,14 +1574,16 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // The single-event engine's controller (both pairs' estimates scale like h⁵; its safety
         // factor 0.85 rejects fewer steps than Hairer's 0.9 as a plate rides towards a bunton).
         let proposal =
-            if norm.is_finite() { (STEP_SAFETY * inverse_fifth_root(norm)).clamp(0.2, 5.0) } else { 0.2 };
+            || if norm.is_finite() { (STEP_SAFETY * inverse_fifth_root(norm)).clamp(0.2, 5.0) } else { 0.2 };
         if !norm.is_finite() || norm > 1.0 {
             effort.rejected_steps += 1;
-            h = length * proposal.min(1.0);
+            h = length * proposal().min(1.0);
             continue;
         }
         // Events inside the step: a face leaving or a face arriving.
-        let candidate = Segment {
+        // The step as taken, checked in place: the run's last segment (replaced below if an
+        // event shortens the step, dropped if it takes none of it).
+        segments.push(Segment {
             tau: [tau, tau + length],
             y: [[z[0], z[1]], [end[0], end[1]]],
             v: [[z[2], z[3]], [end[2], end[3]]],
@@ -1568,7 +1591,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             span: spans,
             active,
             path: integrator.path(tau, length),
-        };
+        });
+        let candidate = segments.last().expect("the step just pushed");
         let end_forces = integrator.last_forces;
         let mut event: Option<(f64, usize)> = None;
         // Which faces could start or end a contact within the step. A face whose penetration
@@ -1611,11 +1635,15 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         let checked_tau: [f64; 5] =
             std::array::from_fn(|q| if q == 0 { tau } else { tau + 0.25 * q as f64 * length });
         let any_checked = checked_faces.iter().any(|&c| c);
+        let quarters = if any_checked {
+            candidate.positions_at_each([checked_tau[1], checked_tau[2], checked_tau[3]])
+        } else {
+            [[f64::NAN; 2]; 3]
+        };
         let checked_y: [[f64; 2]; 5] = std::array::from_fn(|q| match q {
             0 => [z[0], z[1]],
             4 => [end[0], end[1]],
-            _ if any_checked => candidate.positions_at(checked_tau[q]),
-            _ => [f64::NAN; 2],
+            _ => quarters[q - 1],
         });
         for f in 0..2 * plates {
             if !checked_faces[f] {
@@ -1677,7 +1705,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    guides.hidden_bracket(face, &candidate, Some(spans[j]), true, &mut accept);
+                    guides.hidden_bracket(face, candidate, Some(spans[j]), true, &mut accept);
                     bracket
                 };
                 // Between the checked points: a contact that lets go and strikes again.
@@ -1729,7 +1757,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    guides.hidden_bracket(face, &candidate, None, false, &mut accept);
+                    guides.hidden_bracket(face, candidate, None, false, &mut accept);
                 }
                 {
                     if let Some(((ta, fa), (t, value))) = rise {
@@ -1774,13 +1802,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             tau + step_length
         };
         if step_length > 0.0 {
+            let taken = segments.last_mut().expect("the step pushed");
             if step_length == length {
                 // The step as checked (its end to the bit where it lands).
-                let mut segment = candidate;
-                segment.tau[1] = end_tau;
-                segments.push(segment);
+                taken.tau[1] = end_tau;
             } else {
-                segments.push(Segment {
+                *taken = Segment {
                     tau: [tau, end_tau],
                     y: [[z[0], z[1]], [end[0], end[1]]],
                     v: [[z[2], z[3]], [end[2], end[3]]],
@@ -1788,13 +1815,15 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     span: spans,
                     active,
                     path: integrator.path(tau, end_tau - tau),
-                });
+                };
             }
             if adjacent_now.iter().any(|&x| x) {
                 adjacent_overlap_tau += end_tau - tau;
             }
             // The step's end is a node of the open contacts.
             integrator.record_nodes(&mut open, &end, end_tau, &spans);
+        } else {
+            segments.pop();
         }
         tau = end_tau;
         // Plates clear of both guides: their span follows their position.
@@ -1806,7 +1835,8 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         }
         z = end;
         a = end_a;
-        h = if event.is_some() { h } else { length * proposal };
+        // (After a Taylor step `h` stays its bound: the next step's series set their own.)
+        h = if event.is_some() || taylor_step { h } else { length * proposal() };
         if let Some(j) = landing {
             next_crossing[j] += 1;
             let spans = span_of(&next_crossing);
@@ -2018,15 +2048,14 @@ impl Guides<'_> {
         let h = segment.tau[1] - segment.tau[0];
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
         // The pieces: cut at the plate's bunton crossing (a face not in contact).
-        let mut cuts = vec![0.0];
         let first_span = span.unwrap_or_else(|| floor_to_i64(xi_at(0.0)));
-        if span.is_none() {
-            let crossing = ((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h);
-            if crossing > 0.0 && crossing < 1.0 {
-                cuts.push(crossing);
-            }
-        }
-        cuts.push(1.0);
+        let crossing = if span.is_none() {
+            Some(((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h)).filter(|&c| c > 0.0 && c < 1.0)
+        } else {
+            None
+        };
+        let cuts_buffer = [0.0, crossing.unwrap_or(1.0), 1.0];
+        let cuts = &cuts_buffer[..if crossing.is_some() { 3 } else { 2 }];
         let (sign, c) = match face.guide {
             Guide::A => (1.0, self.clearance[0]),
             Guide::B => (-1.0, self.clearance[1]),

@@ -199,6 +199,48 @@ pub(super) struct StepStart<'a> {
     pub xi_rate: f64,
 }
 
+/// Where a step's loaded faces sit on the kernel's lanes: pair `i`, lane `l` is face
+/// `2i + l`, or the pair's first face again (`counted` 0, so that its force is not added twice).
+struct Lanes {
+    pairs: usize,
+    /// The face's plate, and the sign of its penetration (`+1` towards A; its force on the
+    /// plate is opposite).
+    plate_of: [[usize; 2]; 2],
+    sign_of: [[f64; 2]; 2],
+    counted: [[f64; 2]; 2],
+    /// `δ'` at the start: the penetration's order 1.
+    rates: [Pair; 2],
+}
+
+impl<const N: usize> Kernel<N> {
+    /// Order `K` of every loaded face's force, from the penetration's order `K` (the plates'
+    /// order `K`, found two orders before), and from it the plates' order `K + 2`.
+    #[inline(always)]
+    fn order<const K: usize>(
+        &mut self,
+        lanes: &Lanes,
+        mobility: &[[f64; 2]; 2],
+        y: &mut [[f64; ORDER + 1]; 2],
+    ) {
+        let mut plate_force = [0.0; 2];
+        for i in 0..lanes.pairs {
+            let [plate0, plate1] = lanes.plate_of[i];
+            let [sign0, sign1] = lanes.sign_of[i];
+            let penetration =
+                if K == 1 { lanes.rates[i] } else { Pair::new(sign0 * y[plate0][K], sign1 * y[plate1][K]) };
+            let [force0, force1] = self.pairs[i].next_order::<K>(penetration).lanes();
+            // A face towards A pushes its plate towards −y, one towards B towards +y.
+            plate_force[plate0] -= sign0 * force0;
+            plate_force[plate1] -= lanes.counted[i][1] * sign1 * force1;
+        }
+        let divisor = DIVISORS[K];
+        for j in 0..2 {
+            let a = mobility[j][0] * plate_force[0] + mobility[j][1] * plate_force[1];
+            y[j][K + 2] = a * divisor;
+        }
+    }
+}
+
 /// [`Kernel`] for any `N`: one virtual call per step.
 pub(super) trait Expand {
     /// The series of a step from `start` into `expansion`.
@@ -237,31 +279,23 @@ impl<const N: usize> Expand for Kernel<N> {
         }
         // Per lane of each pair: its face's plate, the sign of its penetration (and of its force
         // on the plate, opposite), and whether it is a face of its own (not a copy).
-        let plate_of: [[usize; 2]; 2] =
-            std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).plate));
-        let sign_of: [[f64; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).sign));
-        let counted: [[f64; 2]; 2] =
-            std::array::from_fn(|i| std::array::from_fn(|l| if 2 * i + l < faces.len() { 1.0 } else { 0.0 }));
-        let rate_of =
-            |i: usize| Pair::new(lane_face(i, 0).penetration_rate, lane_face(i, 1).penetration_rate);
-        for k in 1..=ORDER - 2 {
-            let mut plate_force = [0.0; 2];
-            for i in 0..pairs {
-                let [plate0, plate1] = plate_of[i];
-                let [sign0, sign1] = sign_of[i];
-                let penetration =
-                    if k == 1 { rate_of(i) } else { Pair::new(sign0 * y[plate0][k], sign1 * y[plate1][k]) };
-                let [force0, force1] = self.pairs[i].next(k, penetration).lanes();
-                // A face towards A pushes its plate towards −y, one towards B towards +y.
-                plate_force[plate0] -= sign0 * force0;
-                plate_force[plate1] -= counted[i][1] * sign1 * force1;
-            }
-            let divisor = DIVISORS[k];
-            for j in 0..2 {
-                let a = mobility[j][0] * plate_force[0] + mobility[j][1] * plate_force[1];
-                y[j][k + 2] = a * divisor;
-            }
+        let lanes = Lanes {
+            pairs,
+            plate_of: std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).plate)),
+            sign_of: std::array::from_fn(|i| std::array::from_fn(|l| lane_face(i, l).sign)),
+            counted: std::array::from_fn(|i| {
+                std::array::from_fn(|l| if 2 * i + l < faces.len() { 1.0 } else { 0.0 })
+            }),
+            rates: std::array::from_fn(|i| {
+                Pair::new(lane_face(i, 0).penetration_rate, lane_face(i, 1).penetration_rate)
+            }),
+        };
+        // The orders one after the other, each with its own constant (see `next_order`).
+        macro_rules! orders {
+            ($($order:literal)+) => { $(self.order::<$order>(&lanes, mobility, y);)+ };
         }
+        const _: () = assert!(ORDER - 2 == 12, "the orders written out are the force's 1..=ORDER − 2");
+        orders!(1 2 3 4 5 6 7 8 9 10 11 12);
     }
 
     fn tension_at(&self, i: usize, t: f64) -> f64 {
