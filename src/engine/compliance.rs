@@ -94,9 +94,10 @@ impl Station {
         [0, 1].map(|i| Station { xi: xi[i], sin1: sin1[i], cos1: cos1[i] })
     }
 
-    /// `xi` clamped into `[0, 1]`, and 0 within `XI_ON_BUNTON` of it.
+    /// `xi` clamped into `[0, 1]`, and 0 within `XI_ON_BUNTON` of it: the station's `xi`
+    /// (`Station::new(a)` and `Station::new(b)` are the same station when their positions are).
     #[inline(always)]
-    fn position(xi: f64) -> f64 {
+    pub(crate) fn position(xi: f64) -> f64 {
         let xi = xi.clamp(0.0, 1.0);
         if xi < XI_ON_BUNTON {
             0.0

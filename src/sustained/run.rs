@@ -584,6 +584,9 @@ struct Integrator<'a> {
     /// [`taylor::expander`]; a damped run never uses it), and the current step's series.
     expander: Option<Box<dyn Expand>>,
     expansion: Box<Expansion>,
+    /// Each loaded plate's station at the last instant prepared (a step's end, or a node):
+    /// where the next Taylor step starts, whose series need it again.
+    stations: [Option<Station>; 2],
 }
 
 /// The faces in contact along a step, in index order: the list every stage's right-hand side
@@ -662,7 +665,11 @@ impl Integrator<'_> {
         span: &[i64; 2],
     ) -> (LoadedFaces, [[PlateInstant; 2]; N]) {
         let loaded = LoadedFaces::of(active);
-        let instants = std::array::from_fn(|i| self.instants(tau + offsets[i] * h, &loaded, span));
+        let instants: [[PlateInstant; 2]; N] =
+            std::array::from_fn(|i| self.instants(tau + offsets[i] * h, &loaded, span));
+        if let Some(last) = instants.last() {
+            self.stations = std::array::from_fn(|j| loaded.plate_loaded[j].then_some(last[j].station));
+        }
         for (f, state) in self.last_states.iter_mut().enumerate() {
             if !active[f] {
                 *state = None;
@@ -949,13 +956,18 @@ impl Integrator<'_> {
             let face = FACES[f];
             let j = face.plate.index();
             let k = self.guides.kinematics(face, z[j], z[2 + j], tau, Some(span[j]));
+            // (The station the step's start was solved at, if it is this one.)
+            let station = match self.stations[j] {
+                Some(known) if known.xi == Station::position(k.xi_in_span) => known,
+                _ => Station::new(k.xi_in_span),
+            };
             faces[count] = Some(FaceStart {
                 plate: j,
                 sign: match face.guide {
                     Guide::A => 1.0,
                     Guide::B => -1.0,
                 },
-                station: Station::new(k.xi_in_span),
+                station,
                 penetration: k.penetration,
                 penetration_rate: k.penetration_rate,
                 state: self.last_states[f]?,
@@ -1009,12 +1021,10 @@ impl Integrator<'_> {
             error[2 + j] = velocity_error;
         }
         if let Some(expander) = &self.expander {
-            let mut i = 0;
-            for (f, &on) in active.iter().enumerate() {
-                if on {
-                    self.predictors[f] = TensionPredictor::constant(expander.tension_at(i, h));
-                    i += 1;
-                }
+            let loaded = active.iter().filter(|&&on| on).count();
+            let mut tensions = expander.tensions_at(loaded, h).into_iter();
+            for (predictor, _) in self.predictors.iter_mut().zip(active).filter(|(_, &on)| on) {
+                *predictor = TensionPredictor::constant(tensions.next().expect("a tension per loaded face"));
             }
         }
         let (loaded, [instants]) = self.prepare(tau + h, 0.0, &[0.0], active, span);
@@ -1234,6 +1244,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         last_states: [None; 4],
         expander: if dashpot == 0.0 { taylor::expander(&law) } else { None },
         expansion: Box::new(Expansion::new()),
+        stations: [None; 2],
     };
 
     // The start: the top plate touches A moving into it at Ẏ0; the bottom plate where asked.

@@ -36,7 +36,7 @@ const _: () = assert!(ORDER == 14, "METHOD names the order");
 pub type PathCoefficients = [f64; ORDER + 1];
 
 /// `Σ c_k·s^k` and its derivative `Σ k·c_k·s^(k−1)`, by Horner's rule (a path and its rate).
-#[inline]
+#[inline(always)]
 pub(super) fn power_sum_with_rate(c: &PathCoefficients, s: f64) -> (f64, f64) {
     let (mut value, mut rate) = (c[ORDER], ORDER as f64 * c[ORDER]);
     for k in (1..ORDER).rev() {
@@ -245,9 +245,9 @@ impl<const N: usize> Kernel<N> {
 pub(super) trait Expand {
     /// The series of a step from `start` into `expansion`.
     fn expand(&mut self, start: &StepStart<'_>, expansion: &mut Expansion);
-    /// The tension of the last expansion's loaded face `i` (in the order given) at `τ0 + t`,
-    /// by its series: the warm start of the solve at the step's end.
-    fn tension_at(&self, i: usize, t: f64) -> f64;
+    /// The tensions of the last expansion's `faces` loaded faces (in the order given) at
+    /// `τ0 + t`, by their series: the warm starts of the solves at the step's end.
+    fn tensions_at(&self, faces: usize, t: f64) -> [f64; 4];
 }
 
 impl<const N: usize> Expand for Kernel<N> {
@@ -298,10 +298,14 @@ impl<const N: usize> Expand for Kernel<N> {
         orders!(1 2 3 4 5 6 7 8 9 10 11 12);
     }
 
-    fn tension_at(&self, i: usize, t: f64) -> f64 {
-        let series = self.pairs[i / 2].tension(ORDER - 2);
+    fn tensions_at(&self, faces: usize, t: f64) -> [f64; 4] {
         let t = Pair::splat(t);
-        series.iter().rev().fold(Pair::splat(0.0), |acc, &c| acc * t + c).lanes()[i % 2]
+        let mut tensions = [0.0; 4];
+        for (pair, lanes) in self.pairs.iter().zip(tensions.chunks_exact_mut(2)).take(faces.div_ceil(2)) {
+            let series = pair.tension(ORDER - 2);
+            lanes.copy_from_slice(&series.iter().rev().fold(Pair::splat(0.0), |acc, &c| acc * t + c).lanes());
+        }
+        tensions
     }
 }
 
