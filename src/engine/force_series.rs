@@ -24,7 +24,9 @@
 //! in `q_k` only with order-0 factors), so `q_k` comes from one scalar linear equation whose
 //! coefficient depends on order 0 alone. Each order costs a few convolutions of length `k`,
 //! `2N + 3` of them; a series to order `K` costs O(N·K²) multiply-adds and no division
-//! beyond order 0's. The test `the_series_is_the_law_along_a_path` holds the sums of the
+//! beyond order 0's. The caller names each order as a constant (`FaceSeries::next_order`),
+//! so that every convolution is a loop of known length the compiler writes out; the weights'
+//! magnitudes, which depend only on the hoisting speed, are made once per run. The test `the_series_is_the_law_along_a_path` holds the sums of the
 //! series to the law's own solves along a path.
 //!
 //! The series is the law's analytic continuation in `δ` (odd in `δ`, `q` even), as the

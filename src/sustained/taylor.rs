@@ -26,7 +26,8 @@ use crate::engine::force_series::{FaceSeries, Lane, Pair, SeriesStart};
 ///
 /// Higher orders lengthen a step only slowly (the radius of convergence bounds it) while a
 /// step's cost grows like the square of the order: 12–16 took the fewest instructions per run
-/// on the datum skip, 14 the fewest of those (BENCHMARKS.md).
+/// on the datum skip, 14 the fewest of those, and with the orders written out (`Kernel::order`)
+/// 14 is still the fewest and the fastest, 16 within 1 % (BENCHMARKS.md).
 pub(super) const ORDER: usize = 14;
 /// The method's name in a result's `accuracy.method`, which carries the order.
 pub(super) const METHOD: &str = "taylor_14";
