@@ -26,8 +26,9 @@
 //! `2N + 3` of them; a series to order `K` costs O(N·K²) multiply-adds and no division
 //! beyond order 0's. The caller names each order as a constant (`FaceSeries::next_order`),
 //! so that every convolution is a loop of known length the compiler writes out; the weights'
-//! magnitudes, which depend only on the hoisting speed, are made once per run. The test `the_series_is_the_law_along_a_path` holds the sums of the
-//! series to the law's own solves along a path.
+//! magnitudes, which depend only on the hoisting speed, are made once per run. The test
+//! `the_series_is_the_law_along_a_path` holds the sums of the series to the law's own solves
+//! along a path.
 //!
 //! The series is the law's analytic continuation in `δ` (odd in `δ`, `q` even), as the
 //! integrators use it: smooth through `δ = 0`.
@@ -176,6 +177,8 @@ fn inner_square<L: Lane>(a: &[L; LEN], k: usize) -> L {
 impl<const N: usize, L: Lane> FaceSeries<N, L> {
     /// Order 0 at the path's start `at`, the load moving along the guide at `xi_rate`
     /// (`dξ/dτ`); `order` bounds the orders later asked for.
+    // (Not inlined into the step: inlined, its values crowded the orders' registers and the
+    // kernel spilled more — BENCHMARKS.md, seventeenth session.)
     #[inline(never)]
     pub fn start(&mut self, law: &ForceLaw, at: &SeriesStart<L>, xi_rate: f64, order: usize) {
         assert!(order <= MAX_ORDER);

@@ -12,8 +12,9 @@
 //! Map: [`request`] (the document, validation, reduction through the case's own physical
 //! reduction, id, cost) → [`shaft`] (guide face offsets per bunton level) → [`run`] (the
 //! integrator: Taylor-series steps in contact (`taylor`; RKN6(4) for the exact guide,
-//! Dormand–Prince 5(4) with a dashpot), exact free flight, located events) → `maxima` (each contact's maxima between nodes, from their rates) →
-//! [`result`] (the SI document: contact table, envelopes, regime, histories).
+//! Dormand–Prince 5(4) with a dashpot), exact free flight, located events) → `maxima` (each
+//! contact's maxima between nodes, from their rates) → [`result`] (the SI document: contact
+//! table, envelopes, regime, histories).
 //!
 //! Two levels of model: `corner` (one degree of freedom with the effective mass
 //! `m_e = m·I_G/(I_G + m·l_1²)`, the thesis' model carried across contacts) and `rigid_skip`

@@ -1560,8 +1560,13 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // A Taylor step, where there is one, takes the length its series bear (`h` is then
         // not carried from step to step).
         let tolerances = (tolerance * displacement_scale, tolerance * velocity_scale);
-        let taylor_step =
-            integrator.expand(tau, &z, a, &active, &spans, tolerances).map(|bound| h = bound).is_some();
+        let taylor_step = match integrator.expand(tau, &z, a, &active, &spans, tolerances) {
+            Some(bound) => {
+                h = bound;
+                true
+            }
+            None => false,
+        };
         let mut length = h;
         let mut landing = None;
         if let Some((t, j)) = crossing {
