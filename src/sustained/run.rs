@@ -947,7 +947,7 @@ impl Integrator<'_> {
             return None;
         }
         let expander = self.expander.as_mut()?;
-        let mut faces: [Option<FaceStart>; 4] = [None; 4];
+        let mut faces = [FaceStart::UNUSED; 4];
         let mut count = 0;
         for (f, &on) in active.iter().enumerate() {
             if !on {
@@ -961,7 +961,8 @@ impl Integrator<'_> {
                 Some(known) if known.xi == Station::position(k.xi_in_span) => known,
                 _ => Station::new(k.xi_in_span),
             };
-            faces[count] = Some(FaceStart {
+            let tension = self.last_states[f]?.tension;
+            faces[count] = FaceStart {
                 plate: j,
                 sign: match face.guide {
                     Guide::A => 1.0,
@@ -970,15 +971,13 @@ impl Integrator<'_> {
                 station,
                 penetration: k.penetration,
                 penetration_rate: k.penetration_rate,
-                state: self.last_states[f]?,
-            });
+                tension,
+            };
             count += 1;
         }
-        let mut loaded = [faces[0]?; 4];
-        for (slot, face) in loaded.iter_mut().zip(&faces).take(count).skip(1) {
-            *slot = face.expect("a loaded face");
+        if count == 0 {
+            return None;
         }
-        let faces = loaded;
         let start = StepStart {
             law: &self.law,
             tau,
@@ -1032,9 +1031,14 @@ impl Integrator<'_> {
         (end, a, error)
     }
 
-    /// The current Taylor step's paths over `[tau, tau + h]`, if the step from `tau` is one.
-    fn path(&self, tau: f64, h: f64) -> Option<[PathCoefficients; 2]> {
-        (self.expansion.tau == tau).then(|| [self.expansion.path(0, h), self.expansion.path(1, h)])
+    /// Writes the current Taylor step's paths over `[tau, tau + h]` into `path`, if the step
+    /// from `tau` is one (`None` otherwise).
+    fn write_path(&self, tau: f64, h: f64, path: &mut Option<[PathCoefficients; 2]>) {
+        if self.expansion.tau == tau {
+            self.expansion.write_paths(h, path.insert([[0.0; taylor::ORDER + 1]; 2]));
+        } else {
+            *path = None;
+        }
     }
 
     /// One step by the method for these contacts: a Taylor step where [`Integrator::expand`]
@@ -1606,8 +1610,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
             a: [a, end_a],
             span: spans,
             active,
-            path: integrator.path(tau, length),
+            path: None,
         });
+        let pushed = segments.last_mut().expect("the step just pushed");
+        integrator.write_path(tau, length, &mut pushed.path);
         let candidate = segments.last().expect("the step just pushed");
         let end_forces = integrator.last_forces;
         let mut event: Option<(f64, usize)> = None;
@@ -1823,15 +1829,11 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 // The step as checked (its end to the bit where it lands).
                 taken.tau[1] = end_tau;
             } else {
-                *taken = Segment {
-                    tau: [tau, end_tau],
-                    y: [[z[0], z[1]], [end[0], end[1]]],
-                    v: [[z[2], z[3]], [end[2], end[3]]],
-                    a: [a, end_a],
-                    span: spans,
-                    active,
-                    path: integrator.path(tau, end_tau - tau),
-                };
+                taken.tau[1] = end_tau;
+                taken.y[1] = [end[0], end[1]];
+                taken.v[1] = [end[2], end[3]];
+                taken.a[1] = end_a;
+                integrator.write_path(tau, end_tau - tau, &mut taken.path);
             }
             if adjacent_now.iter().any(|&x| x) {
                 adjacent_overlap_tau += end_tau - tau;

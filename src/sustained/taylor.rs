@@ -19,7 +19,7 @@
 //! Fourier guide (the exact guide's closed form has no recurrences here).
 
 use crate::engine::compliance::{GuideSeries, Station};
-use crate::engine::force::{ContactState, ForceLaw};
+use crate::engine::force::ForceLaw;
 use crate::engine::force_series::{FaceSeries, Lane, Pair, SeriesStart};
 
 /// The order of the plates' series (the faces' forces are taken to order `ORDER − 2`).
@@ -60,8 +60,20 @@ pub(super) struct FaceStart {
     /// `δ` and `δ'`.
     pub penetration: f64,
     pub penetration_rate: f64,
-    /// The law's solve there.
-    pub state: ContactState,
+    /// The tension ratio `q` of the law's solve there (order 0 of its series).
+    pub tension: f64,
+}
+
+impl FaceStart {
+    /// A slot no face fills (the lanes past a step's loaded faces are never read).
+    pub const UNUSED: FaceStart = FaceStart {
+        plate: 0,
+        sign: 1.0,
+        station: Station::BUNTON,
+        penetration: 0.0,
+        penetration_rate: 0.0,
+        tension: 0.0,
+    };
 }
 
 /// The series of a step from its start: the plates' paths in powers of `τ − τ0`.
@@ -78,15 +90,17 @@ impl Expansion {
         power_sum_with_rate(&self.plates[j], t)
     }
 
-    /// Plate `j`'s path over `[τ0, τ0 + h]` in the step's own variable `s = t/h`.
-    pub fn path(&self, j: usize, h: f64) -> PathCoefficients {
-        let mut path = self.plates[j];
-        let mut scale = 1.0;
-        for c in path.iter_mut().skip(1) {
-            scale *= h;
-            *c *= scale;
+    /// The plates' paths over `[τ0, τ0 + h]` in the step's own variable `s = t/h`, written
+    /// into `paths` (a segment's own storage: the 240 bytes are not built elsewhere and copied).
+    pub fn write_paths(&self, h: f64, paths: &mut [PathCoefficients; 2]) {
+        for (path, plate) in paths.iter_mut().zip(&self.plates) {
+            let mut scale = 1.0;
+            path[0] = plate[0];
+            for (c, &unscaled) in path.iter_mut().zip(plate).skip(1) {
+                scale *= h;
+                *c = unscaled * scale;
+            }
         }
-        path
     }
 
     /// The longest step whose truncation errs by at most `position_tolerance` in each
@@ -274,7 +288,7 @@ impl<const N: usize> Expand for Kernel<N> {
                 sin1: pick(|f| f.station.sin_cos().0),
                 cos1: pick(|f| f.station.sin_cos().1),
                 penetration: pick(|f| f.penetration),
-                tension: pick(|f| f.state.tension),
+                tension: pick(|f| f.tension),
             };
             series.start(law, &at, xi_rate, ORDER - 2);
         }
