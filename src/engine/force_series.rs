@@ -181,6 +181,21 @@ impl<const N: usize, L: Lane> FaceSeries<N, L> {
     // kernel spilled more — BENCHMARKS.md, seventeenth session.)
     #[inline(never)]
     pub fn start(&mut self, law: &ForceLaw, at: &SeriesStart<L>, xi_rate: f64, order: usize) {
+        self.start_here(law, at, xi_rate, order);
+    }
+
+    /// [`FaceSeries::start`] compiled for AVX2 (the same arithmetic in VEX encoding: the same
+    /// bits, see `sustained::taylor`'s dispatch).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2")]
+    #[inline(never)]
+    pub fn start_avx2(&mut self, law: &ForceLaw, at: &SeriesStart<L>, xi_rate: f64, order: usize) {
+        self.start_here(law, at, xi_rate, order);
+    }
+
+    /// The body of [`FaceSeries::start`], compiled into each caller's instruction set.
+    #[inline(always)]
+    fn start_here(&mut self, law: &ForceLaw, at: &SeriesStart<L>, xi_rate: f64, order: usize) {
         assert!(order <= MAX_ORDER);
         let splat = L::splat;
         let SeriesStart { xi: x0, sin1, cos1, penetration, tension: q0 } = *at;

@@ -200,6 +200,10 @@ const STEP_SAFETY: f64 = 0.8;
 /// skip's steps; a face alone shares a pair with a copy of itself).
 struct Kernel<const N: usize> {
     pairs: Box<[FaceSeries<N, Pair>; 2]>,
+    /// Whether this processor has AVX2, which the kernel's copy for it needs (see
+    /// [`Kernel::expand_avx2`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    avx2: bool,
 }
 
 /// Where a step's series start: the state `z` (`[y_top, y_bot, v_top, v_bot]`) and its
@@ -267,6 +271,41 @@ pub(super) trait Expand {
 
 impl<const N: usize> Expand for Kernel<N> {
     fn expand(&mut self, start: &StepStart<'_>, expansion: &mut Expansion) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the processor has AVX2 (see `expander`).
+            unsafe { self.expand_avx2(start, expansion) };
+            return;
+        }
+        self.expand_here::<false>(start, expansion);
+    }
+
+    fn tensions_at(&self, faces: usize, t: f64) -> [f64; 4] {
+        let t = Pair::splat(t);
+        let mut tensions = [0.0; 4];
+        for (pair, lanes) in self.pairs.iter().zip(tensions.chunks_exact_mut(2)).take(faces.div_ceil(2)) {
+            let series = pair.tension(ORDER - 2);
+            lanes.copy_from_slice(&series.iter().rev().fold(Pair::splat(0.0), |acc, &c| acc * t + c).lanes());
+        }
+        tensions
+    }
+}
+
+impl<const N: usize> Kernel<N> {
+    /// [`Expand::expand`] compiled for AVX2: the same operations, each its scalar or SSE2
+    /// operation in the VEX encoding (three operands, so fewer register copies; nothing is
+    /// fused or reordered), so the same bits to the last. ~15 % fewer instructions in the
+    /// kernel (BENCHMARKS.md, eighteenth session).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2")]
+    fn expand_avx2(&mut self, start: &StepStart<'_>, expansion: &mut Expansion) {
+        self.expand_here::<true>(start, expansion);
+    }
+
+    /// The body of [`Expand::expand`], compiled into each caller's instruction set; `AVX2`
+    /// picks the series' start compiled for the same.
+    #[inline(always)]
+    fn expand_here<const AVX2: bool>(&mut self, start: &StepStart<'_>, expansion: &mut Expansion) {
         let StepStart { law, tau, z, a0, faces, mobility, xi_rate } = *start;
         debug_assert!((1..=4).contains(&faces.len()));
         expansion.tau = tau;
@@ -290,6 +329,13 @@ impl<const N: usize> Expand for Kernel<N> {
                 penetration: pick(|f| f.penetration),
                 tension: pick(|f| f.tension),
             };
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` is true only in the kernel's copy for AVX2 (`expand_avx2`),
+                // which runs only where the processor has it.
+                unsafe { series.start_avx2(law, &at, xi_rate, ORDER - 2) };
+                continue;
+            }
             series.start(law, &at, xi_rate, ORDER - 2);
         }
         // Per lane of each pair: its face's plate, the sign of its penetration (and of its force
@@ -312,15 +358,17 @@ impl<const N: usize> Expand for Kernel<N> {
         const _: () = assert!(ORDER - 2 == 12, "the orders written out are the force's 1..=ORDER − 2");
         orders!(1 2 3 4 5 6 7 8 9 10 11 12);
     }
+}
 
-    fn tensions_at(&self, faces: usize, t: f64) -> [f64; 4] {
-        let t = Pair::splat(t);
-        let mut tensions = [0.0; 4];
-        for (pair, lanes) in self.pairs.iter().zip(tensions.chunks_exact_mut(2)).take(faces.div_ceil(2)) {
-            let series = pair.tension(ORDER - 2);
-            lanes.copy_from_slice(&series.iter().rev().fold(Pair::splat(0.0), |acc, &c| acc * t + c).lanes());
-        }
-        tensions
+/// Whether the processor has AVX2 (the kernel's faster copy; the answers are the same).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
@@ -328,7 +376,10 @@ impl<const N: usize> Expand for Kernel<N> {
 /// guide, or more terms than are compiled for).
 pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
     fn boxed<const N: usize>() -> Option<Box<dyn Expand>> {
-        Some(Box::new(Kernel::<N> { pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())) }))
+        Some(Box::new(Kernel::<N> {
+            pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())),
+            avx2: has_avx2(),
+        }))
     }
     match law.series {
         GuideSeries::Fourier(1) => boxed::<1>(),
@@ -353,6 +404,55 @@ impl Expansion {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::force::beta_from_k_bar;
+
+    /// The kernel's copy for AVX2 (where this processor has it) and the baseline's give the
+    /// same series to the bit: the dispatch changes the speed, never an answer.
+    #[test]
+    fn the_avx2_kernel_is_the_baseline_to_the_bit() {
+        if !has_avx2() {
+            return; // (Only the baseline runs here: nothing to compare.)
+        }
+        let law = ForceLaw {
+            r: 61.663,
+            p: 0.3,
+            beta: beta_from_k_bar(Some(4.812)),
+            series: GuideSeries::Fourier(3),
+        };
+        let face = |plate: usize, sign: f64, xi: f64, penetration: f64, penetration_rate: f64| {
+            let station = Station::new(xi);
+            let mut hint = 0.0;
+            let tension = law.solve(&station, penetration, &mut hint).tension;
+            FaceStart { plate, sign, station, penetration, penetration_rate, tension }
+        };
+        // Two plates in contact (one pair), then a third face (a pair with a copy of itself).
+        let faces =
+            [face(0, 1.0, 0.47, 0.8, 1.3), face(1, 1.0, 0.503, 0.2, -0.4), face(1, -1.0, 0.503, 0.05, 0.7)];
+        let mobility = [[1.0, -0.485], [-0.485, 1.0]];
+        for count in 1..=faces.len() {
+            let start = StepStart {
+                law: &law,
+                tau: 3.0,
+                z: &[0.1, -0.02, 1.3, -0.4],
+                a0: [-0.7, 0.3],
+                faces: &faces[..count],
+                mobility: &mobility,
+                xi_rate: 0.2745,
+            };
+            let expand = |avx2: bool| {
+                let mut kernel =
+                    Kernel::<3> { pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())), avx2 };
+                let mut expansion = Expansion::new();
+                kernel.expand(&start, &mut expansion);
+                (expansion.plates, kernel.tensions_at(count, 0.01))
+            };
+            let ((fast, fast_tensions), (baseline, baseline_tensions)) = (expand(true), expand(false));
+            let bits = |plates: &[[f64; ORDER + 1]; 2]| plates.map(|c| c.map(f64::to_bits));
+            assert_eq!(bits(&fast), bits(&baseline), "{count} faces");
+            assert_eq!(fast_tensions.map(f64::to_bits), baseline_tensions.map(f64::to_bits));
+            assert!(fast.iter().flatten().all(|c| c.is_finite()) && fast[0][ORDER] != 0.0);
+        }
+    }
 
     #[test]
     fn the_bound_s_powers_are_powf_s_to_their_precision() {
