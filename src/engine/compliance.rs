@@ -31,6 +31,34 @@ pub enum GuideSeries {
     Exact,
 }
 
+/// `Some(body)` with the constant `N` bound to a Fourier guide's number of terms, where the
+/// code generic in `N` is compiled for it (1 to 8: the side-by-side solves and the Taylor
+/// series), `None` otherwise (more terms, or the exact guide), which the callers answer by
+/// their general path. The one list of the terms compiled for: `with_fixed_terms!(series, N =>
+/// body)`.
+macro_rules! with_fixed_terms {
+    ($series:expr, $n:ident => $body:expr) => {{
+        macro_rules! arm {
+            ($terms:literal) => {{
+                const $n: usize = $terms;
+                Some($body)
+            }};
+        }
+        match $series {
+            $crate::engine::compliance::GuideSeries::Fourier(1) => arm!(1),
+            $crate::engine::compliance::GuideSeries::Fourier(2) => arm!(2),
+            $crate::engine::compliance::GuideSeries::Fourier(3) => arm!(3),
+            $crate::engine::compliance::GuideSeries::Fourier(4) => arm!(4),
+            $crate::engine::compliance::GuideSeries::Fourier(5) => arm!(5),
+            $crate::engine::compliance::GuideSeries::Fourier(6) => arm!(6),
+            $crate::engine::compliance::GuideSeries::Fourier(7) => arm!(7),
+            $crate::engine::compliance::GuideSeries::Fourier(8) => arm!(8),
+            _ => None,
+        }
+    }};
+}
+pub(crate) use with_fixed_terms;
+
 /// `g`, `h` and `∂h/∂q` of one load position at one tension (or of two, side by side: see
 /// `engine::lanes`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -466,6 +494,15 @@ fn exact_tension(xi: f64, theta: f64) -> (f64, f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fixed_terms_are_one_to_eight() {
+        for terms in 1..=8 {
+            assert_eq!(with_fixed_terms!(GuideSeries::Fourier(terms), N => N), Some(terms));
+        }
+        assert_eq!(with_fixed_terms!(GuideSeries::Fourier(9), N => N), None);
+        assert_eq!(with_fixed_terms!(GuideSeries::Exact, N => N), None);
+    }
 
     /// Near the bunton the sums stay in normal numbers (or exact zeros): a load point within
     /// 1e-100 of it is the bunton. Without that, at ξ ~ 1e-160 the squared sines are subnormal

@@ -18,7 +18,9 @@
 //! smoothly through the separation `Y = 0` and locate it accurately. The physical force is
 //! never tensile; the event ends at the crossing.
 
-use super::compliance::{fourier_fixed, Compliance, GuideSeries, Station, PI4_OVER_NINETY_SIX};
+use super::compliance::{
+    fourier_fixed, with_fixed_terms, Compliance, GuideSeries, Station, PI4_OVER_NINETY_SIX,
+};
 use super::lanes::{Lane, Pair};
 
 /// A guide-plus-bunton system at fixed dimensionless parameters.
@@ -474,33 +476,10 @@ impl ForceLaw {
         tension_hints: &mut [f64; 2],
         stop: Stop,
     ) -> [(ContactState, usize); 2] {
-        let side_by_side = match self.series {
-            GuideSeries::Fourier(1) => {
-                self.solve_pair_fast::<1, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(2) => {
-                self.solve_pair_fast::<2, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(3) => {
-                self.solve_pair_fast::<3, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(4) => {
-                self.solve_pair_fast::<4, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(5) => {
-                self.solve_pair_fast::<5, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(6) => {
-                self.solve_pair_fast::<6, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(7) => {
-                self.solve_pair_fast::<7, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            GuideSeries::Fourier(8) => {
-                self.solve_pair_fast::<8, POSITION_SLOPES>(stations, y, tension_hints, stop)
-            }
-            _ => None,
-        };
+        let side_by_side = with_fixed_terms!(self.series, N => {
+            self.solve_pair_fast::<N, POSITION_SLOPES>(stations, y, tension_hints, stop)
+        })
+        .flatten();
         side_by_side.unwrap_or_else(|| {
             let [first, second] = tension_hints;
             [

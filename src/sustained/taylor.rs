@@ -18,7 +18,7 @@
 //! (a dashpot's force needs the plate's velocity, which the Dormand–Prince path keeps) on a
 //! Fourier guide (the exact guide's closed form has no recurrences here).
 
-use crate::engine::compliance::{GuideSeries, Station};
+use crate::engine::compliance::{with_fixed_terms, Station};
 use crate::engine::force::ForceLaw;
 use crate::engine::force_series::{FaceSeries, Lane, Pair, SeriesStart};
 
@@ -375,23 +375,13 @@ fn has_avx2() -> bool {
 /// The expander of `law`'s guide, or `None` where the law has no series here (the exact
 /// guide, or more terms than are compiled for).
 pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
-    fn boxed<const N: usize>() -> Option<Box<dyn Expand>> {
-        Some(Box::new(Kernel::<N> {
+    fn boxed<const N: usize>() -> Box<dyn Expand> {
+        Box::new(Kernel::<N> {
             pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())),
             avx2: has_avx2(),
-        }))
+        })
     }
-    match law.series {
-        GuideSeries::Fourier(1) => boxed::<1>(),
-        GuideSeries::Fourier(2) => boxed::<2>(),
-        GuideSeries::Fourier(3) => boxed::<3>(),
-        GuideSeries::Fourier(4) => boxed::<4>(),
-        GuideSeries::Fourier(5) => boxed::<5>(),
-        GuideSeries::Fourier(6) => boxed::<6>(),
-        GuideSeries::Fourier(7) => boxed::<7>(),
-        GuideSeries::Fourier(8) => boxed::<8>(),
-        _ => None,
-    }
+    with_fixed_terms!(law.series, N => boxed::<N>())
 }
 
 impl Expansion {
@@ -404,6 +394,7 @@ impl Expansion {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::compliance::GuideSeries;
     use crate::engine::force::beta_from_k_bar;
 
     /// The kernel's copy for AVX2 (where this processor has it) and the baseline's give the
