@@ -1595,6 +1595,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         // factor 0.85 rejects fewer steps than Hairer's 0.9 as a plate rides towards a bunton).
         let proposal =
             || if norm.is_finite() { (STEP_SAFETY * inverse_fifth_root(norm)).clamp(0.2, 5.0) } else { 0.2 };
+        // (A Taylor step is never rejected here: it is 0.8 of its bound (`taylor`'s safety), where
+        // its last term is at most 0.8¹³ of the tolerance. Were it rejected, the next expansion
+        // would set the same bound again; with a safety factor of 1 the bound's own rounding
+        // does that — BENCHMARKS.md, eighteenth session.)
         if !norm.is_finite() || norm > 1.0 {
             effort.rejected_steps += 1;
             h = length * proposal().min(1.0);

@@ -192,7 +192,10 @@ const DIVISORS: [f64; ORDER - 1] = {
     table
 };
 
-/// The factor a step's bound from its last two terms is taken at.
+/// The factor a step's bound from its last two terms is taken at. Below 1 by a margin the
+/// run relies on: a Taylor step is never rejected by its own error check (at 1 the bound's
+/// rounding rejects it, and the next expansion sets the same bound again). 0.9 took 10 %
+/// fewer steps on the datum skip for errors ~4× larger (BENCHMARKS.md).
 const STEP_SAFETY: f64 = 0.8;
 
 /// The series arithmetic of a guide of `N` Fourier terms: the loaded faces two by two on the
