@@ -341,6 +341,33 @@ fn results_converge_as_the_tolerance_shrinks() {
     assert!(default <= 1e-8, "the default tolerance's error {default:e}");
 }
 
+/// A Taylor step is never rejected by its own error check: it is 0.8 of its bound, where its
+/// last term is at most 0.8¹³ of the tolerance, and a rejected one would be expanded again to
+/// the same bound (the run would stop at its step limit). Over tolerances, compression, both
+/// models and a misaligned shaft.
+#[test]
+fn a_taylor_step_is_never_rejected() {
+    for model in ["rigid_skip", "corner"] {
+        for p in [0.0, 0.9] {
+            for misaligned in [false, true] {
+                for tolerance in [1e-4, 1e-8, 1e-12] {
+                    let mut document = datum_json(model, p, 0.01, 10.0);
+                    document["solver"] = json!({ "tolerance": tolerance });
+                    if misaligned {
+                        document["misalignment"] = json!({ "rms_m": 0.002, "seed": 3 });
+                    }
+                    let case = format!("{model}, p = {p}, misaligned {misaligned}, tolerance {tolerance:e}");
+                    let run =
+                        run(&normalised(document), &|_| true).unwrap_or_else(|e| panic!("{case}: {e:?}"));
+                    assert_eq!(run.method, "taylor_14", "{case}");
+                    assert!(run.effort.steps > 0, "{case}");
+                    assert_eq!(run.effort.rejected_steps, 0, "{case}: {:?}", run.effort);
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn the_same_request_gives_bit_identical_results_on_any_thread() {
     let mut document = datum_json("rigid_skip", 0.6, 0.01, 15.0);

@@ -295,6 +295,11 @@ impl<const N: usize> Expand for Kernel<N> {
 }
 
 impl<const N: usize> Kernel<N> {
+    /// A kernel with no series yet; `avx2` only where the processor has AVX2.
+    fn new(avx2: bool) -> Self {
+        Kernel { pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())), avx2 }
+    }
+
     /// [`Expand::expand`] compiled for AVX2: the same operations, each its scalar or SSE2
     /// operation in the VEX encoding (three operands, so fewer register copies; nothing is
     /// fused or reordered), so the same bits to the last. ~15 % fewer instructions in the
@@ -379,10 +384,7 @@ fn has_avx2() -> bool {
 /// guide, or more terms than are compiled for).
 pub(super) fn expander(law: &ForceLaw) -> Option<Box<dyn Expand>> {
     fn boxed<const N: usize>() -> Box<dyn Expand> {
-        Box::new(Kernel::<N> {
-            pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())),
-            avx2: has_avx2(),
-        })
+        Box::new(Kernel::<N>::new(has_avx2()))
     }
     with_fixed_terms!(law.series, N => boxed::<N>())
 }
@@ -434,8 +436,7 @@ mod tests {
                 xi_rate: 0.2745,
             };
             let expand = |avx2: bool| {
-                let mut kernel =
-                    Kernel::<3> { pairs: Box::new(std::array::from_fn(|_| FaceSeries::default())), avx2 };
+                let mut kernel = Kernel::<3>::new(avx2);
                 let mut expansion = Expansion::new();
                 kernel.expand(&start, &mut expansion);
                 (expansion.plates, kernel.tensions_at(count, 0.01))
