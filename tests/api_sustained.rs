@@ -274,6 +274,16 @@ async fn runs_and_monte_carlo_studies_have_printable_reports() {
     let html = res.text().await.unwrap();
     assert!(html.contains("Monte Carlo report") && html.contains("Quantiles"), "{}", &html[..200]);
     assert_eq!(html.matches("<svg").count(), 2);
+    // What was computed: the RMS, the seeds and the shaft, in the result and its report.
+    let result: Value =
+        s.client.get(s.url(&format!("{location}/result"))).send().await.unwrap().json().await.unwrap();
+    assert_eq!(result["rms_m"], 0.002);
+    assert_eq!(result["model"], "rigid_skip");
+    assert_eq!(result["inputs"]["spans"], 3.0);
+    assert_eq!(result["inputs"]["misalignment"], json!({ "kind": "generated", "rms_m": 0.002, "seed": 0 }));
+    for what in ["Misalignment RMS", "0 to 3 (4 seeds)", "Skip mass m", "Free play to guides A, B", "2 mm"] {
+        assert!(html.contains(what), "{what}");
+    }
 }
 
 /// The result cache holds simulations, studies and runs under one key space; each resource

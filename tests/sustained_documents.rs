@@ -111,3 +111,44 @@ fn a_run_beyond_small_deflections_says_so() {
     assert!(!warned(100.0));
     assert!(warned(1000.0));
 }
+
+/// A result says what it is the result of: every choice that changes it is in its `inputs`
+/// (a linear-guide run, its first guide and its guide shape were once absent, so that a
+/// linear run's document and report read as the secondary-stiffening one's), and its report
+/// prints them.
+#[test]
+fn the_inputs_name_every_choice_that_changes_the_result() {
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 3.0);
+    document["guide_model"] = "linear".into();
+    document["first_impact_guide"] = "B".into();
+    document["solver"] = json!({ "fourier_terms": 5 });
+    let linear = simulate(&normalised(document), &|_| true).unwrap();
+    let datum = simulate(&normalised(datum_json("rigid_skip", 0.0, 0.01, 3.0)), &|_| true).unwrap();
+    let inputs = serde_json::to_value(&linear.inputs).unwrap();
+    assert_eq!(inputs["guide_model"], "linear");
+    assert_eq!(inputs["first_impact_guide"], "B");
+    assert_eq!(inputs["guide_shape"], json!({ "kind": "fourier", "terms": 5 }));
+    let datum_inputs = serde_json::to_value(&datum.inputs).unwrap();
+    assert_eq!(datum_inputs["guide_model"], "secondary_stiffening");
+    assert_eq!(datum_inputs["first_impact_guide"], "A");
+    assert_eq!(datum_inputs["guide_shape"], json!({ "kind": "fourier", "terms": 3 }));
+
+    let report = shaftslam::report::sustained(&linear, "2026-01-01");
+    assert!(report.contains("linear (no axial restraint"), "the guide model row");
+    assert!(report.contains("no secondary stiffening"), "the model's description follows the guide model");
+    assert!(report.contains("top plate into guide B"));
+    assert!(report.contains("Fourier series, 5 terms"));
+    let datum_report = shaftslam::report::sustained(&datum, "2026-01-01");
+    assert!(!datum_report.contains("no secondary stiffening"));
+    assert!(!datum_report.contains('`'), "no Markdown in the printed text");
+}
+
+/// A run covers exactly its distance: the summary's hoisted distance is `spans × span` to the
+/// bit (1000 spans of 6.1 m once read 6099.999999999999 m).
+#[test]
+fn the_hoisted_distance_is_the_distance_asked_for() {
+    for spans in [3.0, 7.0, 1000.0] {
+        let r = simulate(&normalised(datum_json("corner", 0.0, 0.01, spans)), &|_| true).unwrap();
+        assert_eq!(r.summary.hoisted_distance_m, spans * 6.1);
+    }
+}

@@ -114,6 +114,8 @@ tr { break-inside: avoid; page-break-inside: avoid; }
 td.n, th.n { text-align: right; font-variant-numeric: tabular-nums; }
 td.n { white-space: nowrap; }
 table.meta td:first-child { color: #555; width: 32%; }
+table.wide { font-size: 7.6pt; }
+table.wide th, table.wide td { padding: 0.4mm 0.8mm; }
 code { font-family: 'DejaVu Sans Mono', monospace; font-size: 8.5pt; word-break: break-all; }
 .figs { display: grid; grid-template-columns: 1fr 1fr; gap: 2mm 4mm; }
 figure { margin: 0 0 2mm; break-inside: avoid; page-break-inside: avoid; }
@@ -205,7 +207,17 @@ impl Page {
 
     /// A table with a header; `numeric[i]` right-aligns column `i`. Cells are plain text.
     pub(crate) fn table(&mut self, head: &[&str], numeric: &[bool], rows: &[Vec<String>]) {
-        self.html.push_str("<table>\n<thead><tr>");
+        self.table_of_class("", head, numeric, rows);
+    }
+
+    /// [`Page::table`] in a smaller type with tighter cells: for tables of a dozen columns,
+    /// which must still fit the A4 text column (186 mm) when printed.
+    pub(crate) fn wide_table(&mut self, head: &[&str], numeric: &[bool], rows: &[Vec<String>]) {
+        self.table_of_class(" class=\"wide\"", head, numeric, rows);
+    }
+
+    fn table_of_class(&mut self, class: &str, head: &[&str], numeric: &[bool], rows: &[Vec<String>]) {
+        let _ = write!(self.html, "<table{class}>\n<thead><tr>");
         for (i, h) in head.iter().enumerate() {
             let class = if numeric.get(i).copied().unwrap_or(false) { " class=\"n\"" } else { "" };
             let _ = write!(self.html, "<th{class}>{}</th>", escape(h));

@@ -5,6 +5,7 @@
 
 use super::plot::{Plot, Reference, Series};
 use super::{escape, num, Page};
+use crate::case::{DimensionlessParameters, GuideModelInput, GuideShape, Scales};
 use crate::sustained::result::{ContactTable, SustainedHistory, SustainedInputs};
 use crate::sustained::{request::Misalignment, MonteCarloResult, SustainedModel, SustainedResult};
 
@@ -17,26 +18,31 @@ const MAX_CONTACT_ROWS: usize = 60;
 const FREE_PLAY_SPANS: f64 = 5.0;
 
 /// The sustained model in a few lines.
-fn model_lines(model: SustainedModel) -> Vec<String> {
+fn model_lines(model: SustainedModel, guide_model: GuideModelInput) -> Vec<String> {
     let skip = match model {
         SustainedModel::Corner => {
-            "Model `corner`: one degree of freedom, the top slipper plate with the effective mass \
+            "Model corner: one degree of freedom, the top slipper plate with the effective mass \
              m_e = m·I_G/(I_G + m·l₁²) (thesis eq. 2.7) — the thesis' event carried across contacts."
         }
         SustainedModel::RigidSkip => {
-            "Model `rigid_skip`: the skip as a rigid body (lateral translation of its centre of gravity \
+            "Model rigid skip: the skip as a rigid body (lateral translation of its centre of gravity \
              and a small rotation), its top and bottom slipper plates each facing guide A and guide B."
         }
+    };
+    let axial = match guide_model {
+        GuideModelInput::SecondaryStiffening => "secondary stiffening",
+        GuideModelInput::Linear => "no secondary stiffening (the linear guide: axial springs ignored)",
     };
     vec![
         "Sustained slamming (sustained.md): after one slam the skip crosses its free play, strikes the \
          opposite guide and slams again, contact after contact up the shaft."
             .into(),
         skip.into(),
-        "Every span of both guide strings behaves as the single event's span (model.md: a continuous \
-         beam on elastic buntons, axial compression p·P_cr, secondary stiffening); the guide is massless, \
-         so the contact force is the single-event force law at the plate's penetration and position."
-            .into(),
+        format!(
+            "Every span of both guide strings behaves as the single event's span (model.md: a continuous \
+             beam on elastic buntons, axial compression p·P_cr, {axial}); the guide is massless, so the \
+             contact force is the single-event force law at the plate's penetration and position."
+        ),
         "Free flight between contacts; every contact start and end located. Two plates on adjacent spans \
          of one guide are not coupled through their shared bunton (counted below). No friction; damping \
          only through the optional contact dashpot (ζ = 0: the thesis' undamped model)."
@@ -206,7 +212,25 @@ impl<'a> Paths<'a> {
     }
 }
 
-fn inputs_rows(i: &SustainedInputs, r: &SustainedResult) -> Vec<(&'static str, String)> {
+/// The seeds of a Monte Carlo study in a few words: a range when they follow one another.
+fn seeds_text(seeds: &[u64]) -> String {
+    let consecutive = seeds.windows(2).all(|w| w[0].checked_add(1) == Some(w[1]));
+    match (seeds.first(), seeds.last()) {
+        (Some(first), Some(last)) if consecutive && seeds.len() > 1 => {
+            format!("{first} to {last} ({} seeds)", seeds.len())
+        }
+        _ if seeds.len() <= 10 => seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", "),
+        _ => format!("{} seeds (listed in the CSV)", seeds.len()),
+    }
+}
+
+/// The inputs of a run (or of every run of a study) as report rows.
+fn inputs_rows(
+    i: &SustainedInputs,
+    model: SustainedModel,
+    d: &DimensionlessParameters,
+    scales: &Scales,
+) -> Vec<(&'static str, String)> {
     let misalignment = match &i.misalignment {
         Misalignment::None => "none (straight guides)".to_string(),
         Misalignment::Generated { rms_m, seed } => {
@@ -221,7 +245,7 @@ fn inputs_rows(i: &SustainedInputs, r: &SustainedResult) -> Vec<(&'static str, S
     let mut rows = vec![
         (
             "Model",
-            escape(match r.model {
+            escape(match model {
                 SustainedModel::Corner => "corner (effective mass, 1 degree of freedom)",
                 SustainedModel::RigidSkip => "rigid skip (translation and rotation, 4 plate faces)",
             }),
@@ -239,11 +263,26 @@ fn inputs_rows(i: &SustainedInputs, r: &SustainedResult) -> Vec<(&'static str, S
         ),
         ("Hoisting speed v_s", format!("{} m/s", num(i.hoisting_speed_m_s))),
         ("Impact velocity u₀", format!("{} m/s", num(i.impact_velocity_m_s))),
-        ("Hoisting distance", format!("{} spans of {} m", num(i.spans), num(r.scales.span_m))),
+        ("Hoisting distance", format!("{} spans of {} m", num(i.spans), num(scales.span_m))),
         ("Contact damping ratio ζ", num(i.contact_damping_ratio)),
         ("Misalignment", escape(&misalignment)),
+        ("First impact", format!("top plate into guide {}", i.first_impact_guide.name())),
+        (
+            "Guide model",
+            escape(match i.guide_model {
+                GuideModelInput::SecondaryStiffening => "secondary stiffening (axial end springs)",
+                GuideModelInput::Linear => "linear (no axial restraint; axial springs ignored)",
+            }),
+        ),
+        (
+            "Guide shape",
+            match i.guide_shape {
+                GuideShape::Fourier { terms } => format!("Fourier series, {terms} terms"),
+                GuideShape::Exact => "exact closed form".into(),
+            },
+        ),
     ];
-    if r.model == SustainedModel::RigidSkip {
+    if model == SustainedModel::RigidSkip {
         rows.push((
             "Bottom plate at the start",
             format!(
@@ -253,7 +292,6 @@ fn inputs_rows(i: &SustainedInputs, r: &SustainedResult) -> Vec<(&'static str, S
             ),
         ));
     }
-    let d = &r.parameters;
     rows.push((
         "Single-event parameters of the first impact",
         escape(&format!(
@@ -269,10 +307,11 @@ fn inputs_rows(i: &SustainedInputs, r: &SustainedResult) -> Vec<(&'static str, S
     rows.push((
         "Guide",
         escape(&format!(
-            "k_g = {} N/m, Euler load {} N, force scale {} N",
-            num(r.scales.midspan_stiffness_n_per_m),
-            num(r.scales.euler_load_n),
-            num(r.scales.force_n)
+            "k_g = {} N/m, k_b = r·k_g = {} N/m, Euler load {} N, force scale {} N",
+            num(scales.midspan_stiffness_n_per_m),
+            num(d.r * scales.midspan_stiffness_n_per_m),
+            num(scales.euler_load_n),
+            num(scales.force_n)
         )),
     ));
     rows
@@ -288,7 +327,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         generated,
     );
     page.h2("Inputs");
-    page.meta_table(&inputs_rows(&r.inputs, r));
+    page.meta_table(&inputs_rows(&r.inputs, r.model, &r.parameters, &r.scales));
 
     let s = &r.summary;
     page.h2("Results");
@@ -355,8 +394,9 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
             paths.plot("Plates across the free play", first, Some(free_play)),
             // The range to a tenth of a millimetre: it is a view, not a result.
             format!(
-                "Fig. {} {}between the guide faces ({:.1} mm to {:.1} mm): the plates crossing from face \
-                 to face; where a path leaves the plot the plate is in contact, beyond the face.",
+                "Fig. {} {}across the free play between the guide faces (dashed), drawn from {:.1} mm to \
+                 {:.1} mm: the plates crossing from face to face; where a path leaves the plot the plate is \
+                 in contact, beyond the face.",
                 page.figure_count() + 1,
                 if first < all {
                     format!("over the first {} spans, ", num(FREE_PLAY_SPANS))
@@ -431,7 +471,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         Plot {
             title: "Return map".into(),
             x_label: "impact velocity of contact n, m/s".into(),
-            y_label: "of contact n + 1, m/s".into(),
+            y_label: "impact velocity of contact n + 1, m/s".into(),
             // The diagonal is what the map is read against, dashed as on the page.
             references: vec![Reference {
                 curve: Series { label: "equal".into(), x: &diagonal, y: diagonal.to_vec() },
@@ -475,35 +515,37 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                 c.guide[k].clone(),
                 c.plate[k].clone(),
                 num(c.start_height_m[k]),
+                num(c.end_height_m[k]),
+                c.span[k].to_string(),
                 num(c.impact_velocity_m_s[k]),
-                if c.ended[k] {
-                    num(c.rebound_velocity_m_s[k])
-                } else {
-                    "in contact at the run's end".into()
-                },
+                if c.ended[k] { num(c.rebound_velocity_m_s[k]) } else { "cut at the run's end".into() },
                 num(c.max_skip_force_n[k] * 1e-3),
-                format!("{} (level {})", num(c.max_bunton_force_n[k] * 1e-3), c.bunton_level[k]),
+                num(c.max_bunton_force_n[k] * 1e-3),
+                c.bunton_level[k].to_string(),
                 num(c.max_bending_moment_n_m[k] * 1e-3),
                 num(c.max_penetration_m[k] * 1e3),
                 num(c.contact_time_s[k] * 1e3),
             ]
         })
         .collect();
-    page.table(
+    page.wide_table(
         &[
             "#",
             "guide",
             "plate",
             "start, m",
+            "end, m",
+            "span",
             "impact, m/s",
             "rebound, m/s",
             "skip force, kN",
             "bunton force, kN",
+            "at level",
             "moment, kN·m",
             "penetration, mm",
             "time, ms",
         ],
-        &[true, false, false, true, true, true, true, true, true, true, true],
+        &[true, false, false, true, true, true, true, true, true, true, true, true, true, true],
         &rows,
     );
     if c.len() > MAX_CONTACT_ROWS {
@@ -515,7 +557,8 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
     let cut = c.ended.iter().filter(|e| !**e).count();
     if cut > 0 {
         page.note(&format!(
-            "{cut} contact{} still in progress when the run reached its hoisting distance: cut there              (`ended` false in the downloads), with the maxima reached until then.",
+            "{cut} contact{} still in progress when the run reached its hoisting distance: cut there \
+             (\"ended\" false in the downloads), with the maxima reached until then.",
             if cut == 1 { " was" } else { "s were" }
         ));
     }
@@ -524,7 +567,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         page.list(&r.warnings);
     }
     page.h2("Model, assumptions and accuracy");
-    page.list(&model_lines(r.model));
+    page.list(&model_lines(r.model, r.inputs.guide_model));
     let a = &r.accuracy;
     page.note(&format!(
         "Accuracy: {} at local tolerance {}, {} steps ({} rejected), {} force-law solves; estimated \
@@ -551,6 +594,17 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
     );
     let growing = r.classification.iter().filter(|c| *c == "growing").count();
     let bounded = r.classification.iter().filter(|c| *c == "bounded").count();
+    page.h2("Inputs");
+    let mut inputs = vec![
+        ("Seeds", seeds_text(&r.seeds)),
+        ("Misalignment RMS", format!("{} mm, each seed its own generated offsets", num(r.rms_m * 1e3))),
+    ];
+    inputs.extend(
+        inputs_rows(&r.inputs, r.model, &r.parameters, &r.scales)
+            .into_iter()
+            .filter(|(label, _)| *label != "Misalignment"),
+    );
+    page.meta_table(&inputs);
     page.h2("Results");
     page.meta_table(&[
         ("Seeds run", r.seeds.len().to_string()),
@@ -607,11 +661,12 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
         ),
     ]);
     page.h2("Model and assumptions");
-    page.list(&model_lines(SustainedModel::RigidSkip)[..1]);
-    page.note(
+    page.list(&model_lines(r.model, r.inputs.guide_model));
+    page.note(&format!(
         "Each seed is one sustained-slamming run of the same shaft with its own generated misalignment \
-         (independent Gaussian offsets per bunton level of the given RMS); a run is classified by the \
+         (independent Gaussian offsets per bunton level and guide, RMS {} mm); a run is classified by the \
          trend of its lateral kinetic energy over its last half (each run's result states the criterion).",
-    );
+        num(r.rms_m * 1e3)
+    ));
     page.finish(&r.id, &r.engine_version, generated)
 }

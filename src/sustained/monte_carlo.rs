@@ -12,16 +12,21 @@ use serde_json::{json, Value};
 use utoipa::ToSchema;
 
 use super::request::{
-    Misalignment, MisalignmentInput, NormalisedSustained, SustainedLimits, SustainedRequest,
+    Misalignment, MisalignmentInput, NormalisedSustained, SustainedLimits, SustainedModel, SustainedRequest,
+    SustainedSettings,
 };
+use super::result::SustainedInputs;
 use super::{simulate, SustainedError};
-use crate::case::{FieldError, InvalidCase, ENGINE_VERSION};
+use crate::case::{DimensionlessParameters, FieldError, InvalidCase, Scales, ENGINE_VERSION};
 use crate::studies::units::{Mismatch, Units};
 use crate::studies::{Events, ProgressShare, StudyError};
 
 /// Seeds: a count (the seeds `0..count`) or an explicit list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "a count of seeds (an integer, 1 ≤ count ≤ 100000) or a list of seeds (non-negative integers)"
+)]
 pub enum SeedsInput {
     /// The seeds `0..count`.
     Count(u64),
@@ -86,6 +91,19 @@ pub struct MonteCarloResult {
     pub id: String,
     /// Engine version.
     pub engine_version: String,
+    /// The model level of every run.
+    pub model: SustainedModel,
+    /// RMS of the generated misalignment, m.
+    pub rms_m: f64,
+    /// The inputs of every seed's run, SI, defaults filled in: the same for all seeds but the
+    /// misalignment's seed (`misalignment` here is the first seed's).
+    pub inputs: SustainedInputs,
+    /// The single-event parameters of the first impact with `m_e`.
+    pub parameters: DimensionlessParameters,
+    /// SI scales with `m_e`.
+    pub scales: Scales,
+    /// Numerical settings of every run.
+    pub settings: SustainedSettings,
     /// The seeds run, in order.
     pub seeds: Vec<u64>,
     /// Each seed's largest bunton force, N (in the order of `seeds`).
@@ -296,6 +314,7 @@ impl Units for NormalisedMonteCarlo {
         let result = simulate(&case, &|fraction| share.reach(fraction)).map_err(|error| match error {
             SustainedError::Cancelled => StudyError::Cancelled { events_done: progress.events_done() },
             error => StudyError::Run {
+                model_limit: error.is_model_limit(),
                 detail: format!("the sustained-slamming run of misalignment seed {seed} failed: {error}"),
             },
         })?;
@@ -341,6 +360,12 @@ impl Units for NormalisedMonteCarlo {
         Ok(MonteCarloResult {
             id: self.id(),
             engine_version: ENGINE_VERSION.to_string(),
+            model: self.base.model,
+            rms_m: self.rms_m,
+            inputs: SustainedInputs::of(&self.case_of(0)),
+            parameters: self.base.first_impact,
+            scales: self.base.scales,
+            settings: self.base.settings,
             seeds: self.seeds.clone(),
             mean_max_bunton_force_n: forces.iter().sum::<f64>() / forces.len() as f64,
             max_bunton_force_n: forces,

@@ -3,8 +3,9 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::request::{Misalignment, SustainedModel, SustainedSettings};
-use crate::case::{DimensionlessParameters, Scales};
+use super::request::{Misalignment, NormalisedSustained, SustainedModel, SustainedSettings};
+use super::run::Guide;
+use crate::case::{DimensionlessParameters, GuideModelInput, GuideShape, Scales};
 
 /// The contact table, columnar: one entry per contact in every column, in order of start.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -223,7 +224,7 @@ pub struct SustainedSummary {
     pub max_bending_moment_n_m: f64,
     /// Largest impact velocity, m/s.
     pub max_impact_velocity_m_s: f64,
-    /// Hoisted distance of the run, m (the last contact may end beyond `spans`).
+    /// Hoisted distance of the run, m: `spans` spans (a contact still open there is cut at it).
     pub hoisted_distance_m: f64,
 }
 
@@ -259,6 +260,37 @@ pub struct SustainedInputs {
     pub contact_damping_ratio: f64,
     /// Guide misalignment.
     pub misalignment: Misalignment,
+    /// The guide the top plate strikes first.
+    pub first_impact_guide: Guide,
+    /// Axial behaviour of the guides (`secondary_stiffening` or `linear`).
+    pub guide_model: GuideModelInput,
+    /// The guide's shape representation (Fourier terms, or the exact closed form).
+    pub guide_shape: GuideShape,
+}
+
+impl SustainedInputs {
+    /// The inputs of a normalised run: every choice that changes its result, as the run used it.
+    pub fn of(case: &NormalisedSustained) -> SustainedInputs {
+        SustainedInputs {
+            mass_kg: case.skip.mass_kg,
+            inertia_kg_m2: case.skip.inertia_kg_m2,
+            top_plate_above_cg_m: case.skip.top_plate_above_cg_m,
+            bottom_plate_below_cg_m: case.skip.bottom_plate_below_cg_m,
+            effective_mass_kg: case.skip.effective_mass_kg,
+            clearance_a_m: case.clearance_a_m,
+            clearance_b_m: case.clearance_b_m,
+            hoisting_speed_m_s: case.hoisting_speed_m_s,
+            impact_velocity_m_s: case.impact_velocity_m_s,
+            spans: case.spans,
+            bottom_plate_offset_m: case.bottom_plate_offset_m,
+            bottom_plate_velocity_m_s: case.bottom_plate_velocity_m_s,
+            contact_damping_ratio: case.contact_damping_ratio,
+            misalignment: case.misalignment.clone(),
+            first_impact_guide: case.first_impact_guide,
+            guide_model: case.span_law.guide_model,
+            guide_shape: case.span_law.guide_shape,
+        }
+    }
 }
 
 /// The result of a sustained-slamming run.
