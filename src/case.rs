@@ -556,8 +556,71 @@ pub(crate) struct Reduced {
     pub(crate) scales: Scales,
     pub(crate) k_bar_present: bool,
     pub(crate) continuity_factor: f64,
-    /// Pointer of the field each derived parameter comes from.
-    pub(crate) blame: [(&'static str, String); 6],
+    /// The field each derived parameter is blamed on.
+    pub(crate) blame: [Blame; 6],
+}
+
+/// Where a derived parameter's problem is reported: the input it is blamed on, the value given
+/// there, and how the parameter follows it with the other inputs held (`parameter ∝
+/// input^exponent`), so that the answer can give that input's own allowed range, in its unit.
+pub(crate) struct Blame {
+    parameter: &'static str,
+    pointer: String,
+    input: f64,
+    exponent: f64,
+    unit: &'static str,
+    /// The parameter in terms of the inputs: which others it also depends on.
+    formula: &'static str,
+}
+
+/// The blames of a physical reduction (the single case's and a sustained run's): each
+/// parameter on the input it is proportional to, or the input itself.
+pub(crate) fn physical_blame(
+    base: &str,
+    structure: &Structure,
+    speed: f64,
+    impact: f64,
+    xi0: f64,
+    xi0_pointer: String,
+) -> [Blame; 6] {
+    let at = |field: &str| format!("{base}/{field}");
+    let blame = |parameter, pointer, input, exponent, unit, formula| Blame {
+        parameter,
+        pointer,
+        input,
+        exponent,
+        unit,
+        formula,
+    };
+    [
+        blame("r", at("bunton_stiffness_n_per_m"), structure.bunton_stiffness, 1.0, "N/m", "r = k_b/k_g"),
+        blame(
+            "k_bar",
+            at("axial_spring_stiffness_n_per_m"),
+            structure.axial_spring_stiffness,
+            -1.0,
+            "N/m",
+            "k_bar = EA/(k_a·l)",
+        ),
+        blame("p", structure.p_pointer.clone(), structure.p_input, 1.0, "", "p = P/P_cr"),
+        blame(
+            "v_bar",
+            at("hoisting_speed_m_s"),
+            speed,
+            1.0,
+            "m/s",
+            "v_bar = v_s/(ω·l), ω = sqrt(k_g/m_e): it also depends on the span, the guide's stiffness and the mass",
+        ),
+        blame("xi0", xi0_pointer, xi0, 1.0, "", "xi0: the impact position"),
+        blame(
+            "y_dot0",
+            at("impact_velocity_m_s"),
+            impact,
+            1.0,
+            "m/s",
+            "y_dot0 = u0/(ω·sqrt(I/A)), ω = sqrt(k_g/m_e): it also depends on the guide's section and stiffness and the mass",
+        ),
+    ]
 }
 
 /// Reduction of the structural part of a physical case: guide, buntons, axial springs and
@@ -573,6 +636,11 @@ pub(crate) struct Structure {
     pub(crate) k_bar: Option<f64>,
     pub(crate) p: f64,
     pub(crate) p_pointer: String,
+    /// The value given at `p_pointer` (the ratio itself, or the axial force).
+    pub(crate) p_input: f64,
+    pub(crate) bunton_stiffness: f64,
+    /// 0: none.
+    pub(crate) axial_spring_stiffness: f64,
     pub(crate) euler_load: f64,
 }
 
@@ -659,6 +727,9 @@ pub(crate) fn reduce_structure(
         );
         return None;
     }
+    let p_input = match load {
+        Either::First(value) | Either::Second(value) => value,
+    };
     let (p, p_pointer) = match load {
         Either::First(ratio) => (ratio, at("axial_load_ratio")),
         Either::Second(force) => {
@@ -688,6 +759,9 @@ pub(crate) fn reduce_structure(
         k_bar,
         p,
         p_pointer,
+        p_input,
+        bunton_stiffness: bunton,
+        axial_spring_stiffness: axial_spring,
         euler_load,
     })
 }
@@ -778,14 +852,7 @@ fn reduce_physical(input: &PhysicalInput, problems: &mut Problems) -> Option<Red
         scales,
         k_bar_present: structure.k_bar.is_some(),
         continuity_factor: structure.continuity_factor,
-        blame: [
-            ("r", at("bunton_stiffness_n_per_m")),
-            ("k_bar", at("axial_spring_stiffness_n_per_m")),
-            ("p", structure.p_pointer.clone()),
-            ("v_bar", at("hoisting_speed_m_s")),
-            ("xi0", xi0_pointer),
-            ("y_dot0", at("impact_velocity_m_s")),
-        ],
+        blame: physical_blame(base, &structure, speed, impact, xi0, xi0_pointer),
     })
 }
 
@@ -810,34 +877,94 @@ fn dimensionless(input: &DimensionlessInput, problems: &mut Problems) -> Option<
         xi0: xi0.unwrap_or(0.5),
         y_dot0: y_dot0.unwrap_or(1.0),
     };
-    let blame = ["r", "k_bar", "p", "v_bar", "xi0", "y_dot0"].map(|f| (f, at(f)));
-    check_domain(&probe, &blame, false, problems);
+    check_dimensionless(&probe, base, problems);
     Some(DimensionlessParameters { r: r?, k_bar: k_bar?, p: p?, v_bar: v_bar?, xi0: xi0?, y_dot0: y_dot0? })
 }
 
-/// Reports every engine-domain violation of `parameters`, blaming the given pointers.
-pub(crate) fn check_domain(
-    parameters: &DimensionlessParameters,
-    blame: &[(&'static str, String)],
-    derived: bool,
-    problems: &mut Problems,
-) {
+/// Reports every engine-domain violation of dimensionless inputs, at `base/<parameter>`.
+pub(crate) fn check_dimensionless(parameters: &DimensionlessParameters, base: &str, problems: &mut Problems) {
     for violation in Parameters::from(*parameters).violations() {
-        let pointer = blame
-            .iter()
-            .find(|(name, _)| *name == violation.field)
-            .map_or_else(|| violation.field.to_string(), |(_, p)| p.clone());
-        let message = if derived {
-            format!("gives {} = {} outside the model's domain", violation.field, violation.value)
-        } else {
-            "out of range".to_string()
-        };
         problems.push(
-            pointer,
+            format!("{base}/{}", violation.field),
             json!(violation.value),
             format!("{} ({})", violation.allowed, violation.field),
-            message,
+            "out of range",
         );
+    }
+}
+
+/// Reports every engine-domain violation of the parameters derived from a physical case, each
+/// at the input it is blamed on: the value given there, and that input's allowed range with the
+/// other inputs as given (from the parameter's range and how it follows the input), beside the
+/// parameter's own range and what else it depends on.
+pub(crate) fn check_derived(parameters: &DimensionlessParameters, blame: &[Blame], problems: &mut Problems) {
+    for violation in Parameters::from(*parameters).violations() {
+        let Some(b) = blame.iter().find(|b| b.parameter == violation.field) else {
+            problems.push(
+                violation.field,
+                json!(violation.value),
+                violation.allowed,
+                "outside the model's domain",
+            );
+            continue;
+        };
+        let name = b.pointer.rsplit('/').next().unwrap_or(&b.pointer);
+        let unit = if b.unit.is_empty() { String::new() } else { format!(" {}", b.unit) };
+        // The input's range: each bound of the parameter's, scaled back along `input^exponent`.
+        // (A bound of 0 is reached at an input of 0 or, for a negative exponent, without end.)
+        let scaled = |bound: f64| match (bound == 0.0, b.exponent > 0.0) {
+            (true, true) => 0.0,
+            (true, false) => f64::INFINITY,
+            (false, _) => b.input * (bound / violation.value).powf(1.0 / b.exponent),
+        };
+        let (low, high) = (scaled(violation.bounds.0), scaled(violation.bounds.1));
+        let (low, high) = if low <= high { (low, high) } else { (high, low) };
+        let input_range = if !(violation.value.is_finite() && violation.value != 0.0 && low.is_finite()) {
+            None
+        } else if high == f64::INFINITY {
+            Some(format!("{name} ≥ {}{unit}", significant(low)))
+        } else if !high.is_finite() {
+            None
+        } else if low == 0.0 {
+            Some(format!("{name} ≤ {}{unit}", significant(high)))
+        } else {
+            Some(format!("{} ≤ {name} ≤ {}{unit}", significant(low), significant(high)))
+        };
+        let range = match input_range {
+            Some(input_range) => {
+                format!("{input_range} with the other inputs as given ({}; {})", b.formula, violation.allowed)
+            }
+            None => format!("{} ({})", violation.allowed, b.formula),
+        };
+        problems.push(
+            b.pointer.clone(),
+            json!(b.input),
+            range,
+            format!(
+                "gives {} = {}, outside the model's domain",
+                violation.field,
+                significant(violation.value)
+            ),
+        );
+    }
+}
+
+/// A number in a message: six significant digits, in exponent form outside [1e-3, 1e6).
+fn significant(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return v.to_string();
+    }
+    if (1e-3..1e6).contains(&v.abs()) {
+        let decimals = (5 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
+        let s = format!("{v:.decimals$}");
+        return if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    }
+    let s = format!("{v:.5e}");
+    match s.split_once('e') {
+        Some((mantissa, exponent)) => {
+            format!("{}e{exponent}", mantissa.trim_end_matches('0').trim_end_matches('.'))
+        }
+        None => s,
     }
 }
 
@@ -850,7 +977,7 @@ impl Case {
         let reduced = match (&self.dimensionless, &self.physical) {
             (Some(d), None) => dimensionless(d, &mut problems).map(|parameters| (parameters, None)),
             (None, Some(physical)) => reduce_physical(physical, &mut problems).map(|reduced| {
-                check_domain(&reduced.parameters, &reduced.blame, true, &mut problems);
+                check_derived(&reduced.parameters, &reduced.blame, &mut problems);
                 if reduced.k_bar_present && reduced.continuity_factor != 1.0 && self.guide_model != Some(GuideModelInput::Linear) {
                     warnings.push(
                         "a continuity factor combined with axial springs counts the guide's continuity twice (model.md §8); \

@@ -10,8 +10,8 @@ use serde_json::json;
 use utoipa::ToSchema;
 
 use crate::case::{
-    check_domain, reduce_structure, DimensionlessParameters, FourierTermsInput, InvalidCase, Limits,
-    PhysicalInput, Problems,
+    check_derived, check_dimensionless, physical_blame, reduce_structure, DimensionlessParameters,
+    FourierTermsInput, InvalidCase, Limits, PhysicalInput, Problems,
 };
 use crate::engine::{self, domain, force, ForceLaw, GuideSeries};
 
@@ -113,13 +113,7 @@ pub fn force_deflection(
             let k_bar = problems.optional("/dimensionless/k_bar", d.k_bar, any, "0 < k_bar ≤ 1e12, or null");
             let p = problems.number("/dimensionless/p", d.p, any, "-100 ≤ p < 1");
             match (r, k_bar, p) {
-                (Some(r), Some(k_bar), Some(p)) => Some((
-                    r,
-                    k_bar,
-                    p,
-                    None,
-                    ["r", "k_bar", "p"].map(|f| (f, format!("/dimensionless/{f}"))).to_vec(),
-                )),
+                (Some(r), Some(k_bar), Some(p)) => Some((r, k_bar, p, None, None)),
                 _ => None,
             }
         }
@@ -127,12 +121,9 @@ pub fn force_deflection(
             // Curves are in base-guide units: undo the factor the case reduction applied to r.
             let base_stiffness = s.midspan_stiffness / s.continuity_factor;
             let length = (s.second_moment / s.area).sqrt();
-            let blame = vec![
-                ("r", "/physical/bunton_stiffness_n_per_m".to_string()),
-                ("k_bar", "/physical/axial_spring_stiffness_n_per_m".to_string()),
-                ("p", s.p_pointer.clone()),
-            ];
-            (s.r * s.continuity_factor, s.k_bar, s.p, Some((length, base_stiffness * length)), blame)
+            // (Only r, k_bar and p are checked: the dynamic parameters' blames are never met.)
+            let blame = physical_blame("/physical", &s, 1.0, 1.0, 0.5, "/physical".into());
+            (s.r * s.continuity_factor, s.k_bar, s.p, Some((length, base_stiffness * length)), Some(blame))
         }),
         (Some(_), Some(_)) => {
             problems.push(
@@ -157,7 +148,10 @@ pub fn force_deflection(
         // Reuse the case domain check with harmless placeholders for the dynamic parameters.
         let probe =
             DimensionlessParameters { r: *r, k_bar: *k_bar, p: *p, v_bar: 0.3, xi0: 0.5, y_dot0: 1.0 };
-        check_domain(&probe, blame, request.physical.is_some(), &mut problems);
+        match blame {
+            Some(blame) => check_derived(&probe, blame, &mut problems),
+            None => check_dimensionless(&probe, "/dimensionless", &mut problems),
+        }
     }
     let xi = problems
         .optional("/xi", request.xi, |x| (0.0..=1.0).contains(&x), "0 ≤ xi ≤ 1")

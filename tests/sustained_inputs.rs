@@ -365,3 +365,59 @@ fn a_runs_step_and_contact_bounds_follow_its_length() {
     let long = normalised(datum_json("rigid_skip", 0.0, 0.01, 1000.0));
     assert_eq!((long.settings.max_steps, long.settings.max_contacts), (10_000_000, 200_000));
 }
+
+/// A derived parameter out of the model's domain is answered at the input it follows, with the
+/// value given there and that input's own range in its unit (the other inputs as given) — not
+/// the dimensionless value under the input's name.
+#[test]
+fn a_derived_parameter_out_of_domain_names_the_input_its_value_and_its_range() {
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
+    document["physical"]["bunton_stiffness_n_per_m"] = 1e15.into();
+    let errors = problems(document);
+    let bunton = errors.iter().find(|e| e.pointer == "/physical/bunton_stiffness_n_per_m").expect("blamed");
+    assert_eq!(bunton.value, json!(1e15), "the value sent, not r");
+    // r = k_b/k_g ≤ 1e6 with the datum's k_g = 427 000 N/m: k_b ≤ 4.27e11 N/m.
+    assert!(
+        bunton
+            .allowed
+            .starts_with("0.427 ≤ bunton_stiffness_n_per_m ≤ 4.27e11 N/m with the other inputs as given"),
+        "{}",
+        bunton.allowed
+    );
+    assert!(bunton.message.contains("r = 2.34192e9"), "{}", bunton.message);
+
+    // k̄ = EA/(k_a·l) falls as k_a grows: a lower bound only.
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
+    document["physical"]["axial_spring_stiffness_n_per_m"] = 1e-9.into();
+    let errors = problems(document);
+    let spring =
+        errors.iter().find(|e| e.pointer == "/physical/axial_spring_stiffness_n_per_m").expect("blamed");
+    assert!(spring.allowed.starts_with("axial_spring_stiffness_n_per_m ≥ "), "{}", spring.allowed);
+
+    // A span of a micrometre makes V̄s and Ẏ0 huge: their inputs' ranges, and what else they
+    // depend on (the span among them), are named.
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
+    document["physical"]["span_m"] = 1e-6.into();
+    let errors = problems(document);
+    let speed = errors.iter().find(|e| e.pointer == "/physical/hoisting_speed_m_s").expect("blamed");
+    assert_eq!(speed.value, json!(15.24));
+    assert!(speed.allowed.starts_with("hoisting_speed_m_s ≤ "), "{}", speed.allowed);
+    assert!(speed.allowed.contains("the span"), "{}", speed.allowed);
+}
+
+/// Plates closer together than a span can load one span of a guide at once, which the
+/// single-load law does not describe: the run says the model does not apply (not that a bound
+/// of its work was met) and names the geometry.
+#[test]
+fn two_plates_on_one_span_are_a_limit_of_the_model() {
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 20.0);
+    document["physical"]["skip"]["top_plate_above_cg_m"] = 2.5.into();
+    document["physical"]["skip"]["bottom_plate_below_cg_m"] = 2.5.into();
+    let case = normalised(document);
+    assert!(case.warnings.iter().any(|w| w.contains("less than a span")), "{:?}", case.warnings);
+    let error = simulate(&case, &|_| true).expect_err("both plates on one span");
+    assert!(matches!(error, SustainedError::TwoPlatesOnOneSpan { .. }), "{error}");
+    assert!(error.is_model_limit());
+    assert!(error.to_string().contains("top_plate_above_cg_m + bottom_plate_below_cg_m"), "{error}");
+    assert!(!SustainedError::TooManySteps { max_steps: 1, height_m: 0.0 }.is_model_limit());
+}

@@ -178,6 +178,8 @@ pub struct DomainViolation {
     pub value: f64,
     /// The allowed range, in words.
     pub allowed: &'static str,
+    /// The range's ends (open or closed as `allowed` says).
+    pub bounds: (f64, f64),
 }
 
 /// The supported domain. Model.md §11 gives the open conditions; the finite outer limits keep
@@ -224,18 +226,25 @@ impl Parameters {
     /// Every parameter outside the supported domain (empty when all are valid).
     pub fn violations(&self) -> Vec<DomainViolation> {
         let mut found = Vec::new();
-        let mut check = |field, value: f64, ok: bool, allowed| {
+        let mut check = |field, value: f64, ok: bool, allowed, bounds| {
             if !(value.is_finite() && ok) {
-                found.push(DomainViolation { field, value, allowed });
+                found.push(DomainViolation { field, value, allowed, bounds });
             }
         };
-        check("r", self.r, self.r >= domain::R_MIN && self.r <= domain::R_MAX, "1e-6 ≤ r ≤ 1e6");
+        check(
+            "r",
+            self.r,
+            self.r >= domain::R_MIN && self.r <= domain::R_MAX,
+            "1e-6 ≤ r ≤ 1e6",
+            (domain::R_MIN, domain::R_MAX),
+        );
         if let Some(k) = self.k_bar {
             check(
                 "k_bar",
                 k,
                 k > 0.0 && k <= domain::K_BAR_MAX,
                 "0 < k_bar ≤ 1e12, or null for no axial springs",
+                (0.0, domain::K_BAR_MAX),
             );
         }
         check(
@@ -243,14 +252,22 @@ impl Parameters {
             self.p,
             self.p >= domain::P_MIN && self.p < 1.0,
             "-100 ≤ p < 1 (p ≥ 1: the guide has buckled)",
+            (domain::P_MIN, 1.0),
         );
-        check("v_bar", self.v_bar, self.v_bar > 0.0 && self.v_bar <= domain::V_BAR_MAX, "0 < v_bar ≤ 100");
-        check("xi0", self.xi0, (0.0..1.0).contains(&self.xi0), "0 ≤ xi0 < 1");
+        check(
+            "v_bar",
+            self.v_bar,
+            self.v_bar > 0.0 && self.v_bar <= domain::V_BAR_MAX,
+            "0 < v_bar ≤ 100",
+            (0.0, domain::V_BAR_MAX),
+        );
+        check("xi0", self.xi0, (0.0..1.0).contains(&self.xi0), "0 ≤ xi0 < 1", (0.0, 1.0));
         check(
             "y_dot0",
             self.y_dot0,
             self.y_dot0 >= domain::Y_DOT0_MIN && self.y_dot0 <= domain::Y_DOT0_MAX,
             "1e-100 ≤ y_dot0 ≤ 1e4",
+            (domain::Y_DOT0_MIN, domain::Y_DOT0_MAX),
         );
         found
     }

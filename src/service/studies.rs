@@ -208,7 +208,7 @@ fn run_sustained(
             Ok(PlanUnit::SustainedSlamming(Box::new(result)))
         }
         Err(SustainedError::Cancelled) => Err(StudyError::Cancelled { events_done: progress.events_done() }),
-        Err(e) => Err(StudyError::Run { detail: e.to_string() }),
+        Err(e) => Err(StudyError::Run { model_limit: e.is_model_limit(), detail: e.to_string() }),
     }
 }
 
@@ -412,7 +412,13 @@ fn study_problem(e: StudyError) -> ApiError {
         e @ StudyError::Cancelled { .. } => {
             ApiError::new(StatusCode::CONFLICT, "study-cancelled", "Study cancelled", e.to_string())
         }
-        e @ StudyError::Run { .. } => ApiError::new(
+        e @ StudyError::Run { model_limit: true, .. } => ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "model-not-applicable",
+            "The model does not apply to this run",
+            e.to_string(),
+        ),
+        e @ StudyError::Run { model_limit: false, .. } => ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "run-not-completed",
             "The run did not complete within its bounds",

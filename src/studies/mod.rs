@@ -150,6 +150,9 @@ pub enum StudyError {
     Run {
         /// What went wrong, naming the bound or input it concerns.
         detail: String,
+        /// The run met a limit of the model (not a bound of its work): its inputs, not its
+        /// bounds, must change.
+        model_limit: bool,
     },
 }
 
@@ -170,7 +173,7 @@ impl fmt::Display for StudyError {
             StudyError::Cancelled { events_done } => {
                 write!(f, "the study was cancelled after {events_done} events")
             }
-            StudyError::Run { detail } => f.write_str(detail),
+            StudyError::Run { detail, .. } => f.write_str(detail),
         }
     }
 }

@@ -136,7 +136,8 @@ impl fmt::Display for SustainedError {
             SustainedError::TwoPlatesOnOneSpan { guide, span, height_m } => write!(
                 f,
                 "both plates loaded span {span} of guide {guide} at once (at {height_m:.3} m): the single-load law of \
-                 a span does not apply there; the run was stopped"
+                 a span does not apply there; the run was stopped. Plates closer together than a span \
+                 (physical/skip/top_plate_above_cg_m + bottom_plate_below_cg_m < physical/span_m) can do this"
             ),
             SustainedError::StartsInContact { guide, penetration_m } => write!(
                 f,
@@ -151,6 +152,14 @@ impl fmt::Display for SustainedError {
 }
 
 impl std::error::Error for SustainedError {}
+
+impl SustainedError {
+    /// Whether the run met a limit of the model rather than a bound of its work: the inputs
+    /// must change (the skip's geometry, the misalignment), not the bounds.
+    pub fn is_model_limit(&self) -> bool {
+        matches!(self, SustainedError::TwoPlatesOnOneSpan { .. } | SustainedError::StartsInContact { .. })
+    }
+}
 
 /// Runs `case` and assembles its result document.
 ///

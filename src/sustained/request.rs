@@ -204,16 +204,20 @@ pub struct InitialInput {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MisalignmentInput {
-    /// RMS of the independent Gaussian offset of each guide at each bunton level, m (≥ 0).
+    /// RMS of the independent Gaussian offset of each guide at each bunton level, m
+    /// (0 ≤ rms_m ≤ the service's `max_misalignment_rms_m`, default limit 0.1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 0.002, minimum = 0.0)]
+    #[schema(example = 0.002, minimum = 0.0, maximum = 0.1)]
     pub rms_m: Option<f64>,
     /// Seed of the generator (required with `rms_m`): the same seed gives the same shaft.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = 7)]
     pub seed: Option<u64>,
-    /// Offsets of guide A's face at the levels `first_level ..`, m (see
-    /// [`NormalisedSustained::bunton_levels`] for how many are needed).
+    /// Offsets of guide A's face at successive bunton levels, m: one per level from the level at
+    /// or below the lowest plate at the start (level 0 is the bunton below the first impact; the
+    /// rigid skip's bottom plate starts `(l₁ + l₂)/span` spans lower) to the level above the top
+    /// plate at the run's end, both included. A table of the wrong length is answered with the
+    /// number needed and the levels it covers.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_m: Option<Vec<f64>>,
     /// Offsets of guide B's face at the same levels, m.
@@ -803,18 +807,18 @@ impl SustainedRequest {
                 midspan_stiffness_n_per_m: structure.midspan_stiffness,
                 effective_mass_kg: skip.effective_mass_kg,
             };
-            Some((first_impact, scales, skip, speed, impact))
+            let blame = case::physical_blame(
+                "/physical",
+                &structure,
+                speed,
+                impact,
+                xi0,
+                "/physical/impact_position".into(),
+            );
+            Some((first_impact, scales, skip, speed, impact, blame))
         })();
-        if let Some((first_impact, _, _, _, _)) = &value {
-            let blame = [
-                ("r", "/physical/bunton_stiffness_n_per_m".to_string()),
-                ("k_bar", "/physical/axial_spring_stiffness_n_per_m".to_string()),
-                ("p", "/physical/axial_load_ratio".to_string()),
-                ("v_bar", "/physical/hoisting_speed_m_s".to_string()),
-                ("xi0", "/physical/impact_position".to_string()),
-                ("y_dot0", "/physical/impact_velocity_m_s".to_string()),
-            ];
-            case::check_domain(first_impact, &blame, true, &mut problems);
+        if let Some((first_impact, _, _, _, _, blame)) = &value {
+            case::check_derived(first_impact, blame, &mut problems);
         }
         let guide_model = self.guide_model.unwrap_or(GuideModelInput::SecondaryStiffening);
         let result = match (
@@ -829,7 +833,7 @@ impl SustainedRequest {
             clearance_b,
         ) {
             (
-                Some((first_impact, scales, skip, speed, impact)),
+                Some((first_impact, scales, skip, speed, impact, _)),
                 Some((settings, guide_shape)),
                 Some(damping),
                 Some(offset),
