@@ -135,7 +135,9 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
     // Delete the queued one: cancelled and forgotten at once.
     let res = s.client.delete(&second).send().await.unwrap();
     assert_eq!(res.status(), 200);
-    assert_eq!(res.json::<Value>().await.unwrap()["state"], "cancelled");
+    let queued: Value = res.json().await.unwrap();
+    assert_eq!(queued["state"], "cancelled");
+    assert_eq!(queued["progress"]["elapsed_s"], 0.0, "it never started: {queued}");
     // Delete the running one: its last status says cancelled; the study stops before its
     // next event, in the background.
     let res = s.client.delete(&first).send().await.unwrap();
@@ -143,6 +145,9 @@ async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled(
     let last: Value = res.json().await.unwrap();
     assert_eq!(last["state"], "cancelled", "{last}");
     assert!(last["result_url"].is_null());
+    // The time it ran is kept (it once read 0 once cancelled).
+    assert!(last["progress"]["elapsed_s"].as_f64().unwrap() >= p["elapsed_s"].as_f64().unwrap(), "{last}");
+
     // Deleted means gone: every route of both ids answers 410, a second DELETE too.
     for url in [first.clone(), format!("{first}/result"), second.clone()] {
         assert_eq!(s.client.get(&url).send().await.unwrap().status(), 410, "GET {url}");

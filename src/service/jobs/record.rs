@@ -197,9 +197,14 @@ impl JobRecord {
 
     /// Ends the job in `state` (with `error` when it failed), now.
     pub fn finish(&mut self, state: JobState, error: Option<JobError>) {
+        let now = now_unix_s();
+        // A job ended from outside its run (cancelled) has no measured time: the wall clock's.
+        if let (Some(started), true) = (self.started_unix_s, self.elapsed_s == 0.0) {
+            self.elapsed_s = (now - started).max(0.0);
+        }
         self.state = state;
         self.error = error;
-        self.finished_unix_s = Some(now_unix_s());
+        self.finished_unix_s = Some(now);
     }
 }
 
