@@ -1468,7 +1468,8 @@ export interface components {
         MisalignmentInput: {
             /**
              * Format: double
-             * @description RMS of the independent Gaussian offset of each guide at each bunton level, m (≥ 0).
+             * @description RMS of the independent Gaussian offset of each guide at each bunton level, m
+             *     (0 ≤ rms_m ≤ the service's `max_misalignment_rms_m`, default limit 0.1).
              * @example 0.002
              */
             rms_m?: number | null;
@@ -1479,8 +1480,11 @@ export interface components {
              */
             seed?: number | null;
             /**
-             * @description Offsets of guide A's face at the levels `first_level ..`, m (see
-             *     [`NormalisedSustained::bunton_levels`] for how many are needed).
+             * @description Offsets of guide A's face at successive bunton levels, m: one per level from the level at
+             *     or below the lowest plate at the start (level 0 is the bunton below the first impact; the
+             *     rigid skip's bottom plate starts `(l₁ + l₂)/span` spans lower) to the level above the top
+             *     plate at the run's end, both included. A table of the wrong length is answered with the
+             *     number needed and the levels it covers.
              */
             a_m?: number[] | null;
             /** @description Offsets of guide B's face at the same levels, m. */
@@ -1510,6 +1514,24 @@ export interface components {
             id: string;
             /** @description Engine version. */
             engine_version: string;
+            /** @description The model level of every run. */
+            model: components["schemas"]["SustainedModel"];
+            /**
+             * Format: double
+             * @description RMS of the generated misalignment, m.
+             */
+            rms_m: number;
+            /**
+             * @description The inputs of every seed's run, SI, defaults filled in: the same for all seeds but the
+             *     misalignment's seed (`misalignment` here is the first seed's).
+             */
+            inputs: components["schemas"]["SustainedInputs"];
+            /** @description The single-event parameters of the first impact with `m_e`. */
+            parameters: components["schemas"]["DimensionlessParameters"];
+            /** @description SI scales with `m_e`. */
+            scales: components["schemas"]["Scales"];
+            /** @description Numerical settings of every run. */
+            settings: components["schemas"]["SustainedSettings"];
             /** @description The seeds run, in order. */
             seeds: number[];
             /** @description Each seed's largest bunton force, N (in the order of `seeds`). */
@@ -2536,6 +2558,12 @@ export interface components {
             contact_damping_ratio: number;
             /** @description Guide misalignment. */
             misalignment: components["schemas"]["Misalignment"];
+            /** @description The guide the top plate strikes first. */
+            first_impact_guide: components["schemas"]["Guide"];
+            /** @description Axial behaviour of the guides (`secondary_stiffening` or `linear`). */
+            guide_model: components["schemas"]["GuideModelInput"];
+            /** @description The guide's shape representation (Fourier terms, or the exact closed form). */
+            guide_shape: components["schemas"]["GuideShape"];
         };
         /**
          * @description The two levels of model (sustained.md §3).
@@ -2808,7 +2836,7 @@ export interface components {
             max_impact_velocity_m_s: number;
             /**
              * Format: double
-             * @description Hoisted distance of the run, m (the last contact may end beyond `spans`).
+             * @description Hoisted distance of the run, m: `spans` spans (a contact still open there is cut at it).
              */
             hoisted_distance_m: number;
         };

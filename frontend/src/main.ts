@@ -43,7 +43,7 @@ const api = createClient<paths>({ baseUrl: BASE });
 const $ = <T extends HTMLElement = HTMLElement>(id: string): T => document.getElementById(id) as T;
 
 /** What the page shows now, for downloads and links. */
-const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult; studyBody?: Record<string, unknown>; studyKind?: StudyKind; studyJobId?: string; jobId?: string; jobKind?: StudyKind } = {};
+const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult | Schemas["MonteCarloResult"]; studyBody?: Record<string, unknown>; studyKind?: StudyKind; studyJobId?: string; jobId?: string; jobKind?: StudyKind } = {};
 
 /** What a test or a person timing the page can read. */
 interface Timings {
@@ -312,7 +312,15 @@ async function openFromHash(): Promise<void> {
   const job = params.get("job");
   if (job) {
     const kind = (params.get("kind") ?? "impact-sweep") as StudyKind;
-    await followJob(job, kind);
+    let body: Record<string, unknown> | undefined;
+    try {
+      const carried = params.get("body");
+      body = carried ? (JSON.parse(unb64url(carried)) as Record<string, unknown>) : undefined;
+    } catch {
+      body = undefined;
+    }
+    if (body && kind === "sustained-slamming") writeSustained(body);
+    await followJob(job, kind, undefined, body);
     return;
   }
   const sustained = params.get("sustained");
@@ -560,7 +568,7 @@ async function runStudyBody(kind: StudyKind, body: Record<string, unknown>): Pro
 let polling: { id: string; stop: boolean } | null = null;
 
 /** Shows a job's progress until it ends, then its result; the cancel button deletes it. */
-async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promise<void> {
+async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: Record<string, unknown>): Promise<void> {
   if (polling) polling.stop = true;
   const me = { id, stop: false };
   polling = me;
@@ -581,7 +589,8 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
   $("job-id").textContent = id;
   const progress = $("job-progress") as HTMLProgressElement;
   const url = new URL(location.href);
-  url.hash = `job=${encodeURIComponent(id)}&kind=${kind}`;
+  // The request rides along when known, so that the link also restores the form.
+  url.hash = `job=${encodeURIComponent(id)}&kind=${kind}` + (body ? `&body=${b64url(JSON.stringify(body))}` : "");
   history.replaceState(null, "", url.href);
   let job = first;
   for (;;) {
@@ -612,8 +621,13 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus): Promis
         if (data !== undefined && response.ok) {
           status.textContent = "Job finished.";
           // JSON was asked for; today's type is `result | string` (JSON or CSV).
-          if (sustained) showSustained(data as unknown as SustainedResult, undefined, id);
+          if (sustained) showSustained(data as unknown as SustainedResult, body, id);
+          else if (kind === "sustained-monte-carlo") showMonteCarlo(data as unknown as Schemas["MonteCarloResult"], id);
           else showStudy(data as unknown as StudyResult, kind);
+          if (sustained && !body) {
+            status.textContent =
+              "Job finished. The link carried no request: the form shows the page's defaults, not this job's inputs (they are in the result's JSON and report).";
+          }
         } else status.textContent = `The job's result could not be read (${response.status}).`;
       } else if (job.error) status.textContent = `Job ${job.state}: ${job.error.title}: ${job.error.detail}`;
       else status.textContent = `Job ${job.state}.`;
@@ -699,6 +713,43 @@ function showStudy(s: StudyResult, kind: StudyKind): void {
     select.addEventListener("change", draw);
   }
   draw();
+}
+
+/**
+ * A Monte Carlo study over misalignment seeds (it has no form here; a job link opens it): the
+ * distribution of the largest bunton force and the fraction of runs that grow, with the report.
+ */
+function showMonteCarlo(s: Schemas["MonteCarloResult"], jobId: string): void {
+  current.study = s;
+  $("study-result").hidden = false;
+  $("study-id").textContent = s.id;
+  $("study-engine").textContent = s.engine_version;
+  $("engine-version").textContent = s.engine_version;
+  $("study-events").textContent = `${s.seeds.length} sustained-slamming runs (misalignment seeds), ${s.model.replace("_", " ")} model`;
+  const report = $("study-report") as HTMLAnchorElement;
+  report.hidden = false;
+  report.href = `${BASE}/v1/jobs/${encodeURIComponent(jobId)}/report`;
+  $("study-warnings").replaceChildren();
+  $("study-controls").replaceChildren();
+  const parent = $("study-plots");
+  clearPlots(parent);
+  const h = s.histogram;
+  // The histogram as a step curve: each bin's count held across it.
+  const x: number[] = [];
+  const runs: number[] = [];
+  h.counts.forEach((count, i) => {
+    x.push(h.edges_n[i] * 1e-3, h.edges_n[i + 1] * 1e-3);
+    runs.push(count, count);
+  });
+  drawPlots(parent, [{ title: "Histogram of the largest bunton force", xLabel: "largest bunton force of a run [kN]", yLabel: "runs", x, series: [{ label: "runs", values: runs }] }]);
+  const growing = s.classification.filter((c) => c === "growing").length;
+  $("study-tables").replaceChildren(
+    table(
+      `Misalignment RMS ${format(s.rms_m * 1e3)} mm over ${s.inputs.spans} spans; ${growing} of ${s.seeds.length} runs growing (fraction ${format(s.fraction_growing)}), mean largest bunton force ${format(s.mean_max_bunton_force_n * 1e-3)} kN`,
+      ["probability", "largest bunton force [kN]"],
+      s.quantiles.probability.map((p, i) => [format(p), s.quantiles.value_n[i] * 1e-3]),
+    ),
+  );
 }
 
 function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
@@ -795,7 +846,7 @@ function init(): void {
       });
       return { status: response.status, data: data ?? error, cache: response.headers.get("x-cache") ?? "" };
     },
-    followJob: (id, first) => followJob(id, "sustained-slamming", first as JobStatus),
+    followJob: (id, first, body) => followJob(id, "sustained-slamming", first as JobStatus, body),
     reportProblem(problem, code) {
       reportProblem(problem, { status: code, statusText: "" } as Response, $("sustained-form"), $("sustained-errors"), $("sustained-status"));
     },

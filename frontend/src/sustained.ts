@@ -16,7 +16,8 @@ export interface SustainedContext {
   /** POSTs `body` to /v1/sustained-slamming: the answer's status, document and cache header. */
   post(body: Record<string, unknown>): Promise<{ status: number; data: unknown; cache: string }>;
   /** Follows job `id` of a sustained run with the page's progress bar until it ends. */
-  followJob(id: string, first: unknown): Promise<void>;
+  /** Follows job `id` (its request `body`, so that a link to the job can carry it). */
+  followJob(id: string, first: unknown, body: Record<string, unknown>): Promise<void>;
   /** Shows a problem answer at the fields of the sustained form. */
   reportProblem(problem: unknown, status: number): void;
   /** The contact table as CSV: of the job `jobId`, or of `body` posted again. */
@@ -188,7 +189,7 @@ async function run(body: Record<string, unknown>): Promise<void> {
     const { status: code, data, cache } = await ctx.post(body);
     if (code === 202) {
       current.body = body;
-      await ctx.followJob((data as { id: string }).id, data);
+      await ctx.followJob((data as { id: string }).id, data, body);
       return;
     }
     if (code === 200) {
@@ -217,7 +218,8 @@ export function showSustained(r: SustainedResult, body: Record<string, unknown> 
   $("sustained-model").textContent = r.model === "corner" ? "corner (effective mass, top plate)" : "rigid skip (top and bottom plates)";
   $("sustained-cache").textContent = jobId ? `job ${jobId}` : cache === "hit" ? "from the cache" : cache === "miss" ? "computed now" : cache || "–";
   const link = $("sustained-link") as HTMLInputElement;
-  link.value = current.body ? ctx.link(current.body) : "";
+  // A job opened from a link without its request: the link to the job itself (while it is kept).
+  link.value = current.body ? ctx.link(current.body) : location.href;
   if (current.body && !jobId) history.replaceState(null, "", link.value);
   const report = $("sustained-report") as HTMLAnchorElement;
   report.hidden = false;

@@ -60,6 +60,24 @@ function close(a, b, rel) {
   return Math.abs(a - b) <= rel * Math.max(Math.abs(a), Math.abs(b), 1e-300);
 }
 
+/** The datum skip of sustained.md §6 (rigid skip, c = 10 mm) with axial load ratio `p` over
+ * `spans` spans, and a misalignment when given: the request the page's preset makes. */
+function datumSkip({ p, spans, misalignment }) {
+  return {
+    physical: {
+      skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
+      span_m: 6.1, youngs_modulus_pa: 2.0e11, area_m2: 7.213e-3,
+      midspan_stiffness_n_per_m: 427000, bunton_stiffness_n_per_m: 2.633e7,
+      axial_spring_stiffness_n_per_m: 4.9145e7, axial_load_ratio: p,
+      hoisting_speed_m_s: 15.24, impact_velocity_m_s: 1.0, impact_position: 0.5,
+      clearance_a_m: 0.01, clearance_b_m: 0.01,
+    },
+    model: "rigid_skip",
+    spans,
+    ...(misalignment ? { misalignment } : {}),
+  };
+}
+
 async function api(path, body, accept = "application/json") {
   const res = await fetch(base + path, {
     method: body === undefined ? "GET" : "POST",
@@ -410,18 +428,7 @@ try {
         rows: document.querySelectorAll("#sustained-contacts tbody tr").length,
       };
     });
-    const request = {
-      physical: {
-        skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
-        span_m: 6.1, youngs_modulus_pa: 2.0e11, area_m2: 7.213e-3,
-        midspan_stiffness_n_per_m: 427000, bunton_stiffness_n_per_m: 2.633e7,
-        axial_spring_stiffness_n_per_m: 4.9145e7, axial_load_ratio: 0.0,
-        hoisting_speed_m_s: 15.24, impact_velocity_m_s: 1.0, impact_position: 0.5,
-        clearance_a_m: 0.01, clearance_b_m: 0.01,
-      },
-      model: "rigid_skip",
-      spans: 4,
-    };
+    const request = datumSkip({ p: 0.0, spans: 4 });
     const { status, json } = await api("/v1/sustained-slamming", request);
     assert(status === 200, `API answered ${status}: ${JSON.stringify(json).slice(0, 300)}`);
     assert(shown.id === json.id, `page shows id ${shown.id}, the API ${json.id}`);
@@ -517,7 +524,43 @@ try {
     await page.waitForFunction(() => document.getElementById("sustained-report")?.getAttribute("href")?.includes("/v1/jobs/"), null, { timeout: T });
     const report = await fetch(new URL(await page.getAttribute("#sustained-report", "href"), base));
     assert(report.status === 200 && (await report.text()).includes("Sustained slamming report"), `sustained report ${report.status}`);
+    // The job's link carries its request: opened elsewhere it restores the form and the share link.
+    const jobLink = page.url();
+    assert(jobLink.includes("#job=") && jobLink.includes("&body="), `job link ${jobLink}`);
+    const spans = await page.inputValue("#u-spans");
+    const other = await context.newPage();
+    try {
+      await other.goto(jobLink);
+      await other.waitForFunction(() => document.getElementById("job-state")?.textContent === "succeeded" && !document.getElementById("sustained-result").hidden, null, { timeout: 60_000 });
+      assert((await other.inputValue("#u-spans")) === spans, `the job link restored spans ${await other.inputValue("#u-spans")}, not ${spans}`);
+      assert((await other.inputValue("#sustained-link")).includes("#sustained="), "the share link of a job opened from its link");
+    } finally {
+      await other.close();
+    }
     await page.uncheck("#u-async");
+  });
+
+  await step("monte-carlo-job-link", async () => {
+    // A Monte Carlo study has no form on the page; its job's link shows its distribution.
+    const run = datumSkip({ p: 0.0, spans: 2 });
+    const { status, json } = await api("/v1/studies/sustained-monte-carlo", { run, seeds: 3, rms_m: 0.002, async: true });
+    assert(status === 202, `Monte Carlo job: ${status}`);
+    const other = await context.newPage();
+    try {
+      await other.goto(`${base}/#job=${encodeURIComponent(json.id)}&kind=sustained-monte-carlo`);
+      await other.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelector("#study-tables table"), null, { timeout: 60_000 });
+      const shown = await other.evaluate(() => ({
+        events: document.getElementById("study-events").textContent,
+        caption: document.querySelector("#study-tables caption").textContent,
+        report: document.getElementById("study-report").getAttribute("href"),
+        canvases: document.querySelectorAll("#study-plots canvas").length,
+      }));
+      assert(shown.events.startsWith("3 sustained-slamming runs"), `events: ${shown.events}`);
+      assert(!shown.events.includes("undefined") && shown.caption.includes("RMS 2 mm"), `caption: ${shown.caption}`);
+      assert(shown.report.endsWith(`/v1/jobs/${json.id}/report`) && shown.canvases >= 1, JSON.stringify(shown));
+    } finally {
+      await other.close();
+    }
   });
 
   await step("sustained-misalignment", async () => {
@@ -529,19 +572,7 @@ try {
     const before = await page.textContent("#sustained-id");
     await page.click("#run-sustained");
     await page.waitForFunction((before) => document.getElementById("sustained-id").textContent !== before, before, { timeout: T });
-    const { status, json } = await api("/v1/sustained-slamming", {
-      physical: {
-        skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
-        span_m: 6.1, youngs_modulus_pa: 2.0e11, area_m2: 7.213e-3,
-        midspan_stiffness_n_per_m: 427000, bunton_stiffness_n_per_m: 2.633e7,
-        axial_spring_stiffness_n_per_m: 4.9145e7, axial_load_ratio: 0.3,
-        hoisting_speed_m_s: 15.24, impact_velocity_m_s: 1.0, impact_position: 0.5,
-        clearance_a_m: 0.01, clearance_b_m: 0.01,
-      },
-      model: "rigid_skip",
-      spans: 3,
-      misalignment: { rms_m: 0.002, seed: 7 },
-    });
+    const { status, json } = await api("/v1/sustained-slamming", datumSkip({ p: 0.3, spans: 3, misalignment: { rms_m: 0.002, seed: 7 } }));
     assert(status === 200, `API answered ${status}`);
     const shown = await page.textContent("#sustained-id");
     assert(shown === json.id, `page shows id ${shown}, the API ${json.id}`);
