@@ -65,6 +65,12 @@ fn envelopes_and_summary_agree_with_the_contact_table() {
     assert_eq!(g.max_j, table_max(&g.kinetic_energy_j));
     assert!(["decaying", "bounded", "growing"].contains(&g.classification.as_str()));
     assert!(g.criterion.contains("last half"));
+    // One run's class is not a design statement where later contacts are not converged: it says so.
+    assert!(
+        g.criterion.contains("this one run's class") && g.criterion.contains("Monte Carlo"),
+        "{}",
+        g.criterion
+    );
     assert_eq!(g.return_map.impact_velocity_m_s.len(), c.len() - 1);
     assert_eq!(g.return_map.next_impact_velocity_m_s[0], c.impact_velocity_m_s[1]);
     // Histories: columns of one length, forces only where a gap is closed.

@@ -350,11 +350,13 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         (
             "Lateral kinetic energy, last half",
             format!(
-                "mean {} kJ, largest {} kJ (largest of the run {} kJ); trend {} % per span",
+                "mean {} kJ, largest {} kJ (largest of the run {} kJ); trend {} % per span (over the whole \
+                 run: {} % per span)",
                 num(r.regime.last_half_mean_j * 1e-3),
                 num(r.regime.last_half_max_j * 1e-3),
                 num(r.regime.max_j * 1e-3),
-                num(r.regime.last_half_growth_per_span * 100.0)
+                num(r.regime.last_half_growth_per_span * 100.0),
+                num(r.regime.growth_per_span * 100.0)
             ),
         ),
         (

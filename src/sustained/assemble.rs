@@ -239,7 +239,10 @@ fn regime(run: &Run, energy: f64, table: &ContactTable, spans: f64, span_m: f64)
         "least-squares fit of ln(kinetic energy after each contact) against the hoisted distance in spans over the \
          last half of the run ({} contacts); the fitted trend changes the energy by a factor exp(slope·{half}) = {change:.4} \
          over that half: growing above {REGIME_FACTOR}, decaying below 1/{REGIME_FACTOR}, bounded between (and with \
-         fewer than 3 contacts)",
+         fewer than 3 contacts). It is this one run's class: where each contact amplifies a difference in its start, \
+         the later contacts and the class change with the misalignment, the inputs' last digits or the tolerance \
+         (docs/sustained-slamming.md, \"How far one run can be trusted\"); design on the distribution over \
+         misalignment seeds (the Monte Carlo study)",
         last_half.len()
     );
     let mut return_map = ReturnMap::default();
