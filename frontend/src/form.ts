@@ -260,12 +260,25 @@ export function readCase(): CaseDoc {
   return doc;
 }
 
+/**
+ * A value as a field shows it: numbers of more than seven digits, or smaller than 1e-4, in
+ * exponent form ("2e11", not "200000000000", which a phone-width field cuts off); the field
+ * reads either form back as the same number.
+ */
+export function fieldText(v: unknown): string {
+  if (v === undefined || v === null) return "";
+  if (typeof v === "number" && v !== 0 && Number.isFinite(v) && (Math.abs(v) >= 1e7 || Math.abs(v) < 1e-4)) {
+    return v.toExponential().replace("e+", "e");
+  }
+  return String(v);
+}
+
 /** Fills the form with `doc` (every other field blank). */
 export function writeCase(doc: CaseDoc): void {
   setMode(doc.dimensionless !== undefined && doc.dimensionless !== null ? "dimensionless" : "physical");
   for (const el of document.querySelectorAll<Control>(`#case-form ${CONTROLS}`)) {
     const v = getAt(doc, el.dataset.pointer!);
-    el.value = v === undefined || v === null ? "" : String(v);
+    el.value = fieldText(v);
   }
   const skip = getAt(doc, "/physical/skip");
   const details = document.querySelector<HTMLDetailsElement>("#physical-fields details");

@@ -659,12 +659,20 @@ const QUANTITIES: { key: keyof Schemas["SummaryTable"]; label: string; si?: keyo
   { key: "max_axial_tension", label: "Max axial tension", si: "max_axial_tension_n", unit: "kN", scale: 1e-3 },
 ];
 
+/**
+ * A table under its caption. The caption sits outside the table's scrolling box: inside, it
+ * is as wide as the table, and at a phone's width it was cut off with the columns.
+ */
 function table(caption: string, head: string[], rows: (string | number)[][]): HTMLElement {
+  const figure = document.createElement("figure");
+  figure.className = "table-figure";
+  const c = document.createElement("figcaption");
+  c.textContent = caption;
+  c.id = `table-caption-${++tableCount}`;
   const wrap = document.createElement("div");
   wrap.className = "table-wrap";
   const t = document.createElement("table");
-  const c = document.createElement("caption");
-  c.textContent = caption;
+  t.setAttribute("aria-labelledby", c.id);
   const thead = document.createElement("thead");
   const hr = document.createElement("tr");
   for (const h of head) hr.append(Object.assign(document.createElement("th"), { scope: "col", textContent: h }));
@@ -680,10 +688,12 @@ function table(caption: string, head: string[], rows: (string | number)[][]): HT
     });
     tbody.append(tr);
   }
-  t.append(c, thead, tbody);
+  t.append(thead, tbody);
   wrap.append(t);
-  return wrap;
+  figure.append(c, wrap);
+  return figure;
 }
+let tableCount = 0;
 
 function showStudy(s: StudyResult, kind: StudyKind): void {
   current.study = s;
@@ -867,7 +877,7 @@ function init(): void {
   watchSizes();
   const preset = $("preset") as HTMLSelectElement;
   preset.append(new Option("(choose a preset)", ""));
-  for (const p of PRESETS) preset.append(new Option(p.label, p.id));
+  for (const p of PRESETS) preset.append(Object.assign(new Option(p.label, p.id), { title: p.title }));
   preset.addEventListener("change", () => {
     const p = PRESETS.find((x) => x.id === preset.value);
     if (p) writeCase(structuredClone(p.case));

@@ -7,7 +7,10 @@ export type CaseDoc = Record<string, unknown>;
 
 export interface Preset {
   id: string;
+  /** Short enough for the drop-down at the form's width (a phone's too). */
   label: string;
+  /** The whole description, the option's tooltip. */
+  title: string;
   case: CaseDoc;
 }
 
@@ -45,12 +48,14 @@ const TABLE_3_1_PHYSICAL = {
 export const PRESETS: Preset[] = [
   {
     id: "datum",
-    label: "Datum shaft (physical, p = 0.5, ξ0 = 0.5)",
+    label: "Datum shaft (p = 0.5)",
+    title: "Datum shaft, physical inputs, p = 0.5, ξ0 = 0.5",
     case: { physical: DATUM_PHYSICAL, history: { points: 200 } },
   },
   {
     id: "datum-dimensionless",
     label: "Datum shaft (dimensionless)",
+    title: "Datum shaft, dimensionless inputs",
     case: {
       dimensionless: { r: 61.663, k_bar: 4.812, p: 0.5, v_bar: 0.3187, xi0: 0.5, y_dot0: 3.41 },
       history: { points: 200 },
@@ -58,12 +63,14 @@ export const PRESETS: Preset[] = [
   },
   {
     id: "table-3-1",
-    label: "Thesis table 3.1 — Pretorius column (converged)",
+    label: "Table 3.1, Pretorius",
+    title: "Thesis table 3.1 — Pretorius column (converged)",
     case: { physical: TABLE_3_1_PHYSICAL, history: { points: 200 } },
   },
   {
     id: "table-3-1-uctstiff",
-    label: "Thesis table 3.1 — UCTSTIFF column (Newmark, Δτ = 0.01, N = 3)",
+    label: "Table 3.1, UCTSTIFF",
+    title: "Thesis table 3.1 — UCTSTIFF column (Newmark, Δτ = 0.01, N = 3)",
     case: {
       physical: TABLE_3_1_PHYSICAL,
       solver: { method: "newmark", time_step: 0.01, fourier_terms: 3 },
@@ -72,7 +79,8 @@ export const PRESETS: Preset[] = [
   },
   {
     id: "table-3-1-dimensionless",
-    label: "Thesis table 3.1 (dimensionless: r = 32.506, k̄ = 1000, V̄s = 0.2314, N = 3)",
+    label: "Table 3.1 (dimensionless)",
+    title: "Thesis table 3.1, dimensionless: r = 32.506, k̄ = 1000, V̄s = 0.2314, N = 3",
     case: {
       // The physical case above reduced by the service (model.md §3).
       dimensionless: { r: 32.5061728, k_bar: 1000, p: 0, v_bar: 0.2314222, xi0: 0.1, y_dot0: 2.4759096 },

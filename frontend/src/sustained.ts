@@ -5,7 +5,7 @@
 // one progress bar (main.ts).
 
 import type { components } from "./api";
-import { buildFields, clearErrors, CONTROLS, getAt, nonNumbers, readControls, showErrors, type Control, type FieldDef } from "./form";
+import { buildFields, clearErrors, CONTROLS, fieldText, getAt, nonNumbers, readControls, showErrors, type Control, type FieldDef } from "./form";
 import { clearPlots, format, plots as drawPlots, type PlotSpec, type Series } from "./plot";
 
 type Schemas = components["schemas"];
@@ -117,16 +117,19 @@ export const DATUM_SKIP: Record<string, unknown> = {
   spans: 100,
 };
 
-const PRESETS: { id: string; label: string; body: Record<string, unknown> }[] = [
-  { id: "datum-skip", label: "Datum skip (sustained.md §6: rigid skip, p = 0, 100 spans)", body: DATUM_SKIP },
+/** Presets: a short `label` for the drop-down at the form's width, the whole `title` as its tooltip. */
+const PRESETS: { id: string; label: string; title: string; body: Record<string, unknown> }[] = [
+  { id: "datum-skip", label: "Datum skip", title: "Datum skip (sustained.md §6: rigid skip, p = 0, 100 spans)", body: DATUM_SKIP },
   {
     id: "datum-skip-misaligned",
-    label: "Datum skip, p = 0.3, 2 mm RMS misalignment (seed 7)",
+    label: "Datum skip, 2 mm misaligned",
+    title: "Datum skip, p = 0.3, 2 mm RMS misalignment (seed 7)",
     body: { ...DATUM_SKIP, physical: { ...(DATUM_SKIP.physical as object), axial_load_ratio: 0.3 }, misalignment: { rms_m: 0.002, seed: 7 } },
   },
   {
     id: "datum-corner",
-    label: "Datum skip, corner model (effective mass, one plate)",
+    label: "Datum skip, corner model",
+    title: "Datum skip, corner model (effective mass, one plate)",
     body: { ...DATUM_SKIP, model: "corner" },
   },
 ];
@@ -156,8 +159,8 @@ export function writeSustained(body: Record<string, unknown>): void {
   for (const el of document.querySelectorAll<Control>(`#sustained-form ${CONTROLS}`)) {
     const v = getAt(body, el.dataset.pointer!);
     if (el instanceof HTMLInputElement && el.type === "checkbox") el.checked = v === true;
-    else if (Array.isArray(v)) el.value = v.join(", ");
-    else el.value = v === undefined || v === null ? (el instanceof HTMLSelectElement ? el.options[0]?.value ?? "" : "") : String(v);
+    else if (Array.isArray(v)) el.value = v.map(fieldText).join(", ");
+    else el.value = v === undefined || v === null ? (el instanceof HTMLSelectElement ? el.options[0]?.value ?? "" : "") : fieldText(v);
   }
   const mis = body.misalignment as Record<string, unknown> | undefined;
   setMisalignmentMode(!mis ? "none" : mis.a_m !== undefined || mis.b_m !== undefined ? "table" : "generated");
@@ -556,7 +559,7 @@ export function initSustained(context: SustainedContext): void {
   buildFields($("sustained-option-fields"), OPTIONS, "u");
   const preset = $("sustained-preset") as HTMLSelectElement;
   preset.append(new Option("(choose a preset)", ""));
-  for (const p of PRESETS) preset.append(new Option(p.label, p.id));
+  for (const p of PRESETS) preset.append(Object.assign(new Option(p.label, p.id), { title: p.title }));
   preset.addEventListener("change", () => {
     const p = PRESETS.find((x) => x.id === preset.value);
     if (p) writeSustained(structuredClone(p.body));

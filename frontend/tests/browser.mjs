@@ -551,7 +551,7 @@ try {
       await other.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelector("#study-tables table"), null, { timeout: 60_000 });
       const shown = await other.evaluate(() => ({
         events: document.getElementById("study-events").textContent,
-        caption: document.querySelector("#study-tables caption").textContent,
+        caption: document.querySelector("#study-tables figcaption").textContent,
         report: document.getElementById("study-report").getAttribute("href"),
         canvases: document.querySelectorAll("#study-plots canvas").length,
       }));
