@@ -951,20 +951,10 @@ pub(crate) fn check_derived(parameters: &DimensionlessParameters, blame: &[Blame
 
 /// A number in a message: six significant digits, in exponent form outside [1e-3, 1e6).
 fn significant(v: f64) -> String {
-    if !v.is_finite() || v == 0.0 {
-        return v.to_string();
-    }
-    if (1e-3..1e6).contains(&v.abs()) {
-        let decimals = (5 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
-        let s = format!("{v:.decimals$}");
-        return if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-    }
-    let s = format!("{v:.5e}");
-    match s.split_once('e') {
-        Some((mantissa, exponent)) => {
-            format!("{}e{exponent}", mantissa.trim_end_matches('0').trim_end_matches('.'))
-        }
-        None => s,
+    if v.is_finite() {
+        crate::numbers::six_significant(v)
+    } else {
+        v.to_string()
     }
 }
 

@@ -9,6 +9,7 @@ pub mod case;
 pub mod cli;
 pub mod engine;
 pub mod force_deflection;
+pub mod numbers;
 pub mod report;
 pub mod result;
 pub mod service;

@@ -12,7 +12,11 @@ async fn committed_openapi_matches_served() {
     s.stop().await.unwrap();
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/openapi/openapi.json");
     if std::env::var_os("SHAFTSLAM_UPDATE_OPENAPI").is_some() {
-        std::fs::write(path, &served).unwrap();
+        // Written beside it and renamed over it: the other tests read the committed document
+        // meanwhile, and a half-written one failed to parse.
+        let fresh = format!("{path}.new");
+        std::fs::write(&fresh, &served).unwrap();
+        std::fs::rename(&fresh, path).unwrap();
         return;
     }
     let committed = std::fs::read_to_string(path).unwrap_or_default();

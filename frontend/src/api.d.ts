@@ -1496,7 +1496,8 @@ export interface components {
             seeds?: null | components["schemas"]["SeedsInput"];
             /**
              * Format: double
-             * @description RMS of the generated misalignment, m.
+             * @description RMS of the generated misalignment, m (0 ≤ rms_m ≤ the service's
+             *     `max_misalignment_rms_m`, default limit 0.1).
              * @example 0.002
              */
             rms_m?: number | null;

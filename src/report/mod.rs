@@ -46,31 +46,13 @@ pub fn escape(s: &str) -> String {
     out
 }
 
-/// A number for a table: six significant digits, exponent outside [1e-3, 1e6).
+/// A number for a table: six significant digits, exponent outside [1e-3, 1e6); a dash where
+/// there is no number.
 pub fn num(v: f64) -> String {
-    if !v.is_finite() {
-        return "—".into();
-    }
-    if v == 0.0 {
-        return "0".into();
-    }
-    let a = v.abs();
-    if !(1e-3..1e6).contains(&a) {
-        let s = format!("{v:.5e}");
-        // 1.23400e5 → 1.234e5
-        return match s.split_once('e') {
-            Some((m, e)) if m.contains('.') => {
-                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
-            }
-            _ => s,
-        };
-    }
-    let decimals = (5 - a.log10().floor() as i32).clamp(0, 8) as usize;
-    let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    if v.is_finite() {
+        crate::numbers::six_significant(v)
     } else {
-        s
+        "—".into()
     }
 }
 

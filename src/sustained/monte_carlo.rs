@@ -43,8 +43,9 @@ pub struct MonteCarloRequest {
     /// How many seeds (`0..count`) or which.
     #[schema(value_type = Option<SeedsInput>)]
     pub seeds: Option<SeedsInput>,
-    /// RMS of the generated misalignment, m.
-    #[schema(example = 0.002)]
+    /// RMS of the generated misalignment, m (0 ≤ rms_m ≤ the service's
+    /// `max_misalignment_rms_m`, default limit 0.1).
+    #[schema(example = 0.002, minimum = 0.0, maximum = 0.1)]
     pub rms_m: Option<f64>,
     /// Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -1,0 +1,27 @@
+//! How numbers are written for people: in reports and in the messages of invalid inputs.
+
+/// `v` to six significant digits, trailing zeros dropped, in exponent form outside [1e-3, 1e6)
+/// (`1.23400e5` → `1.234e5`). For finite `v`; the callers say what a non-finite value reads as
+/// (a report's dash, a message's `inf`).
+pub fn six_significant(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e6).contains(&a) {
+        let s = format!("{v:.5e}");
+        return match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        };
+    }
+    let decimals = (5 - a.log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
