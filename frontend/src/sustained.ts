@@ -122,7 +122,7 @@ const PRESETS: { id: string; label: string; title: string; body: Record<string, 
   { id: "datum-skip", label: "Datum skip", title: "Datum skip (sustained.md §6: rigid skip, p = 0, 100 spans)", body: DATUM_SKIP },
   {
     id: "datum-skip-misaligned",
-    label: "Datum skip, 2 mm misaligned",
+    label: "Datum skip, p = 0.3, misaligned",
     title: "Datum skip, p = 0.3, 2 mm RMS misalignment (seed 7)",
     body: { ...DATUM_SKIP, physical: { ...(DATUM_SKIP.physical as object), axial_load_ratio: 0.3 }, misalignment: { rms_m: 0.002, seed: 7 } },
   },
