@@ -92,6 +92,36 @@ fn case_schema_is_one_of_dimensionless_or_physical() {
 
 /// A study base is a case without what the study sets: exactly one of its two members, and
 /// the impact position (`xi0`, `impact_position`, `impact_height_m`) only absent or null.
+/// Every route that can answer with a job documents `async` in its body's schema, and a
+/// Monte Carlo study's `run`, which is never a job of its own, does not: the two are separate
+/// components (sharing one name, the sustained route's `async` was lost).
+#[test]
+fn a_body_that_can_ask_for_a_job_documents_async() {
+    let doc = committed();
+    let schemas = &doc["components"]["schemas"];
+    let component = |r: &serde_json::Value| {
+        let name = r["$ref"].as_str().unwrap().rsplit('/').next().unwrap().to_string();
+        schemas[&name].clone()
+    };
+    let mut routes = 0;
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        let Some(post) = item.get("post") else { continue };
+        let takes_async =
+            post["parameters"].as_array().is_some_and(|ps| ps.iter().any(|p| p["name"] == "async"));
+        if !takes_async {
+            continue;
+        }
+        let body = component(&post["requestBody"]["content"]["application/json"]["schema"]);
+        assert_eq!(body["properties"]["async"]["type"], "boolean", "{path}");
+        assert_eq!(body["additionalProperties"], false, "{path}");
+        routes += 1;
+    }
+    assert!(routes >= 5, "the study routes, the sustained run and its Monte Carlo: {routes}");
+    let run = &schemas["MonteCarloRequest"]["properties"]["run"]["oneOf"][1];
+    let run = component(run);
+    assert!(run["properties"].get("async").is_none() && run["properties"]["physical"].is_object());
+}
+
 #[test]
 fn study_base_schema_leaves_the_impact_position_to_the_study() {
     let doc = committed();

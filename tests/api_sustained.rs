@@ -209,6 +209,15 @@ async fn a_monte_carlo_study_is_the_librarys_and_bounded_like_a_study() {
     let location = res.headers()["location"].to_str().unwrap().to_string();
     assert_eq!(s.client.delete(s.url(&location)).send().await.unwrap().status(), 200);
 
+    // `async` belongs to the route's body, not to the study's run (which is never a job of its
+    // own): there it is an unknown field, named at its pointer.
+    let mut nested = request.clone();
+    nested["run"]["async"] = json!(true);
+    let res = s.post_json("/v1/studies/sustained-monte-carlo", &nested).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "/run/async", "{problem}");
+
     // More work than studies.max_events: refused before any work, pointer "".
     let mut huge = request.clone();
     huge["seeds"] = json!(100_000);

@@ -1492,7 +1492,7 @@ export interface components {
         };
         /** @description The same shaft over many misalignment seeds. */
         MonteCarloRequest: {
-            run?: null | components["schemas"]["SustainedRequest"];
+            run?: null | components["schemas"]["MonteCarloRun"];
             seeds?: null | components["schemas"]["SeedsInput"];
             /**
              * Format: double
@@ -1556,6 +1556,67 @@ export interface components {
              * @description Mean of the largest bunton force, N.
              */
             mean_max_bunton_force_n: number;
+        };
+        /**
+         * @description A sustained-slamming run: the datum skip of sustained.md §6 is the example.
+         * @example {
+         *       "model": "rigid_skip",
+         *       "physical": {
+         *         "area_m2": 0.007213,
+         *         "axial_load_ratio": 0,
+         *         "axial_spring_stiffness_n_per_m": 49145000,
+         *         "bunton_stiffness_n_per_m": 26330000,
+         *         "clearance_a_m": 0.01,
+         *         "clearance_b_m": 0.01,
+         *         "hoisting_speed_m_s": 15.24,
+         *         "impact_position": 0.5,
+         *         "impact_velocity_m_s": 1,
+         *         "midspan_stiffness_n_per_m": 427000,
+         *         "skip": {
+         *           "bottom_plate_below_cg_m": 6,
+         *           "inertia_kg_m2": 250000,
+         *           "mass_kg": 20000,
+         *           "top_plate_above_cg_m": 6
+         *         },
+         *         "span_m": 6.1,
+         *         "youngs_modulus_pa": 200000000000
+         *       },
+         *       "spans": 100
+         *     }
+         */
+        MonteCarloRun: {
+            physical?: null | components["schemas"]["SustainedPhysicalInput"];
+            model?: null | components["schemas"]["SustainedModel"];
+            /**
+             * Format: double
+             * @description Hoisting distance in spans from the first impact (0 < spans ≤ the service's
+             *     `max_spans`, default limit 1000), or give `duration_s`. The run covers exactly this
+             *     distance: a contact still in progress there is cut at it (`contacts.ended` false).
+             * @example 100
+             */
+            spans?: number | null;
+            /**
+             * Format: double
+             * @description Hoisting time from the first impact, s, instead of `spans`: the run covers
+             *     `duration_s × hoisting_speed_m_s / span_m` spans and is that run (same id, same result).
+             *     Give `spans` or `duration_s`, not both; the same bound as `spans` applies
+             *     (`max_spans` spans at the run's hoisting speed).
+             * @example 40
+             */
+            duration_s?: number | null;
+            first_impact_guide?: null | components["schemas"]["Guide"];
+            initial?: null | components["schemas"]["InitialInput"];
+            /**
+             * Format: double
+             * @description Damping ratio ζ of a dashpot in parallel with each contact, `c_d = 2ζ·sqrt(k_g·m_e)`
+             *     (default 0: the thesis' undamped model); 0 ≤ ζ ≤ 10.
+             * @example 0
+             */
+            contact_damping_ratio?: number | null;
+            misalignment?: null | components["schemas"]["MisalignmentInput"];
+            guide_model?: null | components["schemas"]["GuideModelInput"];
+            solver?: null | components["schemas"]["SolverInput"];
+            history?: null | components["schemas"]["HistoryInput"];
         };
         /**
          * NewmarkSolverInput
@@ -2725,6 +2786,8 @@ export interface components {
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            async?: boolean;
         };
         /** @description The result of a sustained-slamming run. */
         SustainedResult: {
@@ -3880,9 +3943,10 @@ export interface operations {
                 };
             };
             /**
-             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
-             *     `""` for a study over `studies.max_events` events), or one of its events did not
-             *     complete.
+             * @description The request is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events or runs did not
+             *     complete (`run-not-completed`), or the model does not apply to it
+             *     (`model-not-applicable`).
              */
             422: {
                 headers: {
@@ -4018,9 +4082,10 @@ export interface operations {
                 };
             };
             /**
-             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
-             *     `""` for a study over `studies.max_events` events), or one of its events did not
-             *     complete.
+             * @description The request is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events or runs did not
+             *     complete (`run-not-completed`), or the model does not apply to it
+             *     (`model-not-applicable`).
              */
             422: {
                 headers: {
@@ -4157,9 +4222,10 @@ export interface operations {
                 };
             };
             /**
-             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
-             *     `""` for a study over `studies.max_events` events), or one of its events did not
-             *     complete.
+             * @description The request is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events or runs did not
+             *     complete (`run-not-completed`), or the model does not apply to it
+             *     (`model-not-applicable`).
              */
             422: {
                 headers: {
@@ -4295,9 +4361,10 @@ export interface operations {
                 };
             };
             /**
-             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
-             *     `""` for a study over `studies.max_events` events), or one of its events did not
-             *     complete.
+             * @description The request is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events or runs did not
+             *     complete (`run-not-completed`), or the model does not apply to it
+             *     (`model-not-applicable`).
              */
             422: {
                 headers: {
@@ -4586,9 +4653,10 @@ export interface operations {
                 };
             };
             /**
-             * @description The study is invalid or too large (each offending field named by JSON pointer; pointer
-             *     `""` for a study over `studies.max_events` events), or one of its events did not
-             *     complete.
+             * @description The request is invalid or too large (each offending field named by JSON pointer; pointer
+             *     `""` for a study over `studies.max_events` events), or one of its events or runs did not
+             *     complete (`run-not-completed`), or the model does not apply to it
+             *     (`model-not-applicable`).
              */
             422: {
                 headers: {

@@ -39,6 +39,7 @@ pub enum SeedsInput {
 #[serde(deny_unknown_fields)]
 pub struct MonteCarloRequest {
     /// The run, without `misalignment` (each seed supplies its own).
+    #[schema(value_type = Option<MonteCarloRun>)]
     pub run: Option<SustainedRequest>,
     /// How many seeds (`0..count`) or which.
     #[schema(value_type = Option<SeedsInput>)]
@@ -50,6 +51,29 @@ pub struct MonteCarloRequest {
     /// Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub histogram_bins: Option<u64>,
+}
+
+/// The schema of a Monte Carlo study's `run`: a sustained run's request as the library takes
+/// it, under a name of its own. The route of a single run accepts one member more, `async`
+/// (run as a job), and its body's schema says so under the name `SustainedRequest`; a run
+/// inside a study is never a job of its own, so `async` there is an unknown field. Sharing one
+/// name, one of the two schemas was lost from the OpenAPI document.
+pub struct MonteCarloRun;
+
+impl utoipa::PartialSchema for MonteCarloRun {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        <SustainedRequest as utoipa::PartialSchema>::schema()
+    }
+}
+
+impl ToSchema for MonteCarloRun {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "MonteCarloRun".into()
+    }
+
+    fn schemas(schemas: &mut Vec<(String, utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>)>) {
+        <SustainedRequest as ToSchema>::schemas(schemas)
+    }
 }
 
 /// Most seeds a Monte Carlo study may have (the service may lower it).

@@ -75,9 +75,10 @@ pub enum StudyResponses {
     /// The body is not declared `application/json`.
     #[response(status = 415, content_type = "application/problem+json")]
     UnsupportedMediaType(Problem),
-    /// The study is invalid or too large (each offending field named by JSON pointer; pointer
-    /// `""` for a study over `studies.max_events` events), or one of its events did not
-    /// complete.
+    /// The request is invalid or too large (each offending field named by JSON pointer; pointer
+    /// `""` for a study over `studies.max_events` events), or one of its events or runs did not
+    /// complete (`run-not-completed`), or the model does not apply to it
+    /// (`model-not-applicable`).
     #[response(status = 422, content_type = "application/problem+json")]
     Invalid(Problem),
     /// Too many jobs queued or running; retry after `Retry-After` seconds.
