@@ -22,7 +22,7 @@ import {
 } from "./form";
 import { clearPlots, format, plots as drawPlots, watchSizes, type PlotSpec, type Series } from "./plot";
 import { PRESETS, type CaseDoc } from "./presets";
-import { initSustained, runSustainedBody, showSustained, writeSustained, type SustainedResult } from "./sustained";
+import { initSustained, runSustainedBody, showMonteCarlo, showSustained, writeMonteCarlo, writeSustained, type MonteCarloResult, type SustainedResult } from "./sustained";
 
 type Schemas = components["schemas"];
 type SimulationResult = Schemas["SimulationResult"];
@@ -43,7 +43,7 @@ const api = createClient<paths>({ baseUrl: BASE });
 const $ = <T extends HTMLElement = HTMLElement>(id: string): T => document.getElementById(id) as T;
 
 /** What the page shows now, for downloads and links. */
-const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult | Schemas["MonteCarloResult"]; studyBody?: Record<string, unknown>; studyKind?: StudyKind; studyJobId?: string; jobId?: string; jobKind?: StudyKind } = {};
+const current: { result?: SimulationResult; case?: CaseDoc; study?: StudyResult; studyBody?: Record<string, unknown>; studyKind?: StudyKind; studyJobId?: string; jobId?: string; jobKind?: StudyKind } = {};
 
 /** What a test or a person timing the page can read. */
 interface Timings {
@@ -320,6 +320,7 @@ async function openFromHash(): Promise<void> {
       body = undefined;
     }
     if (body && kind === "sustained-slamming") writeSustained(body);
+    if (body && kind === "sustained-monte-carlo") writeMonteCarlo(body);
     await followJob(job, kind, undefined, body);
     return;
   }
@@ -575,15 +576,17 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
   // The job the progress bar follows (and cancels); a study's job is also the study shown's.
   current.jobId = id;
   current.jobKind = kind;
-  if (kind !== "sustained-slamming") {
+  const sustained = kind === "sustained-slamming";
+  // A sustained run and its Monte Carlo study belong to the sustained panel.
+  const sustainedPanel = sustained || kind === "sustained-monte-carlo";
+  if (!sustainedPanel) {
     current.studyJobId = id;
     current.studyKind = kind;
   }
-  const sustained = kind === "sustained-slamming";
-  const status = $(sustained ? "sustained-status" : "study-status");
+  const status = $(statusOf(kind));
   // The page's one progress bar, beside the form that started the job.
   const box = $("job");
-  if (sustained) $("sustained-job-slot").append(box);
+  if (sustainedPanel) $("sustained-job-slot").append(box);
   else $("study-form").after(box);
   box.hidden = false;
   $("job-id").textContent = id;
@@ -611,7 +614,7 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
     $("job-state").textContent = job.state;
     const remaining = p.estimated_remaining_s;
     $("job-text").textContent =
-      `${Math.round(progress.value * 100)} % · ${p.events_done} of ~${p.events_expected} ${sustained ? "units of work" : "events"} · ${format(p.elapsed_s)} s elapsed` +
+      `${Math.round(progress.value * 100)} % · ${p.events_done} of ~${p.events_expected} ${sustainedPanel ? "units of work" : "events"} · ${format(p.elapsed_s)} s elapsed` +
       (remaining !== null && remaining !== undefined && job.state === "running" ? ` · about ${format(remaining)} s remaining` : "");
     const done = ["succeeded", "failed", "cancelled", "interrupted"].includes(job.state);
     $("job-cancel").hidden = done;
@@ -622,7 +625,7 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
           status.textContent = "Job finished.";
           // JSON was asked for; today's type is `result | string` (JSON or CSV).
           if (sustained) showSustained(data as unknown as SustainedResult, body, id);
-          else if (kind === "sustained-monte-carlo") showMonteCarlo(data as unknown as Schemas["MonteCarloResult"], id);
+          else if (kind === "sustained-monte-carlo") showMonteCarlo(data as unknown as MonteCarloResult, id, body);
           else showStudy(data as unknown as StudyResult, kind);
           if (sustained && !body) {
             status.textContent =
@@ -645,7 +648,12 @@ async function cancelJob(): Promise<void> {
   const { data, response } = await api.DELETE("/v1/jobs/{id}", { params: { path: { id } } });
   $("job-state").textContent = data ? `${data.state} (deleted)` : `delete answered ${response.status}`;
   $("job-cancel").hidden = true;
-  $(current.jobKind === "sustained-slamming" ? "sustained-status" : "study-status").textContent = "Job cancelled and deleted.";
+  $(statusOf(current.jobKind)).textContent = "Job cancelled and deleted.";
+}
+
+/** The status line beside the form that starts a job of `kind`. */
+function statusOf(kind: StudyKind | undefined): string {
+  return kind === "sustained-slamming" ? "sustained-status" : kind === "sustained-monte-carlo" ? "monte-carlo-status" : "study-status";
 }
 
 const QUANTITIES: { key: keyof Schemas["SummaryTable"]; label: string; si?: keyof Schemas["SummaryTableSi"]; unit?: string; scale?: number }[] = [
@@ -723,43 +731,6 @@ function showStudy(s: StudyResult, kind: StudyKind): void {
     select.addEventListener("change", draw);
   }
   draw();
-}
-
-/**
- * A Monte Carlo study over misalignment seeds (it has no form here; a job link opens it): the
- * distribution of the largest bunton force and the fraction of runs that grow, with the report.
- */
-function showMonteCarlo(s: Schemas["MonteCarloResult"], jobId: string): void {
-  current.study = s;
-  $("study-result").hidden = false;
-  $("study-id").textContent = s.id;
-  $("study-engine").textContent = s.engine_version;
-  $("engine-version").textContent = s.engine_version;
-  $("study-events").textContent = `${s.seeds.length} sustained-slamming runs (misalignment seeds), ${s.model.replace("_", " ")} model`;
-  const report = $("study-report") as HTMLAnchorElement;
-  report.hidden = false;
-  report.href = `${BASE}/v1/jobs/${encodeURIComponent(jobId)}/report`;
-  $("study-warnings").replaceChildren();
-  $("study-controls").replaceChildren();
-  const parent = $("study-plots");
-  clearPlots(parent);
-  const h = s.histogram;
-  // The histogram as a step curve: each bin's count held across it.
-  const x: number[] = [];
-  const runs: number[] = [];
-  h.counts.forEach((count, i) => {
-    x.push(h.edges_n[i] * 1e-3, h.edges_n[i + 1] * 1e-3);
-    runs.push(count, count);
-  });
-  drawPlots(parent, [{ title: "Histogram of the largest bunton force", xLabel: "largest bunton force of a run [kN]", yLabel: "runs", x, series: [{ label: "runs", values: runs }] }]);
-  const growing = s.classification.filter((c) => c === "growing").length;
-  $("study-tables").replaceChildren(
-    table(
-      `Misalignment RMS ${format(s.rms_m * 1e3)} mm over ${s.inputs.spans} spans; ${growing} of ${s.seeds.length} runs growing (fraction ${format(s.fraction_growing)}), mean largest bunton force ${format(s.mean_max_bunton_force_n * 1e-3)} kN`,
-      ["probability", "largest bunton force [kN]"],
-      s.quantiles.probability.map((p, i) => [format(p), s.quantiles.value_n[i] * 1e-3]),
-    ),
-  );
 }
 
 function drawStudy(s: StudyResult, kind: StudyKind, which: string): void {
@@ -857,6 +828,19 @@ function init(): void {
       return { status: response.status, data: data ?? error, cache: response.headers.get("x-cache") ?? "" };
     },
     followJob: (id, first, body) => followJob(id, "sustained-slamming", first as JobStatus, body),
+    async postMonteCarlo(body) {
+      const { data, error, response } = await api.POST("/v1/studies/sustained-monte-carlo", {
+        body: body as Schemas["MonteCarloRequest"],
+      });
+      return { status: response.status, data: data ?? error, cache: response.headers.get("x-cache") ?? "" };
+    },
+    followMonteCarlo: (id, first, body) => followJob(id, "sustained-monte-carlo", first as JobStatus, body),
+    reportMonteCarloProblem(problem, code) {
+      // The run's fields are the run form's: `/run/physical/span_m` is its `/physical/span_m`.
+      const map = (p: string) => (p.startsWith("/run/") ? [p.slice(4)] : [p]);
+      reportProblem(problem, { status: code, statusText: "" } as Response, $("sustained-forms"), $("monte-carlo-errors"), $("monte-carlo-status"), map);
+    },
+    fetchCsv,
     reportProblem(problem, code) {
       reportProblem(problem, { status: code, statusText: "" } as Response, $("sustained-form"), $("sustained-errors"), $("sustained-status"));
     },

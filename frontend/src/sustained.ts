@@ -20,6 +20,14 @@ export interface SustainedContext {
   followJob(id: string, first: unknown, body: Record<string, unknown>): Promise<void>;
   /** Shows a problem answer at the fields of the sustained form. */
   reportProblem(problem: unknown, status: number): void;
+  /** POSTs `body` to /v1/studies/sustained-monte-carlo: the answer's status and document. */
+  postMonteCarlo(body: Record<string, unknown>): Promise<{ status: number; data: unknown; cache: string }>;
+  /** Follows job `id` of a Monte Carlo study (its request `body`) until it ends. */
+  followMonteCarlo(id: string, first: unknown, body: Record<string, unknown>): Promise<void>;
+  /** Shows a Monte Carlo study's problem at the fields of both forms (the run's under `/run`). */
+  reportMonteCarloProblem(problem: unknown, status: number): void;
+  /** CSV of `path` (GET, or `init` for a POST). */
+  fetchCsv(path: string, init?: RequestInit): Promise<string>;
   /** The contact table as CSV: of the job `jobId`, or of `body` posted again. */
   csv(body: Record<string, unknown>, jobId?: string): Promise<string>;
   save(name: string, type: string, text: string): void;
@@ -76,6 +84,16 @@ const GENERATED: FieldDef[] = [
   { pointer: "/misalignment/rms_m", label: "RMS offset per level", unit: "m" },
   { pointer: "/misalignment/seed", label: "Seed", unit: "–", help: "the same seed gives the same shaft" },
 ];
+
+/** The Monte Carlo study's own members; the run is the form above's (`/run`). */
+const MONTE_CARLO: FieldDef[] = [
+  { pointer: "/seeds", label: "Seeds", unit: "runs", help: "the seeds 0 … count − 1, one shaft each" },
+  { pointer: "/rms_m", label: "RMS offset per level", unit: "m", help: "of every seed's generated misalignment" },
+  { pointer: "/histogram_bins", label: "Histogram bins", unit: "bins", help: "default 20" },
+];
+
+/** The study the Monte Carlo form opens with: 100 shafts at 2 mm RMS (~1 s of work for the datum skip). */
+const MONTE_CARLO_START: Record<string, unknown> = { seeds: 100, rms_m: 0.002 };
 
 /** What a misalignment table's empty field shows: the form of its text. */
 const OFFSETS_PLACEHOLDER = "0, 0.0012, -0.0008, 0.0005, …\n(or one per line)";
@@ -167,6 +185,27 @@ export function writeSustained(body: Record<string, unknown>): void {
   ($("sustained-options") as HTMLDetailsElement).open = body.solver !== undefined || body.guide_model !== undefined || body.history !== undefined;
 }
 
+/**
+ * The Monte Carlo study the forms describe: the run form's request as `run` (without its own
+ * misalignment, which each seed supplies, and without `async`: a run inside a study is no job
+ * of its own), the study's members, and `async` (a study of many runs is always a job here).
+ */
+export function readMonteCarlo(): Record<string, unknown> {
+  const run = readSustained();
+  delete run.misalignment;
+  delete run.async;
+  return { run, ...readControls($("monte-carlo-fields")), async: true };
+}
+
+/** Fills both forms with the Monte Carlo study `body` (its run in the run form). */
+export function writeMonteCarlo(body: Record<string, unknown>): void {
+  if (body.run && typeof body.run === "object") writeSustained(body.run as Record<string, unknown>);
+  for (const el of $("monte-carlo-fields").querySelectorAll<Control>(CONTROLS)) {
+    const v = getAt(body, el.dataset.pointer!);
+    el.value = v === undefined || v === null ? "" : Array.isArray(v) ? v.map(fieldText).join(", ") : fieldText(v);
+  }
+}
+
 // ---------------------------------------------------------------- the result
 
 const current: { result?: SustainedResult; body?: Record<string, unknown>; jobId?: string } = {};
@@ -205,6 +244,117 @@ async function run(body: Record<string, unknown>): Promise<void> {
     status.textContent = `The service did not answer: ${String(e)}`;
   } finally {
     $("run-sustained").removeAttribute("aria-busy");
+  }
+}
+
+async function runMonteCarlo(body: Record<string, unknown>): Promise<void> {
+  const status = $("monte-carlo-status");
+  const forms = $("sustained-forms");
+  clearErrors(forms, $("monte-carlo-errors"));
+  const notNumbers = [...nonNumbers($("sustained-form")), ...nonNumbers($("monte-carlo-form"))];
+  if (notNumbers.length) {
+    status.textContent = "Some fields are not numbers.";
+    showErrors(forms, $("monte-carlo-errors"), `${notNumbers.length} field${notNumbers.length > 1 ? "s" : ""} to correct`, notNumbers);
+    return;
+  }
+  status.textContent = "Starting…";
+  $("run-monte-carlo").setAttribute("aria-busy", "true");
+  try {
+    const { status: code, data } = await ctx.postMonteCarlo(body);
+    if (code === 202 || code === 200) {
+      if (code === 202) await ctx.followMonteCarlo((data as { id: string }).id, data, body);
+      else {
+        // (A study the cache still holds is answered at once, job or not.)
+        status.textContent = "Done (from the cache).";
+        showMonteCarlo(data as MonteCarloResult, undefined, body);
+      }
+      // On a phone the result is below the forms: bring it into view.
+      if (!$("monte-carlo-result").hidden && window.matchMedia("(max-width: 900px)").matches) $("monte-carlo-result").scrollIntoView({ block: "start" });
+      return;
+    }
+    ctx.reportMonteCarloProblem(data, code);
+  } catch (e) {
+    status.textContent = `The service did not answer: ${String(e)}`;
+  } finally {
+    $("run-monte-carlo").removeAttribute("aria-busy");
+  }
+}
+
+export type MonteCarloResult = Schemas["MonteCarloResult"];
+const study: { result?: MonteCarloResult; body?: Record<string, unknown>; jobId?: string } = {};
+
+/**
+ * Shows a Monte Carlo study over misalignment seeds (`jobId` when it came from a job: its CSV
+ * and report are the job's): the distribution of the largest bunton force of each run and the
+ * fraction of runs that grow.
+ */
+export function showMonteCarlo(s: MonteCarloResult, jobId: string | undefined, body?: Record<string, unknown>): void {
+  study.result = s;
+  study.body = body ?? study.body;
+  study.jobId = jobId;
+  $("monte-carlo-result").hidden = false;
+  $("sustained-empty").hidden = true;
+  $("monte-carlo-id").textContent = s.id;
+  $("monte-carlo-engine").textContent = s.engine_version;
+  $("engine-version").textContent = s.engine_version;
+  $("monte-carlo-runs").textContent =
+    `${s.seeds.length} sustained-slamming runs (misalignment seeds), ${s.model === "corner" ? "corner" : "rigid skip"} model, ${format(s.inputs.spans)} spans each`;
+  ($("monte-carlo-report") as HTMLAnchorElement).href = ctx.reportHref(jobId, s.id);
+  const count = (c: string) => s.classification.filter((x) => x === c).length;
+  const kN = (v: number) => `${format(v / 1e3)} kN`;
+  const at = (p: number) => {
+    const i = s.quantiles.probability.findIndex((q) => Math.abs(q - p) < 1e-12);
+    return i < 0 ? "–" : kN(s.quantiles.value_n[i]);
+  };
+  const rows: [string, string, string][] = [
+    ["rms", "Misalignment RMS per level", `${format(s.rms_m * 1e3)} mm`],
+    ["growing", "Runs growing", `${count("growing")} of ${s.seeds.length} (fraction ${format(s.fraction_growing)})`],
+    ["bounded", "Runs bounded; decaying", `${count("bounded")}; ${count("decaying")}`],
+    ["mean", "Largest bunton force of a run: mean", kN(s.mean_max_bunton_force_n)],
+    ["median", "… median", at(0.5)],
+    ["p95", "… 95 % quantile", at(0.95)],
+    ["max", "… largest over all runs", kN(Math.max(...s.max_bunton_force_n))],
+  ];
+  const tbody = $("monte-carlo-summary").querySelector("tbody")!;
+  tbody.replaceChildren();
+  for (const [key, label, text] of rows) {
+    const tr = document.createElement("tr");
+    tr.append(Object.assign(document.createElement("th"), { scope: "row", textContent: label }));
+    const td = Object.assign(document.createElement("td"), { textContent: text });
+    td.dataset.testid = `mc-${key}`;
+    tr.append(td);
+    tbody.append(tr);
+  }
+  const parent = $("monte-carlo-plots");
+  clearPlots(parent);
+  const h = s.histogram;
+  // The histogram as a step curve: each bin's count held across it.
+  const x: number[] = [];
+  const runs: number[] = [];
+  h.counts.forEach((n, i) => {
+    x.push(h.edges_n[i] * 1e-3, h.edges_n[i + 1] * 1e-3);
+    runs.push(n, n);
+  });
+  drawPlots(parent, [{ title: "Histogram of the largest bunton force of each run", xLabel: "largest bunton force of a run [kN]", yLabel: "runs", x, series: [{ label: "runs", values: runs }] }]);
+  $("monte-carlo-tables").replaceChildren(
+    ctx.table(
+      `Quantiles of the largest bunton force over ${s.seeds.length} runs at ${format(s.rms_m * 1e3)} mm RMS`,
+      ["probability", "largest bunton force [kN]"],
+      s.quantiles.probability.map((p, i) => [format(p), s.quantiles.value_n[i] * 1e-3]),
+    ),
+  );
+}
+
+async function downloadMonteCarloCsv(): Promise<void> {
+  const s = study.result;
+  if (!s) return;
+  try {
+    const text = study.jobId
+      ? await ctx.fetchCsv(`/v1/jobs/${encodeURIComponent(study.jobId)}/result`)
+      : await ctx.fetchCsv("/v1/studies/sustained-monte-carlo", { method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify({ ...study.body, async: false }) });
+    ctx.save(`shaftslam-monte-carlo-${s.id}.csv`, "text/csv", text);
+  } catch (e) {
+    $("monte-carlo-status").textContent = `The CSV could not be fetched: ${String(e)}`;
   }
 }
 
@@ -557,6 +707,7 @@ export function initSustained(context: SustainedContext): void {
   buildFields($("misalignment-generated"), GENERATED, "u");
   buildFields($("misalignment-table"), TABLE, "u");
   buildFields($("sustained-option-fields"), OPTIONS, "u");
+  buildFields($("monte-carlo-fields"), MONTE_CARLO, "mc");
   const preset = $("sustained-preset") as HTMLSelectElement;
   preset.append(new Option("(choose a preset)", ""));
   for (const p of PRESETS) preset.append(Object.assign(new Option(p.label, p.id), { title: p.title }));
@@ -578,6 +729,13 @@ export function initSustained(context: SustainedContext): void {
   });
   $("sustained-json").addEventListener("click", () => { if (current.result) ctx.save(`shaftslam-sustained-${current.result.id}.json`, "application/json", JSON.stringify(current.result, null, 2)); });
   $("sustained-csv").addEventListener("click", () => void downloadCsv());
+  $("monte-carlo-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    void runMonteCarlo(readMonteCarlo());
+  });
+  $("monte-carlo-json").addEventListener("click", () => { if (study.result) ctx.save(`shaftslam-monte-carlo-${study.result.id}.json`, "application/json", JSON.stringify(study.result, null, 2)); });
+  $("monte-carlo-csv").addEventListener("click", () => void downloadMonteCarloCsv());
+  writeMonteCarlo({ ...MONTE_CARLO_START, run: undefined });
   preset.value = PRESETS[0].id;
   writeSustained(structuredClone(PRESETS[0].body));
 }

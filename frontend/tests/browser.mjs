@@ -44,7 +44,7 @@ async function step(name, fn) {
     if (page) {
       await page.screenshot({ path: join(out, `fail-${name}.png`), fullPage: true }).catch(() => undefined);
       const said = await page
-        .evaluate(() => ["run-status", "form-errors", "study-status", "study-errors", "job-text", "sustained-status", "sustained-errors"].map((id) => `${id}: ${document.getElementById(id)?.textContent ?? ""}`).join("\n"))
+        .evaluate(() => ["run-status", "form-errors", "study-status", "study-errors", "job-text", "sustained-status", "sustained-errors", "monte-carlo-status", "monte-carlo-errors"].map((id) => `${id}: ${document.getElementById(id)?.textContent ?? ""}`).join("\n"))
         .catch(() => "");
       console.log(`the page said:\n${said}`);
     }
@@ -540,23 +540,74 @@ try {
     await page.uncheck("#u-async");
   });
 
+  await step("monte-carlo-form", async () => {
+    // The run form's run over many seeds: the page's study is the API's (the same id), shown
+    // in the sustained panel when its job ends, with its distribution and report.
+    await page.selectOption("#sustained-preset", "datum-skip");
+    await page.fill("#u-spans", "2");
+    await page.fill("#mc-seeds", "6");
+    await page.fill("#mc-rms_m", "0.002");
+    await page.click("#run-monte-carlo");
+    await page.waitForFunction(() => !document.getElementById("monte-carlo-result").hidden && document.querySelector("#monte-carlo-tables table"), null, { timeout: 60_000 });
+    const { status, json } = await api("/v1/studies/sustained-monte-carlo", { run: datumSkip({ p: 0.0, spans: 2 }), seeds: 6, rms_m: 0.002 });
+    assert(status === 200, `API answered ${status}`);
+    const shown = await page.evaluate(() => ({
+      id: document.getElementById("monte-carlo-id").textContent,
+      runs: document.getElementById("monte-carlo-runs").textContent,
+      growing: document.querySelector('[data-testid="mc-growing"]').textContent,
+      report: document.getElementById("monte-carlo-report").getAttribute("href"),
+      canvases: document.querySelectorAll("#monte-carlo-plots canvas").length,
+      slot: !!document.querySelector("#sustained-job-slot #job"),
+    }));
+    assert(shown.id === json.id, `page shows id ${shown.id}, the API ${json.id}`);
+    const growing = json.classification.filter((c) => c === "growing").length;
+    assert(shown.growing.startsWith(`${growing} of 6`), `growing: ${shown.growing}`);
+    assert(shown.runs.startsWith("6 sustained-slamming runs") && shown.canvases >= 1 && shown.slot, JSON.stringify(shown));
+    const report = await fetch(new URL(shown.report, base));
+    assert(report.status === 200 && (await report.text()).includes("Monte Carlo"), `report ${report.status}`);
+    // The job's link carries the study: opened elsewhere it restores both forms.
+    const jobLink = page.url();
+    assert(jobLink.includes("kind=sustained-monte-carlo") && jobLink.includes("&body="), `job link ${jobLink}`);
+    const other = await context.newPage();
+    try {
+      await other.goto(jobLink);
+      await other.waitForFunction(() => !document.getElementById("monte-carlo-result").hidden, null, { timeout: 60_000 });
+      const restored = [await other.inputValue("#mc-seeds"), await other.inputValue("#u-spans"), await other.textContent("#monte-carlo-id")];
+      assert(restored.join() === ["6", "2", json.id].join(), `restored ${restored}`);
+    } finally {
+      await other.close();
+    }
+    // Bad input is said at its field: the study's own, and the run's (`/run/...`) at the run form's.
+    await page.fill("#mc-rms_m", "5");
+    await page.fill("#u-physical-span_m", "-1");
+    await page.click("#run-monte-carlo");
+    await page.waitForSelector('#mc-rms_m[aria-invalid="true"]', { timeout: T });
+    await page.waitForSelector('#u-physical-span_m[aria-invalid="true"]', { timeout: T });
+    const [rms, span] = [await messagesAt("#mc-rms_m"), await messagesAt("#u-physical-span_m")];
+    assert(rms.messages.length === 1 && rms.messages[0].includes("0.1") && rms.sameRow, `rms: ${JSON.stringify(rms)}`);
+    assert(span.messages.length === 1 && span.sameRow, `span: ${JSON.stringify(span)}`);
+    await page.fill("#u-physical-span_m", "6.1");
+    await page.fill("#mc-rms_m", "0.002");
+  });
+
   await step("monte-carlo-job-link", async () => {
-    // A Monte Carlo study has no form on the page; its job's link shows its distribution.
+    // A study started by the API: its job's link shows its distribution.
     const run = datumSkip({ p: 0.0, spans: 2 });
     const { status, json } = await api("/v1/studies/sustained-monte-carlo", { run, seeds: 3, rms_m: 0.002, async: true });
     assert(status === 202, `Monte Carlo job: ${status}`);
     const other = await context.newPage();
     try {
       await other.goto(`${base}/#job=${encodeURIComponent(json.id)}&kind=sustained-monte-carlo`);
-      await other.waitForFunction(() => !document.getElementById("study-result").hidden && document.querySelector("#study-tables table"), null, { timeout: 60_000 });
+      await other.waitForFunction(() => !document.getElementById("monte-carlo-result").hidden && document.querySelector("#monte-carlo-tables table"), null, { timeout: 60_000 });
       const shown = await other.evaluate(() => ({
-        events: document.getElementById("study-events").textContent,
-        caption: document.querySelector("#study-tables figcaption").textContent,
-        report: document.getElementById("study-report").getAttribute("href"),
-        canvases: document.querySelectorAll("#study-plots canvas").length,
+        runs: document.getElementById("monte-carlo-runs").textContent,
+        caption: document.querySelector("#monte-carlo-tables figcaption").textContent,
+        rms: document.querySelector('[data-testid="mc-rms"]').textContent,
+        report: document.getElementById("monte-carlo-report").getAttribute("href"),
+        canvases: document.querySelectorAll("#monte-carlo-plots canvas").length,
       }));
-      assert(shown.events.startsWith("3 sustained-slamming runs"), `events: ${shown.events}`);
-      assert(!shown.events.includes("undefined") && shown.caption.includes("RMS 2 mm"), `caption: ${shown.caption}`);
+      assert(shown.runs.startsWith("3 sustained-slamming runs"), `runs: ${shown.runs}`);
+      assert(!shown.runs.includes("undefined") && shown.caption.includes("2 mm RMS") && shown.rms === "2 mm", `caption: ${shown.caption}`);
       assert(shown.report.endsWith(`/v1/jobs/${json.id}/report`) && shown.canvases >= 1, JSON.stringify(shown));
     } finally {
       await other.close();
