@@ -104,11 +104,43 @@ async fn bad_input_names_each_field_and_its_range() {
     let problem: Value = res.json().await.unwrap();
     assert_eq!(problem["errors"][0]["pointer"], "/spans", "{problem}");
 
+    // A convergence check whose reference tolerance would be below the smallest allowed.
+    let mut request = datum_skip(6.0);
+    request["convergence_check"] = json!(true);
+    request["solver"] = json!({ "tolerance": 1e-13 });
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "/convergence_check", "{problem}");
+
     // An unknown member, with its pointer.
     let mut request = datum_skip(6.0);
     request["physical"]["clearance_c_m"] = json!(0.01);
     let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
     assert_eq!(res.status(), 422, "{}", res.text().await.unwrap());
+}
+
+#[tokio::test]
+async fn a_checked_run_carries_its_check_and_counts_both_runs_work() {
+    let s = start(settings()).await;
+    let plain = datum_skip(3.0);
+    let mut checked = plain.clone();
+    checked["convergence_check"] = json!(true);
+    let res = s.post_json("/v1/sustained-slamming", &checked).send().await.unwrap();
+    assert_eq!(res.status(), 200);
+    let body = res.bytes().await.unwrap();
+    assert_eq!(body.as_ref(), library_bytes(&checked).as_slice());
+    let result: Value = serde_json::from_slice(&body).unwrap();
+    assert!(result["convergence_check"]["verdict"].as_str().unwrap().starts_with("Converged"), "{result}");
+    // The check's run counts against the same bounds as the run: its expected work is the
+    // run's times 2.2 (a tenth of the tolerance takes 10^(1/14) ≈ 1.18× the steps).
+    let cost = |document: &Value| {
+        let request: shaftslam::sustained::SustainedRequest =
+            serde_json::from_value(document.clone()).unwrap();
+        request.normalise(&SustainedLimits::default()).unwrap().cost().expected_force_solves
+    };
+    assert!((cost(&checked) / cost(&plain) - 2.2).abs() < 1e-12);
+    s.stop().await.unwrap();
 }
 
 #[tokio::test]

@@ -704,6 +704,60 @@ export interface components {
              */
             ended: boolean[];
         };
+        /** @description The run compared with itself at a tenth of its tolerance. */
+        ConvergenceCheck: {
+            /**
+             * Format: double
+             * @description The reference run's tolerance (the run's over 10).
+             */
+            reference_tolerance: number;
+            /**
+             * Format: double
+             * @description The relative difference beyond which two contacts differ (0.01): same guide and plate,
+             *     start heights within this fraction of a span, rebound velocities and largest bunton
+             *     forces within this fraction of the larger (velocities below the impact velocity within
+             *     this fraction of it).
+             */
+            threshold: number;
+            /** @description Contacts of the reference run (this run's are `summary.contacts`). */
+            reference_contacts: number;
+            /** @description Contacts from the first on that agree with the reference's. */
+            agreeing_contacts: number;
+            /**
+             * Format: double
+             * @description Hoisted distance at the start of the first contact that does not agree, m: the run's
+             *     horizon, beyond which its contacts depend on the tolerance. Absent when every contact
+             *     agrees (and both runs have as many).
+             */
+            horizon_height_m?: number | null;
+            /**
+             * Format: double
+             * @description The largest relative difference of a rebound velocity or largest bunton force over the
+             *     agreeing contacts: how closely they agree.
+             */
+            agreeing_max_difference: number;
+            /**
+             * Format: double
+             * @description The reference run's largest bunton force, N.
+             */
+            reference_max_bunton_force_n: number;
+            /**
+             * Format: double
+             * @description Its relative difference from this run's.
+             */
+            max_bunton_force_difference: number;
+            /** @description The reference run's regime classification. */
+            reference_classification: string;
+            /** @description Whether it is this run's. */
+            classification_agrees: boolean;
+            /**
+             * @description Every contact agrees, and so do the largest bunton force (within the threshold) and the
+             *     classification.
+             */
+            converged: boolean;
+            /** @description The comparison in words (what a report and the page print). */
+            verdict: string;
+        };
         /**
          * DimensionlessCase
          * @description A case given by its dimensionless parameters (`physical` absent).
@@ -1617,6 +1671,15 @@ export interface components {
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
+            /**
+             * @description Check the run's own convergence (default false): run it again at a tenth of its
+             *     tolerance and compare the two contact by contact (`convergence_check` in the result).
+             *     In a chaotic regime each contact's start depends on every one before it, so a run's
+             *     later contacts — and even its classification — can depend on the tolerance; the check
+             *     says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
+             *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
+             */
+            convergence_check?: boolean | null;
         };
         /**
          * NewmarkSolverInput
@@ -2786,6 +2849,15 @@ export interface components {
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
+            /**
+             * @description Check the run's own convergence (default false): run it again at a tenth of its
+             *     tolerance and compare the two contact by contact (`convergence_check` in the result).
+             *     In a chaotic regime each contact's start depends on every one before it, so a run's
+             *     later contacts — and even its classification — can depend on the tolerance; the check
+             *     says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
+             *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
+             */
+            convergence_check?: boolean | null;
             /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
             async?: boolean;
         };
@@ -2818,6 +2890,7 @@ export interface components {
             history?: null | components["schemas"]["SustainedHistory"];
             /** @description Effort and accuracy. */
             accuracy: components["schemas"]["SustainedAccuracy"];
+            convergence_check?: null | components["schemas"]["ConvergenceCheck"];
             /** @description Notes about valid but questionable inputs and approximations met. */
             warnings: string[];
         };
@@ -2839,6 +2912,11 @@ export interface components {
             max_steps: number;
             /** @description History points over the run (0: none). */
             history_points: number;
+            /**
+             * @description Whether the run is checked against itself at a tenth of the tolerance (absent: not;
+             *     left out of the document then, so that the ids of runs without it stay as they were).
+             */
+            convergence_check?: boolean;
         };
         /** @description The skip: mass, inertia and where its plates are. */
         SustainedSkipInput: {

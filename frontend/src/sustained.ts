@@ -78,6 +78,7 @@ const RUN: FieldDef[] = [
   { pointer: "/initial/bottom_plate_velocity_m_s", label: "Bottom plate's initial velocity", unit: "m/s", help: "towards A positive; blank: at rest" },
   { pointer: "/contact_damping_ratio", label: "Contact damping ratio ζ", unit: "–", help: "0 or blank: the thesis' undamped model" },
   { pointer: "/async", label: "Run as a job (progress, cancel)", kind: "checkbox" },
+  { pointer: "/convergence_check", label: "Check convergence (the run again at a tenth of the tolerance, compared contact by contact; ~2.2× the work)", kind: "checkbox" },
 ];
 
 const GENERATED: FieldDef[] = [
@@ -187,13 +188,16 @@ export function writeSustained(body: Record<string, unknown>): void {
 
 /**
  * The Monte Carlo study the forms describe: the run form's request as `run` (without its own
- * misalignment, which each seed supplies, and without `async`: a run inside a study is no job
- * of its own), the study's members, and `async` (a study of many runs is always a job here).
+ * misalignment, which each seed supplies, without `async` (a run inside a study is no job of
+ * its own) and without its convergence check), the study's members, and `async` (a study of
+ * many runs is always a job here).
  */
 export function readMonteCarlo(): Record<string, unknown> {
   const run = readSustained();
   delete run.misalignment;
   delete run.async;
+  // (A study's runs are not checked one by one: the service refuses it in a study's run.)
+  delete run.convergence_check;
   return { run, ...readControls($("monte-carlo-fields")), async: true };
 }
 
@@ -398,6 +402,7 @@ function renderSummary(r: SustainedResult): void {
     ["hoisted_distance_m", "Hoisted distance", `${format(s.hoisted_distance_m)} m`, s.hoisted_distance_m],
     ["classification", "Regime", g.classification],
     ["criterion", "Criterion", g.criterion],
+    ...(r.convergence_check ? [["convergence", "Convergence check", r.convergence_check.verdict] as [string, string, string]] : []),
     ["growth_per_span", "Energy growth per span (whole run; last half)", `${format(g.growth_per_span * 100)} %; ${format(g.last_half_growth_per_span * 100)} %`, g.growth_per_span],
     ["last_half_mean_j", "Lateral energy after contacts, last half: mean; max", `${format(g.last_half_mean_j / 1e3)} kJ; ${format(g.last_half_max_j / 1e3)} kJ`, g.last_half_mean_j],
   ];
@@ -414,7 +419,7 @@ function renderSummary(r: SustainedResult): void {
     td.textContent = text;
     td.dataset.testid = `sus-${key}`;
     if (value !== undefined) td.dataset.value = String(value);
-    if (key === "criterion") td.className = "wrap";
+    if (key === "criterion" || key === "convergence") td.className = "wrap";
     if (key === "classification") td.className = `regime regime-${text}`;
     tr.append(td);
     body.append(tr);

@@ -540,6 +540,23 @@ try {
     await page.uncheck("#u-async");
   });
 
+  await step("sustained-convergence-check", async () => {
+    // The run checked against itself at a tenth of the tolerance: the page's request is the
+    // API's, and the summary says what the check found.
+    await page.selectOption("#sustained-preset", "datum-skip");
+    await page.fill("#u-spans", "3");
+    await page.check("#u-convergence_check");
+    const before = await page.textContent("#sustained-id");
+    await page.click("#run-sustained");
+    await page.waitForFunction((before) => document.getElementById("sustained-id").textContent !== before, before, { timeout: T });
+    const { status, json } = await api("/v1/sustained-slamming", { ...datumSkip({ p: 0.0, spans: 3 }), convergence_check: true });
+    assert(status === 200, `API answered ${status}`);
+    assert((await page.textContent("#sustained-id")) === json.id, "the page's checked run is the API's");
+    const verdict = await page.textContent('[data-testid="sus-convergence"]');
+    assert(verdict === json.convergence_check.verdict && verdict.startsWith("Converged"), `verdict: ${verdict}`);
+    await page.uncheck("#u-convergence_check");
+  });
+
   await step("monte-carlo-form", async () => {
     // The run form's run over many seeds: the page's study is the API's (the same id), shown
     // in the sustained panel when its job ends, with its distribution and report.

@@ -348,6 +348,16 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         ("Regime", format!("<strong>{}</strong>", escape(&r.regime.classification))),
         ("Criterion", escape(&r.regime.criterion)),
         (
+            "Convergence check",
+            r.convergence_check.as_ref().map_or_else(
+                || {
+                    "not asked for (convergence_check: the same run at a tenth of the tolerance, compared)"
+                        .to_string()
+                },
+                |c| escape(&c.verdict),
+            ),
+        ),
+        (
             "Lateral kinetic energy, last half",
             format!(
                 "mean {} kJ, largest {} kJ (largest of the run {} kJ); trend {} % per span (over the whole \

@@ -176,6 +176,7 @@ pub fn result(case: &NormalisedSustained, run: &Run) -> Result<SustainedResult, 
             estimated_relative_error: run.effort.error_estimate,
             located_between_steps: true,
         },
+        convergence_check: None,
         warnings,
     };
     if let Some(what) = first_non_finite(&result) {

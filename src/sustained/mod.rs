@@ -22,6 +22,7 @@
 
 pub mod assemble;
 mod bernstein;
+pub mod convergence;
 mod maxima;
 pub mod monte_carlo;
 pub mod request;
@@ -105,6 +106,13 @@ pub enum SustainedError {
         /// What it was.
         what: String,
     },
+    /// The convergence check's reference run (at a tenth of the tolerance) did not complete.
+    ReferenceRun {
+        /// Its tolerance.
+        reference_tolerance: f64,
+        /// Why.
+        error: Box<SustainedError>,
+    },
     /// The caller's progress callback asked to stop.
     Cancelled,
 }
@@ -146,6 +154,11 @@ impl fmt::Display for SustainedError {
             SustainedError::NonFinite { what } => {
                 write!(f, "the computation produced a non-finite {what}; no result is returned")
             }
+            SustainedError::ReferenceRun { reference_tolerance, error } => write!(
+                f,
+                "the convergence check's reference run (the same case at tolerance {reference_tolerance:e}) did not \
+                 complete: {error}"
+            ),
             SustainedError::Cancelled => write!(f, "the run was cancelled"),
         }
     }
@@ -157,7 +170,11 @@ impl SustainedError {
     /// Whether the run met a limit of the model rather than a bound of its work: the inputs
     /// must change (the skip's geometry, the misalignment), not the bounds.
     pub fn is_model_limit(&self) -> bool {
-        matches!(self, SustainedError::TwoPlatesOnOneSpan { .. } | SustainedError::StartsInContact { .. })
+        match self {
+            SustainedError::TwoPlatesOnOneSpan { .. } | SustainedError::StartsInContact { .. } => true,
+            SustainedError::ReferenceRun { error, .. } => error.is_model_limit(),
+            _ => false,
+        }
     }
 }
 
@@ -166,13 +183,23 @@ impl SustainedError {
 /// `progress` is called now and then (at least once per contact) with the fraction of the
 /// hoisting distance done, in `[0, 1]`; when it returns `false` the run stops with
 /// [`SustainedError::Cancelled`]. Deterministic: the same case gives a bit-identical result on
-/// any thread.
+/// any thread. With `settings.convergence_check` the case is run again at a tenth of its
+/// tolerance and the result carries the comparison ([`convergence`]).
 pub fn simulate(
     case: &NormalisedSustained,
     progress: &dyn Fn(f64) -> bool,
 ) -> Result<SustainedResult, SustainedError> {
-    let run = run::run(case, progress)?;
-    assemble::result(case, &run)
+    if !case.settings.convergence_check {
+        let run = run::run(case, progress)?;
+        return assemble::result(case, &run);
+    }
+    // The progress over both runs, by their expected shares of the work.
+    let share = 1.0 / request::CONVERGENCE_CHECK_COST;
+    let run = run::run(case, &|f| progress(f * share))?;
+    let mut result = assemble::result(case, &run)?;
+    let check = convergence::check(case, &result, &|f| progress(share + (1.0 - share) * f))?;
+    result.convergence_check = Some(check);
+    Ok(result)
 }
 
 #[cfg(test)]

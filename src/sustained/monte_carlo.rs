@@ -223,6 +223,15 @@ impl MonteCarloRequest {
                         "given twice",
                     );
                 }
+                if let Some(true) = run.convergence_check {
+                    push(
+                        "/run/convergence_check",
+                        json!(true),
+                        "false or absent",
+                        "a study's runs are not checked one by one (its answer is the distribution over the seeds); \
+                         check one seed's run on its own with POST /v1/sustained-slamming",
+                    );
+                }
                 let mut run = run.clone();
                 let first = seeds.as_ref().and_then(|s| s.first().copied()).unwrap_or(0);
                 run.misalignment = Some(MisalignmentInput {

@@ -80,6 +80,14 @@ pub struct SustainedRequest {
     /// Resampled histories over the run (default 1000 points evenly spaced in time; 0: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub history: Option<HistoryInput>,
+    /// Check the run's own convergence (default false): run it again at a tenth of its
+    /// tolerance and compare the two contact by contact (`convergence_check` in the result).
+    /// In a chaotic regime each contact's start depends on every one before it, so a run's
+    /// later contacts — and even its classification — can depend on the tolerance; the check
+    /// says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
+    /// least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convergence_check: Option<bool>,
 }
 
 /// The two levels of model (sustained.md §3).
@@ -364,6 +372,10 @@ pub struct SustainedSettings {
     pub max_steps: usize,
     /// History points over the run (0: none).
     pub history_points: usize,
+    /// Whether the run is checked against itself at a tenth of the tolerance (absent: not;
+    /// left out of the document then, so that the ids of runs without it stay as they were).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub convergence_check: bool,
 }
 
 /// A request with defaults filled in and the physical inputs reduced: what the engine runs
@@ -438,6 +450,12 @@ pub const MAX_CLEARANCE_M: f64 = 1000.0;
 /// The estimate decides whether a run is answered at once or as a job and counts against a
 /// study's bound; the hard bounds of a run are its contacts and steps.
 pub const SOLVES_PER_SPAN_AND_PLATE: f64 = 600.0;
+/// The convergence check's reference run is at the run's tolerance over this.
+pub const CONVERGENCE_CHECK_TOLERANCE_RATIO: f64 = 10.0;
+/// The work of a run with its convergence check over the run's alone: a Taylor step's length
+/// goes like the tolerance's 1/14th power, so the reference takes 10^(1/14) ≈ 1.18× the steps.
+pub const CONVERGENCE_CHECK_COST: f64 = 2.2;
+
 /// Force-law solves of one single event of the datum shaft (155 in its steps, ~35 more
 /// locating its maxima); a solve costs about the same in both.
 pub const SOLVES_PER_EVENT: f64 = 190.0;
@@ -462,7 +480,8 @@ impl NormalisedSustained {
             GuideShape::Fourier { terms } => terms.max(8) as f64 / 8.0,
             GuideShape::Exact => 2.0,
         };
-        let expected_force_solves = self.spans * plates as f64 * SOLVES_PER_SPAN_AND_PLATE * terms;
+        let check = if self.settings.convergence_check { CONVERGENCE_CHECK_COST } else { 1.0 };
+        let expected_force_solves = self.spans * plates as f64 * SOLVES_PER_SPAN_AND_PLATE * terms * check;
         SustainedCost {
             spans: self.spans,
             plates,
@@ -949,6 +968,20 @@ impl SustainedRequest {
         } else {
             Some(points as usize)
         };
+        let convergence_check = self.convergence_check.unwrap_or(false);
+        if let (true, Some(t)) = (convergence_check, tolerance) {
+            if t < CONVERGENCE_CHECK_TOLERANCE_RATIO * domain::TOLERANCE_MIN {
+                problems.push(
+                    "/convergence_check",
+                    json!(true),
+                    format!(
+                        "false, or solver.tolerance ≥ {:e} (the check runs at a tenth of it)",
+                        CONVERGENCE_CHECK_TOLERANCE_RATIO * domain::TOLERANCE_MIN
+                    ),
+                    "the check's reference tolerance would be below the smallest allowed",
+                );
+            }
+        }
         Some((
             SustainedSettings {
                 tolerance: tolerance?,
@@ -956,6 +989,7 @@ impl SustainedRequest {
                 max_contacts: limits.max_contacts,
                 max_steps: limits.max_steps,
                 history_points: history_points?,
+                convergence_check,
             },
             guide_shape?,
         ))

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use super::convergence::ConvergenceCheck;
 use super::request::{Misalignment, NormalisedSustained, SustainedModel, SustainedSettings};
 use super::run::Guide;
 use crate::case::{DimensionlessParameters, GuideModelInput, GuideShape, Scales};
@@ -325,6 +326,11 @@ pub struct SustainedResult {
     pub history: Option<SustainedHistory>,
     /// Effort and accuracy.
     pub accuracy: SustainedAccuracy,
+    /// The run compared with itself at a tenth of its tolerance (present when
+    /// `convergence_check` was asked for): how many contacts agree, where the first that does
+    /// not begins, and whether the largest bunton force and the classification are the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convergence_check: Option<ConvergenceCheck>,
     /// Notes about valid but questionable inputs and approximations met.
     pub warnings: Vec<String>,
 }

@@ -1,0 +1,171 @@
+//! A run checked against itself at a tenth of its tolerance (`convergence_check`).
+//!
+//! Each contact of a sustained run starts where the one before left the skip, so a difference
+//! in the last digits of one contact moves the next, and in a chaotic regime the differences
+//! grow from contact to contact until the two runs are unrelated: the datum skip at p = 0.9 is
+//! classified bounded, growing, bounded, growing and decaying at the tolerances 1e-8 to 1e-12,
+//! its largest bunton force anywhere from 6.6 to 13.4 MN (docs/sustained-slamming.md, "How far
+//! one run can be trusted"). The integrator's own error
+//! estimate cannot show this (it is local to each step), so the check reruns the case at a
+//! tenth of the tolerance and compares the two contact tables from the first contact on: how
+//! many contacts agree, where the first one that does not begins (the run's *horizon*), and
+//! whether the largest bunton force and the classification are the same.
+//!
+//! Two contacts agree when they are on the same guide and plate, start within
+//! [`THRESHOLD`] of a span of each other, and their rebound velocities and largest bunton
+//! forces differ by at most [`THRESHOLD`] of the larger (a velocity by at most that of the
+//! run's impact velocity when both are smaller): a difference an engineer would notice, far
+//! above what a converged contact shows (~1e-9 on the datum skip) and far below what an
+//! unrelated one does.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::request::{NormalisedSustained, CONVERGENCE_CHECK_TOLERANCE_RATIO};
+use super::result::SustainedResult;
+use super::SustainedError;
+use crate::numbers::six_significant;
+
+/// The relative difference beyond which two contacts, or two runs' largest bunton forces,
+/// are said to differ: 1 %.
+pub const THRESHOLD: f64 = 0.01;
+
+/// The run compared with itself at a tenth of its tolerance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ConvergenceCheck {
+    /// The reference run's tolerance (the run's over 10).
+    pub reference_tolerance: f64,
+    /// The relative difference beyond which two contacts differ (0.01): same guide and plate,
+    /// start heights within this fraction of a span, rebound velocities and largest bunton
+    /// forces within this fraction of the larger (velocities below the impact velocity within
+    /// this fraction of it).
+    pub threshold: f64,
+    /// Contacts of the reference run (this run's are `summary.contacts`).
+    pub reference_contacts: usize,
+    /// Contacts from the first on that agree with the reference's.
+    pub agreeing_contacts: usize,
+    /// Hoisted distance at the start of the first contact that does not agree, m: the run's
+    /// horizon, beyond which its contacts depend on the tolerance. Absent when every contact
+    /// agrees (and both runs have as many).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon_height_m: Option<f64>,
+    /// The largest relative difference of a rebound velocity or largest bunton force over the
+    /// agreeing contacts: how closely they agree.
+    pub agreeing_max_difference: f64,
+    /// The reference run's largest bunton force, N.
+    pub reference_max_bunton_force_n: f64,
+    /// Its relative difference from this run's.
+    pub max_bunton_force_difference: f64,
+    /// The reference run's regime classification.
+    pub reference_classification: String,
+    /// Whether it is this run's.
+    pub classification_agrees: bool,
+    /// Every contact agrees, and so do the largest bunton force (within the threshold) and the
+    /// classification.
+    pub converged: bool,
+    /// The comparison in words (what a report and the page print).
+    pub verdict: String,
+}
+
+/// Runs `case` again at a tenth of its tolerance (no histories) and compares it with its
+/// result `result`; `progress` as [`super::simulate`]'s.
+pub fn check(
+    case: &NormalisedSustained,
+    result: &SustainedResult,
+    progress: &dyn Fn(f64) -> bool,
+) -> Result<ConvergenceCheck, SustainedError> {
+    let mut reference = case.clone();
+    let reference_tolerance = case.settings.tolerance / CONVERGENCE_CHECK_TOLERANCE_RATIO;
+    reference.settings.tolerance = reference_tolerance;
+    reference.settings.history_points = 0;
+    reference.settings.convergence_check = false;
+    let other = match super::simulate(&reference, progress) {
+        Ok(other) => other,
+        Err(SustainedError::Cancelled) => return Err(SustainedError::Cancelled),
+        Err(error) => {
+            return Err(SustainedError::ReferenceRun { reference_tolerance, error: Box::new(error) })
+        }
+    };
+    Ok(compare(result, &other, reference_tolerance, case.impact_velocity_m_s))
+}
+
+/// The comparison of `run` with `reference` (see the module's rule).
+fn compare(
+    run: &SustainedResult,
+    reference: &SustainedResult,
+    reference_tolerance: f64,
+    impact_velocity_m_s: f64,
+) -> ConvergenceCheck {
+    let (a, b) = (&run.contacts, &reference.contacts);
+    let span_m = run.scales.span_m;
+    let relative =
+        |x: f64, y: f64, floor: f64| (x - y).abs() / x.abs().max(y.abs()).max(floor).max(f64::MIN_POSITIVE);
+    let mut agreeing = 0;
+    let mut agreeing_max_difference = 0.0f64;
+    while agreeing < a.len().min(b.len()) {
+        let i = agreeing;
+        let same_face = a.guide[i] == b.guide[i] && a.plate[i] == b.plate[i];
+        let start = (a.start_height_m[i] - b.start_height_m[i]).abs() / span_m;
+        let rebound = relative(a.rebound_velocity_m_s[i], b.rebound_velocity_m_s[i], impact_velocity_m_s);
+        let force = relative(a.max_bunton_force_n[i], b.max_bunton_force_n[i], 0.0);
+        if !(same_face && start <= THRESHOLD && rebound <= THRESHOLD && force <= THRESHOLD) {
+            break;
+        }
+        agreeing_max_difference = agreeing_max_difference.max(rebound).max(force);
+        agreeing += 1;
+    }
+    let horizon_height_m = if agreeing < a.len() {
+        Some(a.start_height_m[agreeing])
+    } else if agreeing < b.len() {
+        // This run's contacts all agree; the reference has one more (begun near the end).
+        Some(b.start_height_m[agreeing])
+    } else {
+        None
+    };
+    let max_bunton_force_difference =
+        relative(run.summary.max_bunton_force_n, reference.summary.max_bunton_force_n, 0.0);
+    let classification_agrees = run.regime.classification == reference.regime.classification;
+    let converged =
+        horizon_height_m.is_none() && classification_agrees && max_bunton_force_difference <= THRESHOLD;
+    let n = six_significant;
+    let against = format!("against the same run at tolerance {}", n(reference_tolerance));
+    // What the reference says of the whole run: its largest bunton force and classification.
+    let whole = format!(
+        "its largest bunton force, {} kN, is {} % from this run's; its classification is {}",
+        n(reference.summary.max_bunton_force_n * 1e-3),
+        n(max_bunton_force_difference * 100.0),
+        if classification_agrees { "the same".to_string() } else { reference.regime.classification.clone() }
+    );
+    let verdict = match horizon_height_m {
+        None => format!(
+            "{}: {against}, all {} contacts agree within {} % (relative differences at most {}); {whole}.",
+            if converged { "Converged" } else { "Contacts converged" },
+            a.len(),
+            n(THRESHOLD * 100.0),
+            n(agreeing_max_difference),
+        ),
+        Some(height) => format!(
+            "Not converged beyond {} m: {against}, the first {agreeing} of {} contacts agree within {} % (the \
+             reference has {}), the later ones depend on the tolerance; {whole}. Where a run is this sensitive, \
+             design on the distribution over misalignment seeds (the Monte Carlo study).",
+            n(height),
+            a.len(),
+            n(THRESHOLD * 100.0),
+            b.len(),
+        ),
+    };
+    ConvergenceCheck {
+        reference_tolerance,
+        threshold: THRESHOLD,
+        reference_contacts: b.len(),
+        agreeing_contacts: agreeing,
+        horizon_height_m,
+        agreeing_max_difference,
+        reference_max_bunton_force_n: reference.summary.max_bunton_force_n,
+        max_bunton_force_difference,
+        reference_classification: reference.regime.classification.clone(),
+        classification_agrees,
+        converged,
+        verdict,
+    }
+}
