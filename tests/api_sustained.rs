@@ -112,6 +112,8 @@ async fn bad_input_names_each_field_and_its_range() {
     assert_eq!(res.status(), 422);
     let problem: Value = res.json().await.unwrap();
     assert_eq!(problem["errors"][0]["pointer"], "/convergence_check", "{problem}");
+    // (Its title names no kind of request: the same problem answers cases, studies and runs.)
+    assert_eq!(problem["title"], "Invalid input", "{problem}");
 
     // An unknown member, with its pointer.
     let mut request = datum_skip(6.0);

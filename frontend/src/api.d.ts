@@ -2091,7 +2091,7 @@ export interface components {
          *         }
          *       ],
          *       "status": 422,
-         *       "title": "Invalid case",
+         *       "title": "Invalid input",
          *       "type": "urn:shaftslam:problem:invalid-case"
          *     }
          */

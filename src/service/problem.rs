@@ -15,7 +15,7 @@ pub const PROBLEM_JSON: &str = "application/problem+json";
 #[derive(Debug, Clone, Serialize, ToSchema)]
 #[schema(example = json!({
     "type": "urn:shaftslam:problem:invalid-case",
-    "title": "Invalid case",
+    "title": "Invalid input",
     "status": 422,
     "detail": "1 field of the case is out of range",
     "errors": [{ "pointer": "/physical/span_m", "value": -6.1, "allowed": "> 0",
@@ -117,13 +117,14 @@ impl ApiError {
         Self::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "Internal error", detail)
     }
 
-    /// 422 for a case or study with out-of-range fields, each named in `errors`.
+    /// 422 for a case, study, run or curve with out-of-range fields, each named in `errors`
+    /// (the type keeps its name, `invalid-case`; the title says what it is of any request).
     pub fn invalid_case(e: super::domain::InvalidCase) -> Self {
         let n = e.errors.len();
         ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "invalid-case",
-            "Invalid case",
+            "Invalid input",
             format!(
                 "{n} field{} of the request {} out of range",
                 if n == 1 { "" } else { "s" },
