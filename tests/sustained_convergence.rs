@@ -79,27 +79,65 @@ fn a_chaotic_run_has_a_horizon_where_its_contacts_stop_agreeing() {
     let mut tight = plain;
     tight["solver"] = json!({ "tolerance": 1e-9 });
     let reference = run(&tight);
-    let (a, b) = (&result.contacts, &reference.contacts);
+    let a = &result.contacts;
     let n = check.agreeing_contacts;
     assert!(n > 10 && n < a.len(), "agreeing {n} of {}", a.len());
-    assert!(!check.converged && check.verdict.starts_with("Not converged beyond"), "{check:?}");
+    assert!(
+        !check.converged && !check.summary_agrees && check.verdict.starts_with("Not converged:"),
+        "{check:?}"
+    );
+    assert!(check.verdict.contains("Monte Carlo"), "{}", check.verdict);
     assert_eq!(check.horizon_height_m, Some(a.start_height_m[n]));
     assert!(check.horizon_height_m.unwrap() < result.summary.hoisted_distance_m);
     // The rule, applied here from the two tables: the contacts before the horizon agree, the
     // one at it does not.
-    let u0 = result.inputs.impact_velocity_m_s;
-    let span = result.scales.span_m;
-    let agrees = |i: usize| {
-        let rel = |x: f64, y: f64, floor: f64| (x - y).abs() / x.abs().max(y.abs()).max(floor);
-        a.guide[i] == b.guide[i]
-            && a.plate[i] == b.plate[i]
-            && (a.start_height_m[i] - b.start_height_m[i]).abs() / span <= THRESHOLD
-            && rel(a.rebound_velocity_m_s[i], b.rebound_velocity_m_s[i], u0) <= THRESHOLD
-            && rel(a.max_bunton_force_n[i], b.max_bunton_force_n[i], 0.0) <= THRESHOLD
-    };
-    assert!((0..n).all(agrees), "a contact before the horizon disagrees");
-    assert!(!agrees(n), "the contact at the horizon agrees");
+    assert!((0..n).all(|i| agrees(&result, &reference, i)), "a contact before the horizon disagrees");
+    assert!(!agrees(&result, &reference, n), "the contact at the horizon agrees");
     assert_eq!(check.classification_agrees, result.regime.classification == reference.regime.classification);
+}
+
+/// The module's rule for contact `i` of `run` and `reference`, written out from the two tables.
+fn agrees(run: &SustainedResult, reference: &SustainedResult, i: usize) -> bool {
+    let (a, b) = (&run.contacts, &reference.contacts);
+    let u0 = run.inputs.impact_velocity_m_s;
+    let force_scale = run.summary.max_bunton_force_n.max(reference.summary.max_bunton_force_n);
+    let rel = |x: f64, y: f64, floor: f64| (x - y).abs() / x.abs().max(y.abs()).max(floor);
+    a.guide[i] == b.guide[i]
+        && a.plate[i] == b.plate[i]
+        && (a.start_height_m[i] - b.start_height_m[i]).abs() / run.scales.span_m <= THRESHOLD
+        && rel(a.rebound_velocity_m_s[i], b.rebound_velocity_m_s[i], u0) <= THRESHOLD
+        && rel(a.max_bunton_force_n[i], b.max_bunton_force_n[i], force_scale) <= THRESHOLD
+}
+
+/// The datum skip at p = 0 over 100 spans is weakly sensitive: its last contacts differ between
+/// tolerances while its largest bunton force (to ~7e-5) and class do not — "partly
+/// converged", without the chaotic run's advice. A small contact's bunton force is judged on
+/// the scale of the run's largest: grazing touches do not set the horizon.
+#[test]
+fn a_weakly_sensitive_run_is_partly_converged_with_its_summary_standing() {
+    let plain = datum_json("rigid_skip", 0.0, 0.01, 100.0);
+    let result = run(&checked(plain.clone()));
+    let check = result.convergence_check.clone().expect("the check asked for");
+    let mut tight = plain;
+    tight["solver"] = json!({ "tolerance": 1e-9 });
+    let reference = run(&tight);
+    let n = check.agreeing_contacts;
+    assert!(n > 200 && n < result.contacts.len(), "agreeing {n} of {}", result.contacts.len());
+    assert!((0..n).all(|i| agrees(&result, &reference, i)) && !agrees(&result, &reference, n));
+    assert!(check.summary_agrees && !check.converged, "{check:?}");
+    assert!(
+        check.verdict.starts_with("Partly converged:") && !check.verdict.contains("Monte Carlo"),
+        "{}",
+        check.verdict
+    );
+    // Some contact before the horizon is small against the run's largest and differs by more
+    // than 1 % of its own force, within 1 % of the run's: the floor is what lets it agree.
+    let (a, b) = (&result.contacts, &reference.contacts);
+    let own = |i: usize| {
+        (a.max_bunton_force_n[i] - b.max_bunton_force_n[i]).abs()
+            / a.max_bunton_force_n[i].max(b.max_bunton_force_n[i])
+    };
+    assert!((0..n).any(|i| own(i) > THRESHOLD), "no small contact needed the floor here");
 }
 
 /// The two runs share one progress from 0 to 1, and a cancellation during the reference run
@@ -140,6 +178,13 @@ fn a_check_below_the_smallest_reference_tolerance_or_in_a_study_is_refused_at_it
     run.as_object_mut().unwrap().remove("history");
     let study: MonteCarloRequest =
         serde_json::from_value(json!({ "run": run, "seeds": 2, "rms_m": 0.001 })).unwrap();
+    let errors = study.normalise(&SustainedLimits::default()).unwrap_err().errors;
+    assert_eq!(errors.iter().map(|e| e.pointer.as_str()).collect::<Vec<_>>(), ["/run/convergence_check"]);
+    // Named once, also where the run's tolerance would have refused the check on its own.
+    let mut tight_run = run;
+    tight_run["solver"] = json!({ "tolerance": 1e-13 });
+    let study: MonteCarloRequest =
+        serde_json::from_value(json!({ "run": tight_run, "seeds": 2, "rms_m": 0.001 })).unwrap();
     let errors = study.normalise(&SustainedLimits::default()).unwrap_err().errors;
     assert_eq!(errors.iter().map(|e| e.pointer.as_str()).collect::<Vec<_>>(), ["/run/convergence_check"]);
 }

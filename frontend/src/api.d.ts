@@ -716,7 +716,7 @@ export interface components {
              * @description The relative difference beyond which two contacts differ (0.01): same guide and plate,
              *     start heights within this fraction of a span, rebound velocities and largest bunton
              *     forces within this fraction of the larger (velocities below the impact velocity within
-             *     this fraction of it).
+             *     this fraction of it, forces within this fraction of the run's largest bunton force).
              */
             threshold: number;
             /** @description Contacts of the reference run (this run's are `summary.contacts`). */
@@ -751,9 +751,11 @@ export interface components {
             /** @description Whether it is this run's. */
             classification_agrees: boolean;
             /**
-             * @description Every contact agrees, and so do the largest bunton force (within the threshold) and the
-             *     classification.
+             * @description The largest bunton force (within the threshold) and the classification agree: the run's
+             *     summary figures stand, whether or not every contact does.
              */
+            summary_agrees: boolean;
+            /** @description Every contact agrees, and so does the summary (`summary_agrees`). */
             converged: boolean;
             /** @description The comparison in words (what a report and the page print). */
             verdict: string;
@@ -1672,14 +1674,10 @@ export interface components {
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
             /**
-             * @description Check the run's own convergence (default false): run it again at a tenth of its
-             *     tolerance and compare the two contact by contact (`convergence_check` in the result).
-             *     In a chaotic regime each contact's start depends on every one before it, so a run's
-             *     later contacts — and even its classification — can depend on the tolerance; the check
-             *     says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
-             *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
+             * @description Absent, null or false: a study's runs are not checked one by one (its answer is the distribution over the seeds); check one seed's run with POST /v1/sustained-slamming.
+             * @enum {boolean|null}
              */
-            convergence_check?: boolean | null;
+            convergence_check?: false | null;
         };
         /**
          * NewmarkSolverInput

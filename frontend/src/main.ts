@@ -22,7 +22,7 @@ import {
 } from "./form";
 import { clearPlots, format, plots as drawPlots, watchSizes, type PlotSpec, type Series } from "./plot";
 import { PRESETS, type CaseDoc } from "./presets";
-import { initSustained, runSustainedBody, showMonteCarlo, showSustained, writeMonteCarlo, writeSustained, type MonteCarloResult, type SustainedResult } from "./sustained";
+import { initSustained, runMonteCarloBody, runSustainedBody, showMonteCarlo, showSustained, writeMonteCarlo, writeSustained, type MonteCarloResult, type SustainedResult } from "./sustained";
 
 type Schemas = components["schemas"];
 type SimulationResult = Schemas["SimulationResult"];
@@ -333,6 +333,18 @@ async function openFromHash(): Promise<void> {
       await runSustainedBody(body);
     } catch (e) {
       $("sustained-status").textContent = `The shared run could not be read: ${String(e)}`;
+    }
+    return;
+  }
+  const monteCarlo = params.get("monte-carlo");
+  if (monteCarlo) {
+    try {
+      const body = JSON.parse(unb64url(monteCarlo)) as Record<string, unknown>;
+      writeMonteCarlo(body);
+      $("sustained").scrollIntoView({ block: "start" });
+      await runMonteCarloBody(body);
+    } catch (e) {
+      $("monte-carlo-status").textContent = `The shared study could not be read: ${String(e)}`;
     }
     return;
   }
@@ -647,6 +659,8 @@ async function cancelJob(): Promise<void> {
   if (polling) polling.stop = true;
   const { data, response } = await api.DELETE("/v1/jobs/{id}", { params: { path: { id } } });
   $("job-state").textContent = data ? `${data.state} (deleted)` : `delete answered ${response.status}`;
+  // (The estimate of the time remaining meant nothing once it was cancelled.)
+  $("job-text").textContent = `${Math.round(($("job-progress") as HTMLProgressElement).value * 100)} % done when cancelled`;
   $("job-cancel").hidden = true;
   $(statusOf(current.jobKind)).textContent = "Job cancelled and deleted.";
 }
@@ -852,6 +866,11 @@ function init(): void {
     link(body) {
       const url = new URL(location.href);
       url.hash = `sustained=${b64url(JSON.stringify(body))}`;
+      return url.href;
+    },
+    monteCarloLink(body) {
+      const url = new URL(location.href);
+      url.hash = `monte-carlo=${b64url(JSON.stringify(body))}`;
       return url.href;
     },
     reportHref: (jobId, id) =>

@@ -33,6 +33,8 @@ export interface SustainedContext {
   save(name: string, type: string, text: string): void;
   /** A link that runs `body` again (from the cache while the service keeps it). */
   link(body: Record<string, unknown>): string;
+  /** The same for a Monte Carlo study `body`. */
+  monteCarloLink(body: Record<string, unknown>): string;
   /** The printable report of a finished job, or (`jobId` undefined) of result `id` in the cache. */
   reportHref(jobId: string | undefined, id: string): string;
   table(caption: string, head: string[], rows: (string | number)[][]): HTMLElement;
@@ -223,6 +225,8 @@ export function runSustainedBody(body: Record<string, unknown>): Promise<void> {
 async function run(body: Record<string, unknown>): Promise<void> {
   const status = $("sustained-status");
   clearErrors($("sustained-form"), $("sustained-errors"));
+  // (The Monte Carlo form's problems may name the run's fields: a new run clears them too.)
+  clearErrors($("sustained-forms"), $("monte-carlo-errors"));
   const notNumbers = nonNumbers($("sustained-form"));
   if (notNumbers.length) {
     status.textContent = "Some fields are not numbers.";
@@ -249,6 +253,11 @@ async function run(body: Record<string, unknown>): Promise<void> {
   } finally {
     $("run-sustained").removeAttribute("aria-busy");
   }
+}
+
+/** Runs the Monte Carlo study `body` (from the forms or a link). */
+export function runMonteCarloBody(body: Record<string, unknown>): Promise<void> {
+  return runMonteCarlo(body);
 }
 
 async function runMonteCarlo(body: Record<string, unknown>): Promise<void> {
@@ -296,6 +305,9 @@ export function showMonteCarlo(s: MonteCarloResult, jobId: string | undefined, b
   study.result = s;
   study.body = body ?? study.body;
   study.jobId = jobId;
+  // A job's address is its link (set while it was followed); a study answered at once gets
+  // one that runs it again, so the address bar never names another study.
+  if (!jobId && study.body) history.replaceState(null, "", ctx.monteCarloLink(study.body));
   $("monte-carlo-result").hidden = false;
   $("sustained-empty").hidden = true;
   $("monte-carlo-id").textContent = s.id;

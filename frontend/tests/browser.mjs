@@ -368,6 +368,9 @@ try {
     const id = await page.textContent("#job-id");
     const res = await fetch(`${base}/v1/jobs/${id}`);
     assert(res.status === 410, `a deleted job answers ${res.status}`);
+    // (No estimate of the time remaining is left beside a cancelled job.)
+    const text = await page.textContent("#job-text");
+    assert(text.includes("when cancelled") && !text.includes("remaining"), `job text: ${text}`);
     await page.fill("#s-search-scan_points", "");
   });
 
@@ -594,6 +597,19 @@ try {
     } finally {
       await other.close();
     }
+    // The same study again is answered from the cache at once: the address becomes a link that
+    // runs it (never the earlier job's), and opened elsewhere it shows the same study.
+    await page.click("#run-monte-carlo");
+    await page.waitForFunction(() => location.hash.startsWith("#monte-carlo="), null, { timeout: T });
+    const cachedLink = page.url();
+    const third = await context.newPage();
+    try {
+      await third.goto(cachedLink);
+      await third.waitForFunction(() => !document.getElementById("monte-carlo-result").hidden, null, { timeout: 60_000 });
+      assert((await third.textContent("#monte-carlo-id")) === json.id && (await third.inputValue("#mc-seeds")) === "6", "the study's link");
+    } finally {
+      await third.close();
+    }
     // Bad input is said at its field: the study's own, and the run's (`/run/...`) at the run form's.
     await page.fill("#mc-rms_m", "5");
     await page.fill("#u-physical-span_m", "-1");
@@ -605,6 +621,9 @@ try {
     assert(span.messages.length === 1 && span.sameRow, `span: ${JSON.stringify(span)}`);
     await page.fill("#u-physical-span_m", "6.1");
     await page.fill("#mc-rms_m", "0.002");
+    // A run from the run form clears the study's problems too.
+    await page.click("#run-sustained");
+    await page.waitForFunction(() => document.getElementById("monte-carlo-errors").hidden && !document.querySelector('#u-physical-span_m[aria-invalid="true"]'), null, { timeout: T });
   });
 
   await step("monte-carlo-job-link", async () => {

@@ -13,10 +13,10 @@
 //!
 //! Two contacts agree when they are on the same guide and plate, start within
 //! [`THRESHOLD`] of a span of each other, and their rebound velocities and largest bunton
-//! forces differ by at most [`THRESHOLD`] of the larger (a velocity by at most that of the
-//! run's impact velocity when both are smaller): a difference an engineer would notice, far
-//! above what a converged contact shows (~1e-9 on the datum skip) and far below what an
-//! unrelated one does.
+//! forces differ by at most [`THRESHOLD`] of the larger — or, for small ones, of the run's
+//! impact velocity and of the run's largest bunton force: a difference an engineer would
+//! notice, far above what a converged contact shows (~1e-9 on the datum skip) and far below
+//! what an unrelated one does.
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -38,7 +38,7 @@ pub struct ConvergenceCheck {
     /// The relative difference beyond which two contacts differ (0.01): same guide and plate,
     /// start heights within this fraction of a span, rebound velocities and largest bunton
     /// forces within this fraction of the larger (velocities below the impact velocity within
-    /// this fraction of it).
+    /// this fraction of it, forces within this fraction of the run's largest bunton force).
     pub threshold: f64,
     /// Contacts of the reference run (this run's are `summary.contacts`).
     pub reference_contacts: usize,
@@ -60,8 +60,10 @@ pub struct ConvergenceCheck {
     pub reference_classification: String,
     /// Whether it is this run's.
     pub classification_agrees: bool,
-    /// Every contact agrees, and so do the largest bunton force (within the threshold) and the
-    /// classification.
+    /// The largest bunton force (within the threshold) and the classification agree: the run's
+    /// summary figures stand, whether or not every contact does.
+    pub summary_agrees: bool,
+    /// Every contact agrees, and so does the summary (`summary_agrees`).
     pub converged: bool,
     /// The comparison in words (what a report and the page print).
     pub verdict: String,
@@ -100,6 +102,9 @@ fn compare(
     let span_m = run.scales.span_m;
     let relative =
         |x: f64, y: f64, floor: f64| (x - y).abs() / x.abs().max(y.abs()).max(floor).max(f64::MIN_POSITIVE);
+    // A small contact's bunton force is compared on the scale of the run's largest: a grazing
+    // touch of 12.8 kN against 12.6 kN in a run of 1.9 MN is no disagreement a design sees.
+    let force_scale = run.summary.max_bunton_force_n.max(reference.summary.max_bunton_force_n);
     let mut agreeing = 0;
     let mut agreeing_max_difference = 0.0f64;
     while agreeing < a.len().min(b.len()) {
@@ -107,7 +112,7 @@ fn compare(
         let same_face = a.guide[i] == b.guide[i] && a.plate[i] == b.plate[i];
         let start = (a.start_height_m[i] - b.start_height_m[i]).abs() / span_m;
         let rebound = relative(a.rebound_velocity_m_s[i], b.rebound_velocity_m_s[i], impact_velocity_m_s);
-        let force = relative(a.max_bunton_force_n[i], b.max_bunton_force_n[i], 0.0);
+        let force = relative(a.max_bunton_force_n[i], b.max_bunton_force_n[i], force_scale);
         if !(same_face && start <= THRESHOLD && rebound <= THRESHOLD && force <= THRESHOLD) {
             break;
         }
@@ -125,35 +130,19 @@ fn compare(
     let max_bunton_force_difference =
         relative(run.summary.max_bunton_force_n, reference.summary.max_bunton_force_n, 0.0);
     let classification_agrees = run.regime.classification == reference.regime.classification;
-    let converged =
-        horizon_height_m.is_none() && classification_agrees && max_bunton_force_difference <= THRESHOLD;
-    let n = six_significant;
-    let against = format!("against the same run at tolerance {}", n(reference_tolerance));
-    // What the reference says of the whole run: its largest bunton force and classification.
-    let whole = format!(
-        "its largest bunton force, {} kN, is {} % from this run's; its classification is {}",
-        n(reference.summary.max_bunton_force_n * 1e-3),
-        n(max_bunton_force_difference * 100.0),
-        if classification_agrees { "the same".to_string() } else { reference.regime.classification.clone() }
-    );
-    let verdict = match horizon_height_m {
-        None => format!(
-            "{}: {against}, all {} contacts agree within {} % (relative differences at most {}); {whole}.",
-            if converged { "Converged" } else { "Contacts converged" },
-            a.len(),
-            n(THRESHOLD * 100.0),
-            n(agreeing_max_difference),
-        ),
-        Some(height) => format!(
-            "Not converged beyond {} m: {against}, the first {agreeing} of {} contacts agree within {} % (the \
-             reference has {}), the later ones depend on the tolerance; {whole}. Where a run is this sensitive, \
-             design on the distribution over misalignment seeds (the Monte Carlo study).",
-            n(height),
-            a.len(),
-            n(THRESHOLD * 100.0),
-            b.len(),
-        ),
-    };
+    let summary_agrees = classification_agrees && max_bunton_force_difference <= THRESHOLD;
+    let converged = horizon_height_m.is_none() && summary_agrees;
+    let verdict = Verdict {
+        run,
+        reference,
+        reference_tolerance,
+        agreeing,
+        horizon_height_m,
+        agreeing_max_difference,
+        max_bunton_force_difference,
+        classification_agrees,
+    }
+    .text();
     ConvergenceCheck {
         reference_tolerance,
         threshold: THRESHOLD,
@@ -165,7 +154,76 @@ fn compare(
         max_bunton_force_difference,
         reference_classification: reference.regime.classification.clone(),
         classification_agrees,
+        summary_agrees,
         converged,
         verdict,
+    }
+}
+
+/// What [`compare`] found, for its verdict in words.
+struct Verdict<'a> {
+    run: &'a SustainedResult,
+    reference: &'a SustainedResult,
+    reference_tolerance: f64,
+    agreeing: usize,
+    horizon_height_m: Option<f64>,
+    agreeing_max_difference: f64,
+    max_bunton_force_difference: f64,
+    classification_agrees: bool,
+}
+
+impl Verdict<'_> {
+    /// Three grades: converged (every contact, the largest bunton force and the class agree);
+    /// partly converged (the contacts to a height, and the summary figures: a weakly sensitive
+    /// run);
+    /// not converged (the largest bunton force or the class differ: a run too sensitive for
+    /// its figures to stand on their own).
+    fn text(&self) -> String {
+        let n = six_significant;
+        let percent = |x: f64| format!("{} %", n(x * 100.0));
+        let (run, reference) = (self.run, self.reference);
+        let count = |k: usize| if k == 1 { "1 contact".to_string() } else { format!("{k} contacts") };
+        let against = format!("against the same run at tolerance {}", n(self.reference_tolerance));
+        let within = percent(THRESHOLD);
+        let contacts = match self.horizon_height_m {
+            None => format!(
+                "all {} agree within {within} (differences at most {})",
+                count(run.contacts.len()),
+                percent(self.agreeing_max_difference)
+            ),
+            Some(height) => format!(
+                "the first {} of {} agree within {within}, up to {} m of the {} m hoisted (the reference has {}); \
+                 the later ones depend on the tolerance",
+                self.agreeing,
+                run.contacts.len(),
+                n(height),
+                n(run.summary.hoisted_distance_m),
+                reference.contacts.len()
+            ),
+        };
+        let class = &run.regime.classification;
+        if self.classification_agrees && self.max_bunton_force_difference <= THRESHOLD {
+            let summary = format!(
+                "the largest bunton force ({} apart) and the classification ({class}) agree",
+                percent(self.max_bunton_force_difference)
+            );
+            return match self.horizon_height_m {
+                None => format!("Converged: {against}, {contacts}; {summary}."),
+                Some(_) => format!("Partly converged: {against}, {contacts}; {summary}."),
+            };
+        }
+        let classification = if self.classification_agrees {
+            format!("its classification is the same ({class})")
+        } else {
+            format!("its classification is {}, this run's {class}", reference.regime.classification)
+        };
+        format!(
+            "Not converged: {against}, {contacts}; the reference's largest bunton force is {} kN, {} from this run's \
+             {} kN, and {classification}. Where a run is this sensitive, design on the distribution over \
+             misalignment seeds (the Monte Carlo study).",
+            n(reference.summary.max_bunton_force_n * 1e-3),
+            percent(self.max_bunton_force_difference),
+            n(run.summary.max_bunton_force_n * 1e-3),
+        )
     }
 }
