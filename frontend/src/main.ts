@@ -324,27 +324,22 @@ async function openFromHash(): Promise<void> {
     await followJob(job, kind, undefined, body);
     return;
   }
-  const sustained = params.get("sustained");
-  if (sustained) {
+  // A shared sustained run or Monte Carlo study: its forms filled in, then run (from the cache
+  // while the service keeps it).
+  const shared: [string, (b: Record<string, unknown>) => void, (b: Record<string, unknown>) => Promise<void>, string, string][] = [
+    ["sustained", writeSustained, runSustainedBody, "sustained-status", "run"],
+    ["monte-carlo", writeMonteCarlo, runMonteCarloBody, "monte-carlo-status", "study"],
+  ];
+  for (const [param, write, runBody, statusId, what] of shared) {
+    const encoded = params.get(param);
+    if (!encoded) continue;
     try {
-      const body = JSON.parse(unb64url(sustained)) as Record<string, unknown>;
-      writeSustained(body);
+      const body = JSON.parse(unb64url(encoded)) as Record<string, unknown>;
+      write(body);
       $("sustained").scrollIntoView({ block: "start" });
-      await runSustainedBody(body);
+      await runBody(body);
     } catch (e) {
-      $("sustained-status").textContent = `The shared run could not be read: ${String(e)}`;
-    }
-    return;
-  }
-  const monteCarlo = params.get("monte-carlo");
-  if (monteCarlo) {
-    try {
-      const body = JSON.parse(unb64url(monteCarlo)) as Record<string, unknown>;
-      writeMonteCarlo(body);
-      $("sustained").scrollIntoView({ block: "start" });
-      await runMonteCarloBody(body);
-    } catch (e) {
-      $("monte-carlo-status").textContent = `The shared study could not be read: ${String(e)}`;
+      $(statusId).textContent = `The shared ${what} could not be read: ${String(e)}`;
     }
     return;
   }
