@@ -120,8 +120,6 @@ fn a_body_that_can_ask_for_a_job_documents_async() {
     let run = &schemas["MonteCarloRequest"]["properties"]["run"]["oneOf"][1];
     let run = component(run);
     assert!(run["properties"].get("async").is_none() && run["properties"]["physical"].is_object());
-    // The check a study's run takes only as false, as the study checks it.
-    assert_eq!(run["properties"]["convergence_check"]["enum"], serde_json::json!([false, null]));
 }
 
 #[test]

@@ -1674,10 +1674,14 @@ export interface components {
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
             /**
-             * @description Absent, null or false: a study's runs are not checked one by one (its answer is the distribution over the seeds); check one seed's run with POST /v1/sustained-slamming.
-             * @enum {boolean|null}
+             * @description Check the run's own convergence (default false): run it again at a tenth of its
+             *     tolerance and compare the two contact by contact (`convergence_check` in the result).
+             *     In a chaotic regime each contact's start depends on every one before it, so a run's
+             *     later contacts — and even its classification — can depend on the tolerance; the check
+             *     says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
+             *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
              */
-            convergence_check?: false | null;
+            convergence_check?: boolean | null;
         };
         /**
          * NewmarkSolverInput

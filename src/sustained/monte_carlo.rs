@@ -61,24 +61,12 @@ pub struct MonteCarloRequest {
 pub struct MonteCarloRun;
 
 impl utoipa::PartialSchema for MonteCarloRun {
-    /// The run's schema with `convergence_check` false, null or absent, as the study checks it.
-    /// (`misalignment`, refused too, keeps its schema: a null-only member is typed `never` by
-    /// openapi-fetch, which made the page's own request unassignable; its description says.)
+    /// The run's schema as it is. (`misalignment` and `convergence_check`, which the study
+    /// refuses, keep theirs, described: a null-only member is typed `never` by openapi-fetch,
+    /// which made the page's own request unassignable, and `enum: [false, null]` on a boolean
+    /// made openapi-python-client drop the whole component.)
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        use utoipa::openapi::schema::{ObjectBuilder, Schema, SchemaType, Type};
-        use utoipa::openapi::RefOr;
-        let mut schema = <SustainedRequest as utoipa::PartialSchema>::schema();
-        if let RefOr::T(Schema::Object(object)) = &mut schema {
-            let check = ObjectBuilder::new()
-                .schema_type(SchemaType::from_iter([Type::Boolean, Type::Null]))
-                .enum_values(Some([json!(false), Value::Null]))
-                .description(Some(
-                    "Absent, null or false: a study's runs are not checked one by one (its answer is the \
-                     distribution over the seeds); check one seed's run with POST /v1/sustained-slamming.",
-                ));
-            object.properties.insert("convergence_check".to_string(), check.build().into());
-        }
-        schema
+        <SustainedRequest as utoipa::PartialSchema>::schema()
     }
 }
 
