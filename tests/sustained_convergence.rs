@@ -16,6 +16,13 @@ fn run(document: &Value) -> SustainedResult {
     simulate(&normalised(document.clone()), &|_| true).expect("the run completes")
 }
 
+/// `document` run at `tolerance`: the check's reference, computed here on its own.
+fn run_at(document: &Value, tolerance: f64) -> SustainedResult {
+    let mut tight = document.clone();
+    tight["solver"] = json!({ "tolerance": tolerance });
+    run(&tight)
+}
+
 fn checked(mut document: Value) -> Value {
     document["convergence_check"] = json!(true);
     document
@@ -40,9 +47,7 @@ fn the_check_is_the_run_again_at_a_tenth_of_the_tolerance() {
     assert_eq!(with_check.regime, without.regime);
     assert!(without.convergence_check.is_none());
 
-    let mut tight = plain.clone();
-    tight["solver"] = json!({ "tolerance": 1e-9 });
-    let reference = run(&tight);
+    let reference = run_at(&plain, 1e-9);
     let check = with_check.convergence_check.clone().expect("the check asked for");
     assert_eq!(check.reference_tolerance, 1e-9);
     assert_eq!(check.threshold, THRESHOLD);
@@ -76,9 +81,7 @@ fn a_chaotic_run_has_a_horizon_where_its_contacts_stop_agreeing() {
     let plain = datum_json("rigid_skip", 0.9, 0.01, 100.0);
     let result = run(&checked(plain.clone()));
     let check = result.convergence_check.clone().expect("the check asked for");
-    let mut tight = plain;
-    tight["solver"] = json!({ "tolerance": 1e-9 });
-    let reference = run(&tight);
+    let reference = run_at(&plain, 1e-9);
     let a = &result.contacts;
     let n = check.agreeing_contacts;
     assert!(n > 10 && n < a.len(), "agreeing {n} of {}", a.len());
@@ -118,9 +121,7 @@ fn a_weakly_sensitive_run_is_partly_converged_with_its_summary_standing() {
     let plain = datum_json("rigid_skip", 0.0, 0.01, 100.0);
     let result = run(&checked(plain.clone()));
     let check = result.convergence_check.clone().expect("the check asked for");
-    let mut tight = plain;
-    tight["solver"] = json!({ "tolerance": 1e-9 });
-    let reference = run(&tight);
+    let reference = run_at(&plain, 1e-9);
     let n = check.agreeing_contacts;
     assert!(n > 200 && n < result.contacts.len(), "agreeing {n} of {}", result.contacts.len());
     assert!((0..n).all(|i| agrees(&result, &reference, i)) && !agrees(&result, &reference, n));
