@@ -111,15 +111,160 @@ fn a_body_that_can_ask_for_a_job_documents_async() {
         if !takes_async {
             continue;
         }
-        let body = component(&post["requestBody"]["content"]["application/json"]["schema"]);
+        let body = object(&component(&post["requestBody"]["content"]["application/json"]["schema"]));
         assert_eq!(body["properties"]["async"]["type"], "boolean", "{path}");
         assert_eq!(body["additionalProperties"], false, "{path}");
         routes += 1;
     }
     assert!(routes >= 5, "the study routes, the sustained run and its Monte Carlo: {routes}");
-    let run = &schemas["MonteCarloRequest"]["properties"]["run"]["oneOf"][1];
-    let run = component(run);
+    let run = object(&component(&schemas["MonteCarloRequest"]["properties"]["run"]));
     assert!(run["properties"].get("async").is_none() && run["properties"]["physical"].is_object());
+}
+
+/// Every 200 documents one media type, so that a generated client types the answer as the
+/// document rather than `string | document` (ARCHITECTURE.md, "Representations"); CSV is an
+/// operation of its own (`…/csv`). The one exception is the force–deflection curve, which is
+/// not cached by id and so has no CSV operation: its CSV is only this POST's, by `Accept`.
+#[test]
+fn every_answer_documents_one_media_type() {
+    let doc = committed();
+    let mut checked = 0;
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, operation) in item.as_object().unwrap() {
+            let Some(content) = operation["responses"]["200"]["content"].as_object() else { continue };
+            let types: Vec<&String> = content.keys().collect();
+            if path == "/v1/force-deflection" {
+                assert_eq!(types, ["application/json", "text/csv"], "{method} {path}");
+            } else {
+                assert_eq!(types.len(), 1, "{method} {path}: {types:?}");
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 20, "{checked} operations");
+}
+
+/// The object of a schema that is an object or an `allOf` of an object and its rules.
+fn object(schema: &serde_json::Value) -> serde_json::Value {
+    match schema.get("allOf") {
+        Some(all) => all[0].clone(),
+        None => schema.clone(),
+    }
+}
+
+/// The members an object schema (or the object of an `allOf`) lists as required.
+fn required_members(schema: &serde_json::Value) -> Vec<String> {
+    object(schema)["required"]
+        .as_array()
+        .map(|r| r.iter().map(|m| m.as_str().unwrap().to_string()).collect())
+        .unwrap_or_default()
+}
+
+/// The pairs of an `allOf`'s "exactly one of" rules (`oneOf` of two `required` lists).
+fn alternatives(schema: &serde_json::Value) -> Vec<[String; 2]> {
+    let Some(all) = schema["allOf"].as_array() else { return Vec::new() };
+    all.iter()
+        .filter_map(|rule| rule["oneOf"].as_array())
+        .map(|pair| [0, 1].map(|i| pair[i]["required"][0].as_str().unwrap().to_string()))
+        .collect()
+}
+
+/// The sustained schemas require what the server requires, no more and no less: removing
+/// from the datum skip (cases/datum-skip.json, one span) a member the schema requires, or one
+/// of an "exactly one of" pair, is answered 422 at that member's pointer (or its pair's);
+/// removing any other member it gives is answered 200. The one member left to the server is
+/// the bottom plate's lever arm, which the rigid skip needs and the corner model ignores
+/// (`openapi.rs`, `sustained_rules`). The same for a Monte Carlo study's own members.
+#[tokio::test]
+async fn sustained_schemas_require_what_the_server_requires() {
+    let doc = committed();
+    let schemas = &doc["components"]["schemas"];
+    let run_schema = &schemas["SustainedRequest"];
+    let physical_schema = &schemas["SustainedPhysicalInput"];
+    let skip_schema = &schemas["SustainedSkipInput"];
+    assert_eq!(required_members(run_schema), ["physical"]);
+    assert_eq!(alternatives(run_schema), [["spans".to_string(), "duration_s".to_string()]]);
+    assert_eq!(required_members(&schemas["MonteCarloRun"]), ["physical"]);
+    assert_eq!(alternatives(&schemas["MonteCarloRun"]), alternatives(run_schema));
+    assert_eq!(required_members(&schemas["MonteCarloRequest"]), ["run", "seeds", "rms_m"]);
+
+    let mut datum: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/datum-skip.json")).unwrap(),
+    )
+    .unwrap();
+    datum["spans"] = serde_json::json!(1);
+    datum["history"] = serde_json::json!({ "points": 0 });
+
+    // (pointer, the member's object schema) of every member the datum skip gives.
+    let mut members = Vec::new();
+    for (name, schema, base) in [
+        ("", run_schema, &datum),
+        ("/physical", physical_schema, &datum["physical"]),
+        ("/physical/skip", skip_schema, &datum["physical"]["skip"]),
+    ] {
+        for member in base.as_object().unwrap().keys() {
+            members.push((format!("{name}/{member}"), schema));
+        }
+    }
+    let s = start(settings()).await;
+    let answer = |body: serde_json::Value, route: &'static str| {
+        let request = s.post_json(route, &body);
+        async move {
+            let response = request.send().await.unwrap();
+            let status = response.status().as_u16();
+            let problem: serde_json::Value = response.json().await.unwrap();
+            let pointers: Vec<String> = problem["errors"]
+                .as_array()
+                .map(|e| e.iter().map(|e| e["pointer"].as_str().unwrap().to_string()).collect())
+                .unwrap_or_default();
+            (status, pointers)
+        }
+    };
+    assert_eq!(answer(datum.clone(), "/v1/sustained-slamming").await.0, 200, "the datum skip itself");
+    for (pointer, schema) in members {
+        let (parent, member) = pointer.rsplit_once('/').unwrap();
+        let mut body = datum.clone();
+        body.pointer_mut(if parent.is_empty() { "" } else { parent })
+            .unwrap()
+            .as_object_mut()
+            .unwrap()
+            .remove(member);
+        let pair = alternatives(schema).into_iter().find(|pair| pair.iter().any(|m| m == member));
+        let expected: Vec<String> = match pair {
+            Some(pair) => pair.iter().map(|m| format!("{parent}/{m}")).collect(),
+            None if required_members(schema).iter().any(|m| m == member) => vec![pointer.clone()],
+            None if pointer == "/physical/skip/bottom_plate_below_cg_m" => vec![pointer.clone()],
+            None => Vec::new(),
+        };
+        let (status, pointers) = answer(body, "/v1/sustained-slamming").await;
+        if expected.is_empty() {
+            assert_eq!(status, 200, "{pointer} is optional in the schema: {pointers:?}");
+        } else {
+            assert_eq!(status, 422, "without {pointer}");
+            assert!(pointers.iter().any(|p| expected.contains(p)), "without {pointer}: {pointers:?}");
+        }
+    }
+    // The lever arm the schema leaves to the server: the corner model does without it.
+    let mut corner = datum.clone();
+    corner["model"] = serde_json::json!("corner");
+    corner["physical"]["skip"].as_object_mut().unwrap().remove("bottom_plate_below_cg_m");
+    assert_eq!(answer(corner, "/v1/sustained-slamming").await.0, 200, "the corner model without l_2");
+
+    let mut run = datum.clone();
+    run.as_object_mut().unwrap().remove("history");
+    let study = serde_json::json!({ "run": run, "seeds": 2, "rms_m": 0.001 });
+    assert_eq!(answer(study.clone(), "/v1/studies/sustained-monte-carlo").await.0, 200, "the study itself");
+    for member in ["run", "seeds", "rms_m"] {
+        let mut body = study.clone();
+        body.as_object_mut().unwrap().remove(member);
+        let (status, pointers) = answer(body, "/v1/studies/sustained-monte-carlo").await;
+        assert_eq!(
+            (status, pointers.contains(&format!("/{member}"))),
+            (422, true),
+            "without {member}: {pointers:?}"
+        );
+    }
+    s.stop().await.unwrap();
 }
 
 #[test]

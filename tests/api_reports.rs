@@ -248,12 +248,7 @@ async fn openapi_lists_the_report_and_csv_operations_with_one_media_type_each() 
             .unwrap_or_else(|| panic!("{path}"));
         assert_eq!(content.keys().collect::<Vec<_>>(), vec![media], "{path}");
     }
-    // A typed client gets the result document as the 200 of every JSON operation.
-    for path in
-        ["/v1/simulations", "/v1/studies/impact-sweep", "/v1/studies/worst-case", "/v1/studies/parametric"]
-    {
-        let content = doc["paths"][path]["post"]["responses"]["200"]["content"].as_object().unwrap();
-        assert_eq!(content.keys().collect::<Vec<_>>(), vec!["application/json"], "{path}");
-    }
+    // That every other operation's 200 has one media type too: api_openapi,
+    // `every_answer_documents_one_media_type`.
     s.stop().await.unwrap();
 }

@@ -58,6 +58,35 @@ export const adaptiveWithStep: Case = {
 // @ts-expect-error: `r` is missing
 export const missingR: Case = { dimensionless: { p: 0.5, v_bar: 0.3187, xi0: 0.5, y_dot0: 3.41 } };
 
+// A sustained run: the datum skip of sustained.md §6 (cases/datum-skip.json), 3 spans.
+type SustainedRequest = components["schemas"]["SustainedRequest"];
+type SustainedPhysicalInput = components["schemas"]["SustainedPhysicalInput"];
+const datumSkip: SustainedPhysicalInput = {
+  skip: { mass_kg: 20000, inertia_kg_m2: 2.5e5, top_plate_above_cg_m: 6.0, bottom_plate_below_cg_m: 6.0 },
+  span_m: 6.1,
+  youngs_modulus_pa: 2.0e11,
+  area_m2: 7.213e-3,
+  midspan_stiffness_n_per_m: 427000,
+  bunton_stiffness_n_per_m: 2.633e7,
+  axial_spring_stiffness_n_per_m: 4.9145e7,
+  axial_load_ratio: 0.0,
+  hoisting_speed_m_s: 15.24,
+  impact_velocity_m_s: 1.0,
+  impact_position: 0.5,
+  clearance_a_m: 0.01,
+  clearance_b_m: 0.01,
+};
+export const sustained: SustainedRequest = { physical: datumSkip, model: "rigid_skip", spans: 3, history: { points: 0 } };
+
+// A run must describe its shaft, and the shaft its clearances (the server answers 422).
+// @ts-expect-error: `physical` is missing
+export const noShaft: SustainedRequest = { spans: 3 };
+// @ts-expect-error: `clearance_b_m` is missing
+export const oneClearance: SustainedPhysicalInput = { ...datumSkip, clearance_b_m: undefined };
+// A Monte Carlo study needs its run, its seeds and the misalignment's RMS.
+// @ts-expect-error: `rms_m` is missing
+export const noRms: components["schemas"]["MonteCarloRequest"] = { run: sustained, seeds: 10 };
+
 function check(condition: boolean, what: string): void {
   if (!condition) throw new Error(`probe: ${what}`);
 }
@@ -127,6 +156,14 @@ export async function probe(baseUrl: string): Promise<void> {
     parseAs: "text",
   });
   check(typeof studyCsv.data === "string", "the study's CSV is text");
+
+  // A sustained run, answered at once: its contact table's summary.
+  const ran = await client.POST("/v1/sustained-slamming", { body: sustained });
+  if (ran.error) throw new Error(`POST /v1/sustained-slamming: ${ran.error.title}`);
+  // 200 with the run or 202 with a job's status, told apart by shape (CSV is its own operation).
+  if (!("contacts" in ran.data)) throw new Error("a 3-span run is answered at once");
+  const contacts: number = ran.data.summary.contacts;
+  check(contacts >= 2, "the datum skip slams more than once in 3 spans");
 
   // A study as a job: 202 with its status, polled until it has finished, then its result.
   const submitted = await client.POST("/v1/studies/worst-case", {

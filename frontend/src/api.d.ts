@@ -386,7 +386,8 @@ export interface paths {
          *     the fraction of runs whose lateral energy grows. One seed is one unit of work, so a job's
          *     seeds are spread over every replica's job pool in a shared deployment. Its size is counted
          *     in single events' worth of work against `studies.max_events` and `studies.max_sync_events`
-         *     like any study; `Accept: text/csv` gives one line per seed.
+         *     like any study. One line per seed as CSV, and a report: `GET /v1/studies/{id}/csv`,
+         *     `…/report`; `Accept: text/csv` here answers the CSV too.
          */
         post: operations["runSustainedMonteCarlo"];
         delete?: never;
@@ -505,8 +506,10 @@ export interface paths {
          *     rigid body, its top and bottom slipper plates each facing guides A and B. Every span
          *     behaves as a single event's span (the same force law). Answers the contact table (one row
          *     per contact), envelopes per bunton level and span, the regime (energy trend, return map,
-         *     classification with its criterion), resampled histories — SI throughout. `Accept:
-         *     text/csv` gives the contact table as CSV.
+         *     classification with its criterion), resampled histories — SI throughout. The contact
+         *     table as CSV and a printable report: `GET /v1/studies/{id}/csv`, `…/report` (with the
+         *     answer's `id`); `Accept: text/csv` here answers the CSV at once (for curl users; not in this
+         *     operation's documented answers, so that a generated client types its 200 as the document).
          *
          *     The run covers exactly its distance: a contact still in progress there is cut
          *     (`contacts.ended` false). The example is the datum skip of sustained.md §6 (100 spans,
@@ -1548,15 +1551,17 @@ export interface components {
         };
         /** @description The same shaft over many misalignment seeds. */
         MonteCarloRequest: {
-            run?: null | components["schemas"]["MonteCarloRun"];
-            seeds?: null | components["schemas"]["SeedsInput"];
+            /** @description The run, without `misalignment` (each seed supplies its own). */
+            run: components["schemas"]["MonteCarloRun"];
+            /** @description How many seeds (`0..count`) or which. */
+            seeds: components["schemas"]["SeedsInput"];
             /**
              * Format: double
              * @description RMS of the generated misalignment, m (0 ≤ rms_m ≤ the service's
              *     `max_misalignment_rms_m`, default limit 0.1).
              * @example 0.002
              */
-            rms_m?: number | null;
+            rms_m: number;
             /**
              * Format: int64
              * @description Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
@@ -1613,35 +1618,10 @@ export interface components {
              */
             mean_max_bunton_force_n: number;
         };
-        /**
-         * @description A sustained-slamming run: the datum skip of sustained.md §6 is the example.
-         * @example {
-         *       "model": "rigid_skip",
-         *       "physical": {
-         *         "area_m2": 0.007213,
-         *         "axial_load_ratio": 0,
-         *         "axial_spring_stiffness_n_per_m": 49145000,
-         *         "bunton_stiffness_n_per_m": 26330000,
-         *         "clearance_a_m": 0.01,
-         *         "clearance_b_m": 0.01,
-         *         "hoisting_speed_m_s": 15.24,
-         *         "impact_position": 0.5,
-         *         "impact_velocity_m_s": 1,
-         *         "midspan_stiffness_n_per_m": 427000,
-         *         "skip": {
-         *           "bottom_plate_below_cg_m": 6,
-         *           "inertia_kg_m2": 250000,
-         *           "mass_kg": 20000,
-         *           "top_plate_above_cg_m": 6
-         *         },
-         *         "span_m": 6.1,
-         *         "youngs_modulus_pa": 200000000000
-         *       },
-         *       "spans": 100
-         *     }
-         */
+        /** @description A sustained-slamming run: the datum skip of sustained.md §6 is the example. */
         MonteCarloRun: {
-            physical?: null | components["schemas"]["SustainedPhysicalInput"];
+            /** @description The skip, the guides and the hoisting, in SI units. */
+            physical: components["schemas"]["SustainedPhysicalInput"];
             model?: null | components["schemas"]["SustainedModel"];
             /**
              * Format: double
@@ -1682,7 +1662,7 @@ export interface components {
              *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
              */
             convergence_check?: boolean | null;
-        };
+        } & (unknown | unknown);
         /**
          * NewmarkSolverInput
          * @description Numerical choices with method `newmark`: `time_step`, not `tolerance`.
@@ -2697,27 +2677,28 @@ export interface components {
          * @enum {string}
          */
         SustainedModel: "corner" | "rigid_skip";
-        /** @description The physical description (SI). The guide part is that of a case. */
+        /** @description The skip, the guides and the hoisting in SI units: span, E, A, buntons, the skip, both speeds, the impact position and both clearances required; exactly one of second moment or midspan stiffness and one of axial load ratio or force. */
         SustainedPhysicalInput: {
-            skip?: null | components["schemas"]["SustainedSkipInput"];
+            /** @description The skip as a rigid body with its two slipper plates. */
+            skip: components["schemas"]["SustainedSkipInput"];
             /**
              * Format: double
              * @description Guide span = bunton spacing `l`, m (> 0).
              * @example 6.1
              */
-            span_m?: number | null;
+            span_m: number;
             /**
              * Format: double
              * @description Young's modulus of the guide, Pa (> 0).
              * @example 200000000000
              */
-            youngs_modulus_pa?: number | null;
+            youngs_modulus_pa: number;
             /**
              * Format: double
              * @description Cross-section area of the guide, m² (> 0).
              * @example 0.007213
              */
-            area_m2?: number | null;
+            area_m2: number;
             /**
              * Format: double
              * @description Second moment of area of the guide, m⁴ (> 0).
@@ -2739,7 +2720,7 @@ export interface components {
              * @description Lateral bunton stiffness, N/m (> 0).
              * @example 26330000
              */
-            bunton_stiffness_n_per_m?: number | null;
+            bunton_stiffness_n_per_m: number;
             /**
              * Format: double
              * @description Axial end-spring stiffness, N/m (≥ 0; 0 or absent: none).
@@ -2762,64 +2743,39 @@ export interface components {
              * @description Hoisting speed, m/s (> 0).
              * @example 15.24
              */
-            hoisting_speed_m_s?: number | null;
+            hoisting_speed_m_s: number;
             /**
              * Format: double
              * @description Lateral velocity of the top plate into guide A at the first impact, m/s
              *     (0 < u0 ≤ 100: far beyond any failed roller; the thesis uses 1 m/s).
              * @example 1
              */
-            impact_velocity_m_s?: number | null;
+            impact_velocity_m_s: number;
             /**
              * Format: double
              * @description First impact position of the top plate, fraction of the span above the bunton below,
              *     in [0, 1).
              * @example 0.5
              */
-            impact_position?: number | null;
+            impact_position: number;
             /**
              * Format: double
              * @description Free play between each plate face and guide A with the skip centred, m (0 < c ≤ 1000:
              *     the upper end only stands for "no second contact", the free-play → ∞ check).
              * @example 0.01
              */
-            clearance_a_m?: number | null;
+            clearance_a_m: number;
             /**
              * Format: double
              * @description Free play between each plate face and guide B with the skip centred, m (0 < c ≤ 1000).
              * @example 0.01
              */
-            clearance_b_m?: number | null;
-        };
-        /**
-         * @description A sustained-slamming run: the datum skip of sustained.md §6 is the example.
-         * @example {
-         *       "model": "rigid_skip",
-         *       "physical": {
-         *         "area_m2": 0.007213,
-         *         "axial_load_ratio": 0,
-         *         "axial_spring_stiffness_n_per_m": 49145000,
-         *         "bunton_stiffness_n_per_m": 26330000,
-         *         "clearance_a_m": 0.01,
-         *         "clearance_b_m": 0.01,
-         *         "hoisting_speed_m_s": 15.24,
-         *         "impact_position": 0.5,
-         *         "impact_velocity_m_s": 1,
-         *         "midspan_stiffness_n_per_m": 427000,
-         *         "skip": {
-         *           "bottom_plate_below_cg_m": 6,
-         *           "inertia_kg_m2": 250000,
-         *           "mass_kg": 20000,
-         *           "top_plate_above_cg_m": 6
-         *         },
-         *         "span_m": 6.1,
-         *         "youngs_modulus_pa": 200000000000
-         *       },
-         *       "spans": 100
-         *     }
-         */
+            clearance_b_m: number;
+        } & (unknown | unknown) & (unknown | unknown);
+        /** @description A sustained-slamming run: the datum skip of sustained.md §6 is the example. */
         SustainedRequest: {
-            physical?: null | components["schemas"]["SustainedPhysicalInput"];
+            /** @description The skip, the guides and the hoisting, in SI units. */
+            physical: components["schemas"]["SustainedPhysicalInput"];
             model?: null | components["schemas"]["SustainedModel"];
             /**
              * Format: double
@@ -2862,7 +2818,7 @@ export interface components {
             convergence_check?: boolean | null;
             /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
             async?: boolean;
-        };
+        } & (unknown | unknown);
         /** @description The result of a sustained-slamming run. */
         SustainedResult: {
             /** @description Stable id of the normalised request and engine version. */
@@ -2927,19 +2883,19 @@ export interface components {
              * @description Mass `m`, kg (> 0).
              * @example 20000
              */
-            mass_kg?: number | null;
+            mass_kg: number;
             /**
              * Format: double
              * @description Moment of inertia about the centre of gravity `I_G`, kg·m² (> 0).
              * @example 250000
              */
-            inertia_kg_m2?: number | null;
+            inertia_kg_m2: number;
             /**
              * Format: double
              * @description Height of the top plate above the centre of gravity `l_1`, m (≥ 0).
              * @example 6
              */
-            top_plate_above_cg_m?: number | null;
+            top_plate_above_cg_m: number;
             /**
              * Format: double
              * @description Depth of the bottom plate below the centre of gravity `l_2`, m (> 0 for the rigid skip;
@@ -4244,7 +4200,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["MonteCarloResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */
@@ -4675,7 +4630,6 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["SustainedResult"];
-                    "text/csv": string;
                 };
             };
             /** @description Accepted as a job (too large to answer at once, or `async` asked for); poll `Location`. */

@@ -165,6 +165,7 @@ impl Modify for RequestRules {
         case_rules(schemas);
         study_base_rules(schemas);
         force_deflection_rules(schemas);
+        sustained_rules(schemas);
         solver_rules(schemas);
     }
 }
@@ -251,14 +252,37 @@ fn without(schemas: &Schemas, shared: &str, members: &[&str], why: &str) -> RefO
 fn required_inline(schemas: &Schemas, shared: &str, members: &[&str]) -> RefOr<Schema> {
     let mut object = derived_object(schemas, shared);
     object.example = None;
+    require_numbers(&mut object, shared, members);
+    RefOr::T(Schema::Object(object))
+}
+
+/// `members` of the derived object `object` (named `name`) required and typed as numbers
+/// without `null` (see [`required_inline`]).
+fn require_numbers(object: &mut Object, name: &str, members: &[&str]) {
     for member in members {
         object.required.push(member.to_string());
         match object.properties.get_mut(*member) {
             Some(RefOr::T(Schema::Object(property))) => property.schema_type = SchemaType::new(Type::Number),
-            _ => panic!("{shared}.{member} is a derived number"),
+            _ => panic!("{name}.{member} is a derived number"),
         }
     }
-    RefOr::T(Schema::Object(object))
+}
+
+/// `member` of the derived object `object` (named `name`) required, its `oneOf` of `null` and
+/// a reference narrowed to the reference (which keeps the member's description).
+fn require_reference(object: &mut Object, name: &str, member: &str) {
+    object.required.push(member.to_string());
+    let property = object.properties.get_mut(member);
+    let Some(RefOr::T(Schema::OneOf(one_of))) = property else {
+        panic!("{name}.{member} is a derived optional reference");
+    };
+    let reference = one_of
+        .items
+        .iter()
+        .find(|item| matches!(item, RefOr::Ref(_)))
+        .unwrap_or_else(|| panic!("{name}.{member} refers to a component"))
+        .clone();
+    object.properties.insert(member.to_string(), reference);
 }
 
 /// One branch of "exactly one of `own` or `other`": the derived object with `own` required
@@ -472,6 +496,59 @@ fn force_deflection_rules(schemas: &mut Schemas) {
             ),
         ],
     );
+}
+
+/// Sustained-slamming requests, as `SustainedRequest::normalise` and
+/// `MonteCarloRequest::normalise` check them: a run (`SustainedRequest`, and a Monte Carlo
+/// study's `MonteCarloRun`) needs `physical` and exactly one of `spans` or `duration_s`; its
+/// physical description needs the structure a case needs (`structure_rules`), the skip, both
+/// speeds, the impact position and both clearances; the skip needs its mass, its inertia and
+/// the top plate's lever arm. A study needs `run`, `seeds` and `rms_m`. The bottom plate's
+/// lever arm is the one member left to the server and its description: the rigid skip needs
+/// it, the corner model ignores it, and which applies is another member's value (`model`).
+///
+/// Unlike a case's, these member schemas belong to these requests alone, so the rules are
+/// stated on the components themselves: a generated client's `SustainedPhysicalInput` has
+/// `span_m: number`, not `span_m?: number | null`.
+fn sustained_rules(schemas: &mut Schemas) {
+    let mut skip = derived_object(schemas, "SustainedSkipInput");
+    require_numbers(&mut skip, "SustainedSkipInput", &["mass_kg", "inertia_kg_m2", "top_plate_above_cg_m"]);
+    schemas.insert("SustainedSkipInput".into(), RefOr::T(Schema::Object(skip)));
+
+    let mut physical = derived_object(schemas, "SustainedPhysicalInput");
+    let mut required = Vec::new();
+    let rules = structure_rules(&mut required);
+    required.extend([
+        "hoisting_speed_m_s",
+        "impact_velocity_m_s",
+        "impact_position",
+        "clearance_a_m",
+        "clearance_b_m",
+    ]);
+    require_numbers(&mut physical, "SustainedPhysicalInput", &required);
+    require_reference(&mut physical, "SustainedPhysicalInput", "skip");
+    let physical = all_of(
+        RefOr::T(Schema::Object(physical)),
+        "The skip, the guides and the hoisting in SI units: span, E, A, buntons, the skip, both \
+         speeds, the impact position and both clearances required; exactly one of second moment \
+         or midspan stiffness and one of axial load ratio or force.",
+        rules,
+    );
+    schemas.insert("SustainedPhysicalInput".into(), physical);
+
+    for run in ["SustainedRequest", "MonteCarloRun"] {
+        let mut object = derived_object(schemas, run);
+        require_reference(&mut object, run, "physical");
+        let description = object.description.clone().unwrap_or_default();
+        let rules = vec![exactly_one("spans", "duration_s")];
+        schemas.insert(run.into(), all_of(RefOr::T(Schema::Object(object)), &description, rules));
+    }
+
+    let mut study = derived_object(schemas, "MonteCarloRequest");
+    require_reference(&mut study, "MonteCarloRequest", "run");
+    require_reference(&mut study, "MonteCarloRequest", "seeds");
+    require_numbers(&mut study, "MonteCarloRequest", &["rms_m"]);
+    schemas.insert("MonteCarloRequest".into(), RefOr::T(Schema::Object(study)));
 }
 
 /// Solver settings: `tolerance` belongs to method `adaptive` (the default) and `time_step` to

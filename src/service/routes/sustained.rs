@@ -43,8 +43,10 @@ pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
 /// rigid body, its top and bottom slipper plates each facing guides A and B. Every span
 /// behaves as a single event's span (the same force law). Answers the contact table (one row
 /// per contact), envelopes per bunton level and span, the regime (energy trend, return map,
-/// classification with its criterion), resampled histories — SI throughout. `Accept:
-/// text/csv` gives the contact table as CSV.
+/// classification with its criterion), resampled histories — SI throughout. The contact
+/// table as CSV and a printable report: `GET /v1/studies/{id}/csv`, `…/report` (with the
+/// answer's `id`); `Accept: text/csv` here answers the CSV at once (for curl users; not in this
+/// operation's documented answers, so that a generated client types its 200 as the document).
 ///
 /// The run covers exactly its distance: a contact still in progress there is cut
 /// (`contacts.ended` false). The example is the datum skip of sustained.md §6 (100 spans,
@@ -66,7 +68,7 @@ pub type MonteCarloBody = StudyBody<MonteCarloRequest>;
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
              ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
-         content((SustainedResult = "application/json"), (String = "text/csv"))),
+         body = SustainedResult, content_type = "application/json"),
         StudyResponses,
     )
 )]
@@ -87,7 +89,8 @@ pub async fn create(
 /// the fraction of runs whose lateral energy grows. One seed is one unit of work, so a job's
 /// seeds are spread over every replica's job pool in a shared deployment. Its size is counted
 /// in single events' worth of work against `studies.max_events` and `studies.max_sync_events`
-/// like any study; `Accept: text/csv` gives one line per seed.
+/// like any study. One line per seed as CSV, and a report: `GET /v1/studies/{id}/csv`,
+/// `…/report`; `Accept: text/csv` here answers the CSV too.
 #[utoipa::path(
     post,
     path = "/v1/studies/sustained-monte-carlo",
@@ -102,7 +105,7 @@ pub async fn create(
              ("x-cache" = String, description = "`hit` if answered from the cache, else `miss`."),
              ("location" = String, description = "`/v1/studies/<id>`, where the cached result can be fetched again (…/csv, …/report)."),
          ),
-         content((MonteCarloResult = "application/json"), (String = "text/csv"))),
+         body = MonteCarloResult, content_type = "application/json"),
         StudyResponses,
     )
 )]
