@@ -59,9 +59,17 @@ pub struct Reference<'a> {
 const WIDTH: u32 = 560;
 const HEIGHT: u32 = 300;
 
+/// The font of tick labels, axis descriptions and legend entries, in plotters' sizes (written
+/// to the SVG as `font-size` s/1.24). Chosen for print: two plots to a row of the A4 text
+/// column (186 mm) make one user unit ~0.16 mm, so 19 prints at ~7 pt, a little under the
+/// captions' 8.5 pt (15 printed at 5.6 pt, too small to read on paper).
+const TEXT_FONT: u32 = 19;
+/// The plot's title, above it.
+const TITLE_FONT: u32 = 22;
+
 /// Legend rows: their height, the font size, the width of an entry's sample.
-const LEGEND_ROW: u32 = 22;
-const LEGEND_FONT: u32 = 15;
+const LEGEND_ROW: u32 = 26;
+const LEGEND_FONT: u32 = TEXT_FONT;
 const LEGEND_SAMPLE: i32 = 22;
 
 /// Dash and gap of a reference curve, in SVG user units.
@@ -235,11 +243,11 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let (area, legend) = root.split_vertically(HEIGHT);
     let mut chart = ChartBuilder::on(&area)
-        .caption(&plot.title, ("sans-serif", 20))
+        .caption(&plot.title, ("sans-serif", TITLE_FONT))
         .margin(10)
         .margin_right(26)
-        .x_label_area_size(44)
-        .y_label_area_size(70)
+        .x_label_area_size(52)
+        .y_label_area_size(84)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|x| e(&x))?;
     chart
@@ -250,8 +258,8 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
         .y_labels(6)
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", TEXT_FONT))
+        .axis_desc_style(("sans-serif", TEXT_FONT))
         .light_line_style(RGBColor(0xee, 0xee, 0xee))
         .draw()
         .map_err(|x| e(&x))?;
@@ -353,6 +361,34 @@ mod tests {
         assert!(!s.contains("http"), "{s}");
         assert!(s.contains("<polyline") || s.contains("<path"), "{s}");
         assert!(s.contains(&format!("height=\"{HEIGHT}\"")), "no legend, no strip: {s}");
+    }
+
+    /// Every text of a plot prints at 7 pt or more: a plot is drawn across half the A4 text
+    /// column, (186 mm − the 4 mm gap)/2 over `WIDTH` user units (`report::mod`'s `.figs`).
+    #[test]
+    fn every_text_prints_at_seven_points_or_more() {
+        let x: Vec<f64> = (0..50).map(f64::from).collect();
+        let plot = Plot {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![Series { label: "a curve".into(), x: &x, y: x.iter().map(|v| v.sin()).collect() }],
+            ..Default::default()
+        };
+        let s = svg(&plot);
+        let mm_per_unit = (186.0 - 4.0) / 2.0 / f64::from(WIDTH);
+        let sizes: Vec<f64> = s
+            .match_indices("font-size=\"")
+            .map(|(i, m)| {
+                let v = &s[i + m.len()..];
+                v[..v.find('"').unwrap()].parse().unwrap()
+            })
+            .collect();
+        assert!(sizes.len() >= 10, "ticks, axis descriptions, title, legend: {sizes:?}");
+        for size in sizes {
+            let points = size * mm_per_unit / 25.4 * 72.0;
+            assert!(points >= 7.0, "{size} user units print at {points:.1} pt");
+        }
     }
 
     /// The `y` of every `<text>` with `label` as its content.

@@ -177,6 +177,9 @@ fn summary_rows(r: &SimulationResult) -> Vec<Vec<String>> {
 /// A quantity to plot: SI column with its display factor and unit, or the dimensionless one.
 struct Quantity<'a> {
     name: &'static str,
+    /// The name on the axis, where `name` is too long for it (the axis holds ~30 characters
+    /// at the print size of `report::plot`); `name` otherwise.
+    axis_name: Option<&'static str>,
     thesis: &'static str,
     series: Vec<(&'static str, Vec<f64>)>,
     unit: &'a str,
@@ -205,18 +208,21 @@ fn history_figures<'a>(
             let quantities = vec![
                 Quantity {
                     name: "Corner displacement",
+                    axis_name: None,
                     thesis: "fig. 3.3",
                     series: vec![("", scaled(&s.displacement_m, 1e3))],
                     unit: "mm",
                 },
                 Quantity {
                     name: "Skip (contact) force",
+                    axis_name: None,
                     thesis: "fig. 3.4",
                     series: vec![("", scaled(&s.skip_force_n, 1e-3))],
                     unit: "kN",
                 },
                 Quantity {
                     name: "Bunton forces",
+                    axis_name: None,
                     thesis: "fig. 3.5",
                     series: vec![
                         ("below", scaled(&s.bunton_force_below_n, 1e-3)),
@@ -226,12 +232,14 @@ fn history_figures<'a>(
                 },
                 Quantity {
                     name: "Bending moment at the load point",
+                    axis_name: Some("Bending moment"),
                     thesis: "fig. 3.6",
                     series: vec![("", scaled(&s.bending_moment_n_m, 1e-3))],
                     unit: "kN·m",
                 },
                 Quantity {
                     name: "Induced axial tension",
+                    axis_name: None,
                     thesis: "secondary stiffening",
                     series: vec![("", scaled(&s.axial_tension_n, 1e-3))],
                     unit: "kN",
@@ -255,18 +263,21 @@ fn history_figures<'a>(
             let quantities = vec![
                 Quantity {
                     name: "Corner displacement Y",
+                    axis_name: None,
                     thesis: "fig. 3.3",
                     series: vec![("", h.displacement.clone())],
                     unit: "–",
                 },
                 Quantity {
                     name: "Skip force T̄",
+                    axis_name: None,
                     thesis: "fig. 3.4",
                     series: vec![("", h.skip_force.clone())],
                     unit: "–",
                 },
                 Quantity {
                     name: "Bunton forces",
+                    axis_name: None,
                     thesis: "fig. 3.5",
                     series: vec![
                         ("below", h.bunton_force_below.clone()),
@@ -276,12 +287,14 @@ fn history_figures<'a>(
                 },
                 Quantity {
                     name: "Bending moment M̄",
+                    axis_name: None,
                     thesis: "fig. 3.6",
                     series: vec![("", h.bending_moment.clone())],
                     unit: "–",
                 },
                 Quantity {
                     name: "Induced axial tension q",
+                    axis_name: None,
                     thesis: "secondary stiffening",
                     series: vec![("", h.axial_tension.clone())],
                     unit: "N/P_cr",
@@ -435,7 +448,7 @@ pub fn simulation(r: &SimulationResult, generated: &str) -> String {
                         format!("bunton {suffix}")
                     }
                 };
-                let y_label = format!("{}, {}", q.name.to_lowercase(), q.unit);
+                let y_label = format!("{}, {}", q.axis_name.unwrap_or(q.name).to_lowercase(), q.unit);
                 plots.push((
                     Plot {
                         title: format!("{} against position", q.name),

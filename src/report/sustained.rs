@@ -482,8 +482,8 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
     plots.push((
         Plot {
             title: "Return map".into(),
-            x_label: "impact velocity of contact n, m/s".into(),
-            y_label: "impact velocity of contact n + 1, m/s".into(),
+            x_label: "impact velocity n, m/s".into(),
+            y_label: "impact velocity n + 1, m/s".into(),
             // The diagonal is what the map is read against, dashed as on the page.
             references: vec![Reference {
                 curve: Series { label: "equal".into(), x: &diagonal, y: diagonal.to_vec() },
