@@ -187,6 +187,12 @@ async fn sustained_schemas_require_what_the_server_requires() {
     assert_eq!(required_members(&schemas["MonteCarloRun"]), ["physical"]);
     assert_eq!(alternatives(&schemas["MonteCarloRun"]), alternatives(run_schema));
     assert_eq!(required_members(&schemas["MonteCarloRequest"]), ["run", "seeds", "rms_m"]);
+    // What the study refuses in its run is absent from the run's schema.
+    let study_run = object(&schemas["MonteCarloRun"]);
+    for refused in ["misalignment", "convergence_check", "async"] {
+        assert!(study_run["properties"].get(refused).is_none(), "MonteCarloRun.{refused}");
+    }
+    assert_eq!(study_run["additionalProperties"], false);
 
     let mut datum: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/cases/datum-skip.json")).unwrap(),

@@ -1649,19 +1649,9 @@ export interface components {
              * @example 0
              */
             contact_damping_ratio?: number | null;
-            misalignment?: null | components["schemas"]["MisalignmentInput"];
             guide_model?: null | components["schemas"]["GuideModelInput"];
             solver?: null | components["schemas"]["SolverInput"];
             history?: null | components["schemas"]["HistoryInput"];
-            /**
-             * @description Check the run's own convergence (default false): run it again at a tenth of its
-             *     tolerance and compare the two contact by contact (`convergence_check` in the result).
-             *     In a chaotic regime each contact's start depends on every one before it, so a run's
-             *     later contacts — and even its classification — can depend on the tolerance; the check
-             *     says how far this one can be trusted. About 2.2× the work; the tolerance must then be at
-             *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
-             */
-            convergence_check?: boolean | null;
         } & (unknown | unknown);
         /**
          * NewmarkSolverInput

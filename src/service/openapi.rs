@@ -500,7 +500,8 @@ fn force_deflection_rules(schemas: &mut Schemas) {
 
 /// Sustained-slamming requests, as `SustainedRequest::normalise` and
 /// `MonteCarloRequest::normalise` check them: a run (`SustainedRequest`, and a Monte Carlo
-/// study's `MonteCarloRun`) needs `physical` and exactly one of `spans` or `duration_s`; its
+/// study's `MonteCarloRun`, which has no `misalignment` or `convergence_check`) needs `physical`
+/// and exactly one of `spans` or `duration_s`; its
 /// physical description needs the structure a case needs (`structure_rules`), the skip, both
 /// speeds, the impact position and both clearances; the skip needs its mass, its inertia and
 /// the top plate's lever arm. A study needs `run`, `seeds` and `rms_m`. The bottom plate's
@@ -539,6 +540,12 @@ fn sustained_rules(schemas: &mut Schemas) {
     for run in ["SustainedRequest", "MonteCarloRun"] {
         let mut object = derived_object(schemas, run);
         require_reference(&mut object, run, "physical");
+        if run == "MonteCarloRun" {
+            // Each seed supplies the misalignment, and a study's runs are not checked one by
+            // one: the study refuses both (`MonteCarloRequest::normalise`), so they are absent.
+            absent(&mut object, "misalignment");
+            absent(&mut object, "convergence_check");
+        }
         let description = object.description.clone().unwrap_or_default();
         let rules = vec![exactly_one("spans", "duration_s")];
         schemas.insert(run.into(), all_of(RefOr::T(Schema::Object(object)), &description, rules));

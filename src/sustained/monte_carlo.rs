@@ -61,10 +61,10 @@ pub struct MonteCarloRequest {
 pub struct MonteCarloRun;
 
 impl utoipa::PartialSchema for MonteCarloRun {
-    /// The run's schema as it is. (`misalignment` and `convergence_check`, which the study
-    /// refuses, keep theirs, described: a null-only member is typed `never` by openapi-fetch,
-    /// which made the page's own request unassignable, and `enum: [false, null]` on a boolean
-    /// made openapi-python-client drop the whole component.)
+    /// The run's schema as it is; the service's OpenAPI document then removes `misalignment`
+    /// and `convergence_check`, which the study refuses (`service::openapi`, `sustained_rules`:
+    /// absent rather than null-only, which openapi-fetch types `never`, or `enum: [false,
+    /// null]`, over which openapi-python-client dropped the whole component).
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
         <SustainedRequest as utoipa::PartialSchema>::schema()
     }
