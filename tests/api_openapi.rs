@@ -254,7 +254,20 @@ async fn sustained_schemas_require_what_the_server_requires() {
     let mut corner = datum.clone();
     corner["model"] = serde_json::json!("corner");
     corner["physical"]["skip"].as_object_mut().unwrap().remove("bottom_plate_below_cg_m");
-    assert_eq!(answer(corner, "/v1/sustained-slamming").await.0, 200, "the corner model without l_2");
+    assert_eq!(answer(corner.clone(), "/v1/sustained-slamming").await.0, 200, "the corner model without l_2");
+    // The schema's bound on it (≥ 0) is the corner model's; the rigid skip's (> 0) is the
+    // server's.
+    assert_eq!(skip_schema["properties"]["bottom_plate_below_cg_m"]["minimum"], 0.0);
+    corner["physical"]["skip"]["bottom_plate_below_cg_m"] = serde_json::json!(0.0);
+    assert_eq!(answer(corner, "/v1/sustained-slamming").await.0, 200, "the corner model with l_2 = 0");
+    let mut rigid = datum.clone();
+    rigid["physical"]["skip"]["bottom_plate_below_cg_m"] = serde_json::json!(0.0);
+    let pointer = "/physical/skip/bottom_plate_below_cg_m".to_string();
+    assert_eq!(
+        answer(rigid, "/v1/sustained-slamming").await,
+        (422, vec![pointer]),
+        "the rigid skip with l_2 = 0"
+    );
 
     let mut run = datum.clone();
     run.as_object_mut().unwrap().remove("history");

@@ -2889,7 +2889,8 @@ export interface components {
             /**
              * Format: double
              * @description Depth of the bottom plate below the centre of gravity `l_2`, m (> 0 for the rigid skip;
-             *     ignored by `corner`).
+             *     ignored by `corner`, which takes any value ≥ 0). The schema states the weaker bound,
+             *     which holds for both models; the model decides the stricter one.
              * @example 6
              */
             bottom_plate_below_cg_m?: number | null;

@@ -185,9 +185,10 @@ pub struct SustainedSkipInput {
     #[schema(example = 6.0, minimum = 0.0)]
     pub top_plate_above_cg_m: Option<f64>,
     /// Depth of the bottom plate below the centre of gravity `l_2`, m (> 0 for the rigid skip;
-    /// ignored by `corner`).
+    /// ignored by `corner`, which takes any value ≥ 0). The schema states the weaker bound,
+    /// which holds for both models; the model decides the stricter one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 6.0, exclusive_minimum = 0.0)]
+    #[schema(example = 6.0, minimum = 0.0)]
     pub bottom_plate_below_cg_m: Option<f64>,
 }
 
