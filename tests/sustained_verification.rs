@@ -167,7 +167,29 @@ fn the_run_covers_its_distance_and_no_plate_passes_through_a_guide() {
         );
         assert!(c.tau[1] <= run.tau_distance);
     }
-    let clearance = run.clearance[0];
+    assert!(faces_not_in_contact_are_clear(&run, "the datum skip") > 10_000);
+    // Two runs in which a face left its guide with δ a rounding above 0 at the end (so not yet
+    // clear, not armed) and struck again within one step: engine 0.8.1 did not look at such a
+    // face inside a step, and the plate ran through the guide (2.2 m into B in the first, from
+    // 16.7 m; 0.2 m in the second). Found by a review's random runs.
+    let mut rebound = datum_json("rigid_skip", 0.0, 0.005, 10.0);
+    rebound["physical"]["clearance_b_m"] = 0.003.into();
+    rebound["physical"]["hoisting_speed_m_s"] = 5.0.into();
+    rebound["physical"]["impact_velocity_m_s"] = 3.0.into();
+    rebound["physical"]["skip"]["bottom_plate_below_cg_m"] = 3.5.into();
+    let mut long_arm = datum_json("rigid_skip", 0.9, 0.01, 10.0);
+    long_arm["physical"]["skip"]["top_plate_above_cg_m"] = 8.0.into();
+    long_arm["physical"]["impact_position"] = 0.8103480522350838.into();
+    for (what, document) in [("a slow rebound off B", rebound), ("p = 0.9, l_1 = 8 m", long_arm)] {
+        let other = shaftslam::sustained::run::run(&normalised(document), &|_| true).unwrap();
+        assert!(faces_not_in_contact_are_clear(&other, what) > 1_000, "{what}");
+    }
+}
+
+/// Asserts that every face not in contact along a segment is clear of its guide (at nine
+/// points a segment); returns how many points were looked at.
+fn faces_not_in_contact_are_clear(run: &Run, what: &str) -> usize {
+    let clearance = run.clearance[0].min(run.clearance[1]);
     let mut looked = 0;
     for (s, segment) in run.segments.iter().enumerate() {
         for q in 0..=8 {
@@ -186,7 +208,7 @@ fn the_run_covers_its_distance_and_no_plate_passes_through_a_guide() {
                 // millimetres.
                 assert!(
                     k.penetration <= 1e-6 * clearance,
-                    "segment {s}: {} plate {}% into guide {} with no contact",
+                    "{what}: segment {s}: {} plate {}% into guide {} with no contact",
                     face.plate.name(),
                     100.0 * k.penetration / clearance,
                     face.guide.name()
@@ -195,7 +217,7 @@ fn the_run_covers_its_distance_and_no_plate_passes_through_a_guide() {
             }
         }
     }
-    assert!(looked > 10_000);
+    looked
 }
 
 #[test]

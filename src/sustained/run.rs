@@ -45,7 +45,11 @@
 //! then recovers through its own dashpot, slower than the plate departs, and the elastic
 //! energy it still held is dissipated (counted with the dashpot's work in the energy balance).
 //! A face that has left becomes able to start a new contact once its penetration is ≤ 0
-//! again.
+//! again (it is *armed*). Within a step a face not yet armed is searched for where it comes
+//! clear and for a strike after that, so that a face left at its contact's end with δ a
+//! rounding above 0 (or a damped release) that strikes again within one step starts its
+//! contact there (engine 0.8.1 looked at such a face only at step ends, and a plate could
+//! run through its guide).
 //!
 //! ## Approximations flagged
 //! Two plates on adjacent spans of one guide share the bunton between them; each span's law
@@ -1633,7 +1637,10 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         for (f, checked) in checked_faces.iter_mut().enumerate().take(2 * plates) {
             let undamped_contact = active[f] && dashpot == 0.0;
             let clear = !active[f] && armed[f];
-            if !(undamped_contact || clear) {
+            // A face not yet clear of its guide since its contact (not armed): whether it comes
+            // clear within the step, and then strikes again before the step's end.
+            let unarmed = !active[f] && !armed[f];
+            if !(undamped_contact || clear || unarmed) {
                 // A damped contact's single check is its end force, which costs nothing.
                 *checked = active[f];
                 continue;
@@ -1650,7 +1657,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                     + reach
                     + clearance[usize::from(face.guide == Guide::B)]
                     + start.penetration.abs());
-            *checked = if undamped_contact {
+            *checked = if undamped_contact || unarmed {
                 start.penetration - reach <= slack
             } else {
                 start.penetration + reach >= -slack
@@ -1731,7 +1738,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    guides.hidden_bracket(face, candidate, Some(spans[j]), true, &mut accept);
+                    guides.hidden_bracket(face, candidate, Some(spans[j]), true, 0.0, &mut accept);
                     bracket
                 };
                 // Between the checked points: a contact that lets go and strikes again.
@@ -1760,32 +1767,79 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         event = Some((t, f));
                     }
                 }
-            } else if armed[f] {
-                let mut previous = (tau, checked_penetration(0));
-                let mut rise = None;
-                // (A step ends at the run's distance at the latest, so every start found here
-                // is within the run.)
-                for (q, &t) in checked_tau.iter().enumerate().skip(1) {
-                    let value = checked_penetration(q);
-                    if value > 0.0 {
-                        rise = Some((previous, (t, value)));
-                        break;
-                    }
-                    previous = (t, value);
-                }
-                // Between the checked points: a grazing contact.
-                if rise.is_none() {
-                    let mut accept = |ta: f64, tb: f64| {
-                        let (fa, fb) = (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
-                        let agrees = fa < 0.0 && fb > 0.0;
-                        if agrees {
-                            rise = Some(((ta, fa), (tb, fb)));
+            } else {
+                // Where the face can strike: from the step's start if it is clear of its guide
+                // (armed), else from where it comes clear within the step, if it does (a face
+                // left at its contact's end with δ > 0 — a damped release, or the end's rounding —
+                // can come clear and strike again within one step: the re-strike is an event like
+                // any other; the step is not cut where it comes clear).
+                let from = if armed[f] {
+                    Some((tau, checked_penetration(0)))
+                } else {
+                    let mut clear = None;
+                    let mut previous = (tau, checked_penetration(0));
+                    for (q, &t) in checked_tau.iter().enumerate().skip(1) {
+                        let value = checked_penetration(q);
+                        if value <= 0.0 {
+                            clear = Some((previous, (t, value)));
+                            break;
                         }
-                        agrees
-                    };
-                    guides.hidden_bracket(face, candidate, None, false, &mut accept);
-                }
-                {
+                        previous = (t, value);
+                    }
+                    if clear.is_none() {
+                        let mut accept = |ta: f64, tb: f64| {
+                            let (fa, fb) =
+                                (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                            let agrees = fa > 0.0 && fb <= 0.0;
+                            if agrees {
+                                clear = Some(((ta, fa), (tb, fb)));
+                            }
+                            agrees
+                        };
+                        guides.hidden_bracket(face, candidate, None, true, 0.0, &mut accept);
+                    }
+                    clear.map(|((ta, fa), (tb, fb))| {
+                        let t = if fa <= 0.0 {
+                            ta
+                        } else {
+                            root(ta, fa, tb, fb, 1e-15 * tb.abs().max(1.0), |t| {
+                                event_value(t, &mut integrator)
+                            })
+                        };
+                        // (At the root δ is 0 up to its rounding: a strike must rise from there.)
+                        (t, 0.0)
+                    })
+                };
+                if let Some((from_tau, from_value)) = from {
+                    let mut previous = (from_tau, from_value);
+                    let mut rise = None;
+                    // (A step ends at the run's distance at the latest, so every start found
+                    // here is within the run.)
+                    for (q, &t) in checked_tau.iter().enumerate().skip(1) {
+                        if t <= from_tau {
+                            continue;
+                        }
+                        let value = checked_penetration(q);
+                        if value > 0.0 {
+                            rise = Some((previous, (t, value)));
+                            break;
+                        }
+                        previous = (t, value);
+                    }
+                    // Between the checked points: a grazing contact.
+                    if rise.is_none() {
+                        let mut accept = |ta: f64, tb: f64| {
+                            let (fa, fb) =
+                                (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
+                            let agrees = fa < 0.0 && fb > 0.0;
+                            if agrees {
+                                rise = Some(((ta, fa), (tb, fb)));
+                            }
+                            agrees
+                        };
+                        let from_fraction = ((from_tau - tau) / length).clamp(0.0, 1.0);
+                        guides.hidden_bracket(face, candidate, None, false, from_fraction, &mut accept);
+                    }
                     if let Some(((ta, fa), (t, value))) = rise {
                         let start = if fa >= 0.0 {
                             ta
@@ -2018,13 +2072,14 @@ impl Guides<'_> {
     /// the step's checks looked at: the Bernstein search of [`super::bernstein`] on the
     /// penetration, the plate's path (polynomial) less the clearance and the guide face's offset
     /// (linear on each span: the step is cut where the plate crosses a bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
-    /// the plate's position.
+    /// the plate's position. `from`: the fraction of the step the search begins at.
     fn hidden_bracket(
         &self,
         face: Face,
         segment: &Segment,
         span: Option<i64>,
         ending: bool,
+        from: f64,
         accept: &mut impl FnMut(f64, f64) -> bool,
     ) -> Option<(f64, f64)> {
         let j = face.plate.index();
@@ -2039,7 +2094,7 @@ impl Guides<'_> {
                 const WEIGHTS: [[f64; taylor::ORDER + 1]; taylor::ORDER + 1] =
                     super::bernstein::power_to_bernstein();
                 let position = super::bernstein::from_power(&paths[j], &WEIGHTS);
-                self.bracket_on(face, segment, span, ending, position, accept)
+                self.bracket_on(face, segment, span, ending, from, position, accept)
             }
             None => {
                 let position = super::bernstein::quintic_hermite(
@@ -2050,7 +2105,7 @@ impl Guides<'_> {
                     h * segment.v[1][j],
                     h * h * segment.a[1][j],
                 );
-                self.bracket_on(face, segment, span, ending, position, accept)
+                self.bracket_on(face, segment, span, ending, from, position, accept)
             }
         }
     }
@@ -2063,20 +2118,21 @@ impl Guides<'_> {
         segment: &Segment,
         span: Option<i64>,
         ending: bool,
+        start: f64,
         position: [f64; M],
         accept: &mut impl FnMut(f64, f64) -> bool,
     ) -> Option<(f64, f64)> {
         let j = face.plate.index();
         let h = segment.tau[1] - segment.tau[0];
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
-        // The pieces: cut at the plate's bunton crossing (a face not in contact).
+        // The pieces from `start`: cut at the plate's bunton crossing (a face not in contact).
         let first_span = span.unwrap_or_else(|| floor_to_i64(xi_at(0.0)));
         let crossing = if span.is_none() {
             Some(((first_span + 1) as f64 - xi_at(0.0)) / (self.v_bar * h)).filter(|&c| c > 0.0 && c < 1.0)
         } else {
             None
         };
-        let cuts_buffer = [0.0, crossing.unwrap_or(1.0), 1.0];
+        let cuts_buffer = [start, crossing.unwrap_or(1.0).max(start), 1.0];
         let cuts = &cuts_buffer[..if crossing.is_some() { 3 } else { 2 }];
         let (sign, c) = match face.guide {
             Guide::A => (1.0, self.clearance[0]),
