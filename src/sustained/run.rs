@@ -1738,7 +1738,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                         }
                         agrees
                     };
-                    guides.hidden_bracket(face, candidate, Some(spans[j]), true, 0.0, &mut accept);
+                    guides.hidden_bracket(
+                        face,
+                        candidate,
+                        Sought { span: Some(spans[j]), ending: true, from: 0.0 },
+                        &mut accept,
+                    );
                     bracket
                 };
                 // Between the checked points: a contact that lets go and strikes again.
@@ -1796,7 +1801,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                             }
                             agrees
                         };
-                        guides.hidden_bracket(face, candidate, None, true, 0.0, &mut accept);
+                        guides.hidden_bracket(
+                            face,
+                            candidate,
+                            Sought { span: None, ending: true, from: 0.0 },
+                            &mut accept,
+                        );
                     }
                     clear.map(|((ta, fa), (tb, fb))| {
                         let t = if fa <= 0.0 {
@@ -1838,7 +1848,12 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                             agrees
                         };
                         let from_fraction = ((from_tau - tau) / length).clamp(0.0, 1.0);
-                        guides.hidden_bracket(face, candidate, None, false, from_fraction, &mut accept);
+                        guides.hidden_bracket(
+                            face,
+                            candidate,
+                            Sought { span: None, ending: false, from: from_fraction },
+                            &mut accept,
+                        );
                     }
                     if let Some(((ta, fa), (t, value))) = rise {
                         let start = if fa >= 0.0 {
@@ -2066,20 +2081,29 @@ fn close_contact(
     (open.contact, skip_force, penetration, pieces)
 }
 
+/// What [`Guides::hidden_bracket`] looks for along a step.
+#[derive(Clone, Copy)]
+struct Sought {
+    /// The span of a face in contact (fixed along its step), or `None` to follow the plate's
+    /// position.
+    span: Option<i64>,
+    /// A contact letting go (the penetration becomes ≤ 0) rather than one starting.
+    ending: bool,
+    /// The fraction of the step the search begins at.
+    from: f64,
+}
+
 impl Guides<'_> {
     /// The first bracket `[τ_a, τ_b]` that `accept` takes in which the penetration of `face` along
-    /// `segment` becomes positive (`ending`: becomes ≤ 0, a contact letting go) between the points
-    /// the step's checks looked at: the Bernstein search of [`super::bernstein`] on the
-    /// penetration, the plate's path (polynomial) less the clearance and the guide face's offset
-    /// (linear on each span: the step is cut where the plate crosses a bunton). `span`: the span of a face in contact (fixed along its step), or `None` to follow
-    /// the plate's position. `from`: the fraction of the step the search begins at.
+    /// `segment` becomes positive (`sought.ending`: becomes ≤ 0, a contact letting go) between
+    /// the points the step's checks looked at: the Bernstein search of [`super::bernstein`] on
+    /// the penetration, the plate's path (polynomial) less the clearance and the guide face's
+    /// offset (linear on each span: the step is cut where the plate crosses a bunton).
     fn hidden_bracket(
         &self,
         face: Face,
         segment: &Segment,
-        span: Option<i64>,
-        ending: bool,
-        from: f64,
+        sought: Sought,
         accept: &mut impl FnMut(f64, f64) -> bool,
     ) -> Option<(f64, f64)> {
         let j = face.plate.index();
@@ -2094,7 +2118,7 @@ impl Guides<'_> {
                 const WEIGHTS: [[f64; taylor::ORDER + 1]; taylor::ORDER + 1] =
                     super::bernstein::power_to_bernstein();
                 let position = super::bernstein::from_power(&paths[j], &WEIGHTS);
-                self.bracket_on(face, segment, span, ending, from, position, accept)
+                self.bracket_on(face, segment, sought, position, accept)
             }
             None => {
                 let position = super::bernstein::quintic_hermite(
@@ -2105,7 +2129,7 @@ impl Guides<'_> {
                     h * segment.v[1][j],
                     h * h * segment.a[1][j],
                 );
-                self.bracket_on(face, segment, span, ending, from, position, accept)
+                self.bracket_on(face, segment, sought, position, accept)
             }
         }
     }
@@ -2116,12 +2140,11 @@ impl Guides<'_> {
         &self,
         face: Face,
         segment: &Segment,
-        span: Option<i64>,
-        ending: bool,
-        start: f64,
+        sought: Sought,
         position: [f64; M],
         accept: &mut impl FnMut(f64, f64) -> bool,
     ) -> Option<(f64, f64)> {
+        let Sought { span, ending, from: start } = sought;
         let j = face.plate.index();
         let h = segment.tau[1] - segment.tau[0];
         let xi_at = |s: f64| self.xi(j, segment.tau[0] + s * h);
