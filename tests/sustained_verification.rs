@@ -418,11 +418,13 @@ fn the_same_request_gives_bit_identical_results_on_any_thread() {
 /// value the path takes (the load read back at the reported instant).
 #[test]
 fn every_reported_maximum_is_the_largest_value_along_the_path() {
+    let mut cases = Vec::new();
     for (model, p, damping, misaligned, guide) in [
         ("rigid_skip", 0.3, 0.0, false, "secondary_stiffening"),
         ("rigid_skip", 0.9, 0.0, true, "secondary_stiffening"),
         ("rigid_skip", 0.6, 0.05, true, "secondary_stiffening"),
         ("corner", 0.3, 0.0, true, "linear"),
+        ("corner", 0.0, 0.0, false, "secondary_stiffening"),
     ] {
         let mut document = datum_json(model, p, 0.01, 8.0);
         document["contact_damping_ratio"] = damping.into();
@@ -430,8 +432,23 @@ fn every_reported_maximum_is_the_largest_value_along_the_path() {
         if misaligned {
             document["misalignment"] = json!({ "rms_m": 0.002, "seed": 5 });
         }
+        cases.push((format!("{model} p = {p} ζ = {damping} misaligned {misaligned} {guide}"), document));
+    }
+    // Two humps in one span, the higher inside a long step whose end nodes are both below the
+    // other hump's best node: engine 0.8.1 searched the best node's hump alone and reported
+    // contact 10's force 3 % low (75 946 N against 78 321 N sampled) and contact 141's bunton
+    // force 2.6 % low. (And the corner's second contact above, whose piece below its first
+    // bunton crossing has nodes all 0, was reported 0 there.) Found by a review's random runs.
+    let mut slow = datum_json("rigid_skip", 0.3, 0.01, 8.0);
+    slow["physical"]["hoisting_speed_m_s"] = 5.0.into();
+    slow["physical"]["impact_velocity_m_s"] = 0.5.into();
+    slow["physical"]["impact_position"] = 0.18981544637602343.into();
+    cases.push(("two humps, a 5 m/s hoist".to_string(), slow));
+    let mut slower = datum_json("rigid_skip", 0.0, 0.01, 8.0);
+    slower["physical"]["hoisting_speed_m_s"] = 3.0.into();
+    cases.push(("two humps, a 3 m/s hoist".to_string(), slower));
+    for (what, document) in cases {
         let run = run(&normalised(document), &|_| true).unwrap();
-        let what = format!("{model} p = {p} ζ = {damping} misaligned {misaligned} {guide}");
         assert!(run.contacts.len() > 10, "{what}");
         for (n, c) in run.contacts.iter().enumerate() {
             let j = c.face.plate.index();

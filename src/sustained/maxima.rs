@@ -15,6 +15,10 @@
 //! A maximum at a window's end node (a span crossing, or the contact's start or end) with its
 //! rate pointing out of the window is that node's value; pointing in, the hump inside the
 //! step next to it is searched by Brent's method.
+//!
+//! Every hump of the nodes is searched, not only the largest node's (a quantity can have two
+//! in one span, the higher inside a long step), except one that cannot reach the maximum
+//! already found (see [`Piece::maximum`]).
 
 use super::run::{FaceKinematics, FaceLoad, Maximum, Segment};
 use crate::engine::force::{ContactState, ForceLaw, Stop, TENSION_TOLERANCE};
@@ -56,7 +60,8 @@ pub(super) struct Node {
 ///
 /// Rates along the path, as the single-event trajectory's: `dQ/dτ = ∂Q/∂δ·δ' + ∂Q/∂ξ·V̄s`,
 /// with the bending moment `M̄ = ξ(1−ξ)·T̄ + (π²/48)·(p − q)·ȳ_g`. A damped contact's force
-/// `T̄ + 2ζδ'` has no rate here (it needs `δ''`): NaN, and its searches use Brent's method.
+/// `T̄ + 2ζδ'` has no rate here (it needs `δ''`): NaN, and its searches use Brent's method
+/// (at its start too, where the dashpot's force jumps in).
 pub(super) fn node(
     law: &ForceLaw,
     dashpot: f64,
@@ -68,24 +73,20 @@ pub(super) fn node(
     let load = FaceLoad::from_state(law, dashpot, k, state);
     let (x, rate) = (k.xi_in_span, k.penetration_rate);
     let force = load.force;
-    let force_rate = if dashpot == 0.0 && k.penetration > 0.0 {
-        state.stiffness * rate + state.force_xi_slope * v_bar
-    } else if k.penetration > 0.0 {
-        f64::NAN
-    } else {
-        0.0
-    };
+    // The rates inside the contact, at its start and end nodes (δ = 0, where the values are 0)
+    // too: undamped, the law's odd continuation is smooth through δ = 0, and its rate there is
+    // the one the contact starts (or ends) with. (Engine 0.8.1 took 0 at δ ≤ 0, so a piece
+    // whose nodes were all 0 — a short one between a contact's start and a bunton crossing,
+    // where the force below is 0 — was never searched, and reported 0.)
+    let force_rate =
+        if dashpot == 0.0 { state.stiffness * rate + state.force_xi_slope * v_bar } else { f64::NAN };
     let tension_rate = state.tension_slope * rate * k.penetration.signum() + state.tension_xi_slope * v_bar;
     let [guide_y, guide_xi] = state.guide_displacement_slopes;
     let guide_rate = guide_y * rate + guide_xi * v_bar;
-    let moment_rate = if k.penetration > 0.0 {
-        (1.0 - 2.0 * x) * v_bar * force
-            + x * (1.0 - x) * force_rate
-            + std::f64::consts::PI * std::f64::consts::PI / 48.0
-                * ((law.p - state.tension) * guide_rate - tension_rate * state.guide_displacement)
-    } else {
-        0.0
-    };
+    let moment_rate = (1.0 - 2.0 * x) * v_bar * force
+        + x * (1.0 - x) * force_rate
+        + std::f64::consts::PI * std::f64::consts::PI / 48.0
+            * ((law.p - state.tension) * guide_rate - tension_rate * state.guide_displacement);
     Node {
         tau,
         values: [force, k.penetration, load.bunton_below, load.bunton_above, load.bending_moment],
@@ -143,17 +144,74 @@ impl Piece<'_> {
         std::array::from_fn(|quantity| self.maximum(quantity, solves))
     }
 
-    /// The maximum of `quantity` over the piece.
+    /// The maximum of `quantity` over the piece: the largest of its humps'.
+    ///
+    /// Every node at least as large as its neighbours (an end node: as its one neighbour) is a
+    /// hump's, searched around that node (see [`Piece::hump`]), not only the largest node's: a
+    /// quantity with two humps in one span can have its higher one inside a long step whose end
+    /// nodes are both below the other hump's best node (engine 0.8.1 searched the largest node's
+    /// alone, and reported a contact's force 3 % low). A piece with one hump has one such node,
+    /// the largest, and gets the search it always had.
     fn maximum(&self, quantity: usize, solves: &mut usize) -> Maximum {
         let nodes = self.nodes;
         let last = nodes.len() - 1;
+        let value = |i: usize| nodes[i].values[quantity];
         // The largest node (the first of equals).
         let mut best = 0;
-        for (i, n) in nodes.iter().enumerate() {
-            if n.values[quantity] > nodes[best].values[quantity] {
+        for i in 1..=last {
+            if value(i) > value(best) {
                 best = i;
             }
         }
+        let mut found = self.hump(quantity, best, solves);
+        // The steps a hump's search spans (an interior node's window, an end node's step):
+        // two end nodes of a one-step piece, or two neighbouring nodes of equal value, share
+        // one, searched once.
+        let steps_of = |i: usize| {
+            if i == 0 {
+                (0, 0)
+            } else if i == last {
+                (last - 1, last - 1)
+            } else {
+                (i - 1, i)
+            }
+        };
+        let mut searched = vec![steps_of(best)];
+        for i in (0..=last).filter(|&i| i != best) {
+            let rises_to = i == 0 || value(i) >= value(i - 1);
+            let falls_from = i == last || value(i) >= value(i + 1);
+            let (first, second) = steps_of(i);
+            let covered = |step: usize| searched.iter().any(|&(a, b)| a == step || b == step);
+            if !(rises_to && falls_from) || (covered(first) && covered(second)) {
+                continue;
+            }
+            // A hump that cannot reach the maximum found is not searched: across its window
+            // (the node's steps) the quantity rises from its nodes by less than the window's
+            // length times the largest of their rates — twice the rise of a parabola with those
+            // rates, a margin for a rate that grows inside a step. (An unknown rate, NaN, is
+            // searched.)
+            let window = [i.saturating_sub(1), i, (i + 1).min(last)];
+            let reach = (nodes[window[2]].tau - nodes[window[0]].tau)
+                * window.iter().map(|&w| nodes[w].rates[quantity].abs()).fold(0.0, f64::max);
+            let highest = window.iter().map(|&w| value(w)).fold(f64::NEG_INFINITY, f64::max);
+            if !reach.is_nan() && highest + reach < found.value {
+                continue;
+            }
+            searched.push((first, second));
+            let other = self.hump(quantity, i, solves);
+            if other.value > found.value {
+                found = other;
+            }
+        }
+        found
+    }
+
+    /// The maximum of `quantity` on the hump at node `at`: the node's value, or the search's
+    /// between its neighbours if larger.
+    fn hump(&self, quantity: usize, at: usize, solves: &mut usize) -> Maximum {
+        let nodes = self.nodes;
+        let last = nodes.len() - 1;
+        let best = at;
         let at_node = Maximum { value: nodes[best].values[quantity], tau: nodes[best].tau };
         if last == 0 {
             return at_node;
