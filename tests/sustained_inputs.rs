@@ -236,6 +236,33 @@ fn plates_closer_than_a_span_on_one_guide_are_an_error_not_a_number() {
     }
 }
 
+/// A misaligned guide B 25 mm towards the skip at the first two levels, against 10 mm of free
+/// play a side: the top plate, touching A at the start, is 5 mm inside B. Engine 0.8.1 checked
+/// the bottom plate's start alone and ran such a case with the top plate inside B and no
+/// force on it (found by a review). Both models, and the check a Monte Carlo study makes of
+/// every seed before it runs (`check_start`), refuse it naming the plate and the guide.
+#[test]
+fn a_top_plate_that_would_start_inside_the_opposite_guide_is_an_error() {
+    // (The rigid skip's table starts two levels lower, at its bottom plate's.)
+    for (model, levels, level_0) in [("rigid_skip", 14, 2), ("corner", 12, 0)] {
+        let mut document = datum_json(model, 0.0, 0.01, 10.0);
+        let mut b_m = vec![0.0; levels];
+        b_m[level_0] = 0.025;
+        b_m[level_0 + 1] = 0.025;
+        document["misalignment"] = json!({ "a_m": vec![0.0; levels], "b_m": b_m });
+        let case = normalised(document);
+        let refused = |e: &SustainedError| {
+            matches!(e, SustainedError::StartsInContact { plate, guide, penetration_m }
+                if plate == "top" && guide == "B" && (penetration_m - 0.005).abs() < 1e-12)
+        };
+        let checked = shaftslam::sustained::run::check_start(&case).unwrap_err();
+        assert!(refused(&checked), "{model}: {checked:?}");
+        let ran = simulate(&case, &|_| true).unwrap_err();
+        assert!(refused(&ran), "{model}: {ran:?}");
+        assert!(ran.to_string().starts_with("the top plate starts"), "{ran}");
+    }
+}
+
 #[test]
 fn the_command_line_prints_the_result_or_the_fields_with_exit_codes() {
     let binary = env!("CARGO_BIN_EXE_shaftslam");

@@ -94,8 +94,11 @@ pub enum SustainedError {
         /// Hoisted distance, m.
         height_m: f64,
     },
-    /// The bottom plate starts inside a (misaligned) guide.
+    /// A plate starts inside a (misaligned) guide: the top plate inside the guide opposite its
+    /// first impact, or the bottom plate inside either.
     StartsInContact {
+        /// `"top"` or `"bottom"`.
+        plate: String,
         /// `"A"` or `"B"`.
         guide: String,
         /// Its penetration, m.
@@ -147,9 +150,9 @@ impl fmt::Display for SustainedError {
                  a span does not apply there; the run was stopped. Plates closer together than a span \
                  (physical/skip/top_plate_above_cg_m + bottom_plate_below_cg_m < physical/span_m) can do this"
             ),
-            SustainedError::StartsInContact { guide, penetration_m } => write!(
+            SustainedError::StartsInContact { plate, guide, penetration_m } => write!(
                 f,
-                "the bottom plate starts {penetration_m:e} m inside guide {guide} (misalignment larger than its free play)"
+                "the {plate} plate starts {penetration_m:e} m inside guide {guide} (misalignment larger than its free play)"
             ),
             SustainedError::NonFinite { what } => {
                 write!(f, "the computation produced a non-finite {what}; no result is returned")

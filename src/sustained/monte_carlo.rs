@@ -262,8 +262,8 @@ impl MonteCarloRequest {
         match (base, rms, seeds, bins) {
             (Some(base), Some(rms_m), Some(seeds), Some(histogram_bins)) if errors.is_empty() => {
                 let study = NormalisedMonteCarlo { base, rms_m, seeds, histogram_bins };
-                // Every seed's shaft must let the run start (a guide reaching into the bottom
-                // plate's free play is an invalid start). Checked here for all seeds — a few
+                // Every seed's shaft must let the run start (a guide reaching into a plate's
+                // free play is an invalid start). Checked here for all seeds — a few
                 // microseconds each — rather than failing the whole study at that seed.
                 for unit in 0..study.seeds.len() {
                     if let Err(e) = super::run::check_start(&study.case_of(unit)) {
@@ -273,7 +273,7 @@ impl MonteCarloRequest {
                                 pointer: "/rms_m".to_string(),
                                 value: json!(rms_m),
                                 allowed: format!(
-                                    "an RMS at which no seed's guides reach into the bottom plate's free play at the \
+                                    "an RMS at which no seed's guides reach into a plate's free play at the \
                                      start (clearances {} m and {} m)",
                                     c.clearance_a_m, c.clearance_b_m
                                 ),

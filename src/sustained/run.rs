@@ -1159,33 +1159,79 @@ fn bottom_plate_start(
     let (e_b, _) = shaft.at(Guide::B, xi_bottom);
     let middle = 0.5 * ((clearance[0] + e_a) + (-clearance[1] + e_b));
     let y = middle + case.bottom_plate_offset_m / length;
-    // The penetrations of its faces (module documentation, "Faces and forces").
-    for (guide, penetration) in [(Guide::A, y - clearance[0] - e_a), (Guide::B, -y - clearance[1] + e_b)] {
+    clear_of_guides(Plate::Bottom, y, &[Guide::A, Guide::B], shaft, xi_bottom, clearance, length)?;
+    Ok(y)
+}
+
+/// The top plate's lateral position and velocity at the start (dimensionless): touching its
+/// first impact's guide and moving into it at `Ẏ0`; an error where the opposite guide, misaligned,
+/// reaches into it there.
+fn top_plate_start(
+    case: &NormalisedSustained,
+    shaft: &Shaft,
+    xi_top: f64,
+    clearance: [f64; 2],
+    length: f64,
+) -> Result<(f64, f64), SustainedError> {
+    let (offset, slope) = shaft.at(case.first_impact_guide, xi_top);
+    let (y_dot0, v_bar) = (case.first_impact.y_dot0, case.first_impact.v_bar);
+    // (Written so that the start on B is the exact mirror of the start on A.)
+    let (y, v, opposite) = match case.first_impact_guide {
+        Guide::A => (clearance[0] + offset, y_dot0 + slope * v_bar, Guide::B),
+        Guide::B => (-clearance[1] + offset, -y_dot0 + slope * v_bar, Guide::A),
+    };
+    clear_of_guides(Plate::Top, y, &[opposite], shaft, xi_top, clearance, length)?;
+    Ok((y, v))
+}
+
+/// `Err` when `plate` at lateral position `y` (dimensionless), at `xi`, penetrates any of
+/// `guides` (touching counts): its faces' penetrations as in the module documentation, "Faces
+/// and forces".
+fn clear_of_guides(
+    plate: Plate,
+    y: f64,
+    guides: &[Guide],
+    shaft: &Shaft,
+    xi: f64,
+    clearance: [f64; 2],
+    length: f64,
+) -> Result<(), SustainedError> {
+    for &guide in guides {
+        let (offset, _) = shaft.at(guide, xi);
+        let penetration = match guide {
+            Guide::A => y - clearance[0] - offset,
+            Guide::B => -y - clearance[1] + offset,
+        };
         if penetration >= 0.0 {
             return Err(SustainedError::StartsInContact {
+                plate: plate.name().to_string(),
                 guide: guide.name().to_string(),
                 penetration_m: penetration * length,
             });
         }
     }
-    Ok(y)
+    Ok(())
 }
 
-/// Whether `case` can start: `Err` when its bottom plate would start inside a guide (a
-/// misalignment reaching into the free play), the check [`run`] makes first, here without
-/// running — so that a Monte Carlo study can look at every seed's shaft before it starts.
+/// Whether `case` can start: `Err` when a plate would start inside a guide (a misalignment
+/// reaching into the free play), the check [`run`] makes first, here without running — so
+/// that a Monte Carlo study can look at every seed's shaft before it starts.
 pub fn check_start(case: &NormalisedSustained) -> Result<(), SustainedError> {
-    if case.model == SustainedModel::Corner {
-        return Ok(());
-    }
     let length = case.scales.length_m;
-    let xi_bottom = case.first_impact.xi0 - case.plate_spacing_spans();
-    // Only the two levels around the plate: a generated level's offsets depend on the seed
-    // and the level alone (`shaft`), so these are the run's own.
-    let level = xi_bottom.floor() as i64;
-    let shaft = Shaft::new(&case.misalignment, level, level + 1, length);
     let clearance = [case.clearance_a_m / length, case.clearance_b_m / length];
-    bottom_plate_start(case, &shaft, xi_bottom, clearance, length).map(|_| ())
+    // Only the two levels around each plate: a generated level's offsets depend on the seed
+    // and the level alone (`shaft`), so these are the run's own.
+    let near = |xi: f64| {
+        let level = xi.floor() as i64;
+        Shaft::new(&case.misalignment, level, level + 1, length)
+    };
+    let xi_top = case.first_impact.xi0;
+    top_plate_start(case, &near(xi_top), xi_top, clearance, length)?;
+    if case.model == SustainedModel::RigidSkip {
+        let xi_bottom = xi_top - case.plate_spacing_spans();
+        bottom_plate_start(case, &near(xi_bottom), xi_bottom, clearance, length)?;
+    }
+    Ok(())
 }
 
 /// Runs `case`. See the module documentation.
@@ -1255,18 +1301,15 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         stations: [None; 2],
     };
 
-    // The start: the top plate touches A moving into it at Ẏ0; the bottom plate where asked.
+    // The start: the top plate touches its first impact's guide moving into it at Ẏ0; the
+    // bottom plate where asked.
     let y_dot0 = case.first_impact.y_dot0;
-    // (Written so that the start on B is the exact mirror of the start on A.)
     let first_face = match case.first_impact_guide {
         Guide::A => 0,
         Guide::B => 1,
     };
-    let (offset_top, slope_top) = shaft.at(case.first_impact_guide, xi0[0]);
-    let mut z: State = match case.first_impact_guide {
-        Guide::A => [clearance[0] + offset_top, 0.0, y_dot0 + slope_top * v_bar, 0.0],
-        Guide::B => [-clearance[1] + offset_top, 0.0, -y_dot0 + slope_top * v_bar, 0.0],
-    };
+    let (y_top, v_top) = top_plate_start(case, &shaft, xi0[0], clearance, length)?;
+    let mut z: State = [y_top, 0.0, v_top, 0.0];
     if plates == 2 {
         z[1] = bottom_plate_start(case, &shaft, xi0[1], clearance, length)?;
         z[3] = case.bottom_plate_velocity_m_s / velocity;
