@@ -92,6 +92,27 @@ fn the_result_crosses_json_to_the_bit() {
     assert_eq!(back, r);
 }
 
+/// A run whose energy collapses within its first contacts (the corner at ζ = 3: ~370 J, then
+/// 0.2, 0.03, 0.004 J) has fewer than 3 contacts in its last half: its trend is fitted over the
+/// whole run, and it is decaying (engine 0.8.1 called it bounded; found by a review). A run
+/// with too few contacts in all to fit stays bounded, and the criterion says which it fitted.
+#[test]
+fn a_run_whose_contacts_die_out_is_decaying() {
+    let mut document = datum_json("corner", 0.0, 0.01, 100.0);
+    document["contact_damping_ratio"] = 3.0.into();
+    let r = simulate(&normalised(document), &|_| true).unwrap();
+    let g = &r.regime;
+    let last_half = g.end_height_m.iter().filter(|&&h| h >= 50.0 * 6.1).count();
+    assert!(g.kinetic_energy_j.len() >= 3 && last_half < 3, "{:?}", g.end_height_m);
+    assert!(g.kinetic_energy_j.last().unwrap() < &(1e-3 * g.kinetic_energy_j[0]));
+    assert_eq!(g.classification, "decaying", "{}", g.criterion);
+    assert!(g.criterion.contains("over the whole run"), "{}", g.criterion);
+    // One contact in all (free play far beyond the run): nothing to fit.
+    let alone = simulate(&normalised(datum_json("corner", 0.0, 1000.0, 10.0)), &|_| true).unwrap();
+    assert!(alone.regime.kinetic_energy_j.len() < 3);
+    assert_eq!(alone.regime.classification, "bounded", "{}", alone.regime.criterion);
+}
+
 #[test]
 fn histories_too_coarse_for_the_contacts_say_so() {
     // 100 spans of the datum skip: contacts last ~1.5–3 m of height. 50 samples (one every

@@ -226,8 +226,17 @@ fn regime(run: &Run, energy: f64, table: &ContactTable, spans: f64, span_m: f64)
         last_half.iter().map(|p| p.1).sum::<f64>() / last_half.len() as f64
     };
     let max_half = last_half.iter().map(|p| p.1).fold(0.0f64, f64::max);
-    let change = (slope_half * half).exp();
-    let classification = if last_half.len() < 3 {
+    // The trend over the last half; where the contacts there are too few to fit (the skip has
+    // all but stopped slamming, or the run is short), over the whole run: a heavily damped run
+    // whose energy collapses within its first contacts is decaying, not bounded (engine 0.8.1
+    // called it bounded).
+    let (fitted, over, slope) = if last_half.len() >= 3 {
+        (last_half.len(), half, slope_half)
+    } else {
+        (points.len(), spans, slope_all)
+    };
+    let change = (slope * over).exp();
+    let classification = if fitted < 3 {
         "bounded"
     } else if change > REGIME_FACTOR {
         "growing"
@@ -236,15 +245,19 @@ fn regime(run: &Run, energy: f64, table: &ContactTable, spans: f64, span_m: f64)
     } else {
         "bounded"
     };
+    let range = if last_half.len() >= 3 {
+        format!("the last half of the run ({fitted} contacts)")
+    } else {
+        format!("the whole run ({fitted} contacts; fewer than 3 in its last half)")
+    };
+    let factor = if change >= 1e-3 { format!("{change:.4}") } else { format!("{change:.3e}") };
     let criterion = format!(
-        "least-squares fit of ln(kinetic energy after each contact) against the hoisted distance in spans over the \
-         last half of the run ({} contacts); the fitted trend changes the energy by a factor exp(slope·{half}) = {change:.4} \
-         over that half: growing above {REGIME_FACTOR}, decaying below 1/{REGIME_FACTOR}, bounded between (and with \
-         fewer than 3 contacts). It is this one run's class: where each contact amplifies a difference in its start, \
-         the later contacts and the class change with the misalignment, the inputs' last digits or the tolerance \
-         (docs/sustained-slamming.md, \"How far one run can be trusted\"); design on the distribution over \
-         misalignment seeds (the Monte Carlo study)",
-        last_half.len()
+        "least-squares fit of ln(kinetic energy after each contact) against the hoisted distance in spans over \
+         {range}; the fitted trend changes the energy by a factor exp(slope·{over}) = {factor} over that distance: growing above {REGIME_FACTOR}, decaying below 1/{REGIME_FACTOR}, bounded between (and with \
+         fewer than 3 contacts in the whole run). It is this one run's class: where each contact amplifies a difference \
+         in its start, the later contacts and the class change with the misalignment, the inputs' last digits or the \
+         tolerance (docs/sustained-slamming.md, \"How far one run can be trusted\"); design on the distribution over \
+         misalignment seeds (the Monte Carlo study)"
     );
     let mut return_map = ReturnMap::default();
     for pair in table.impact_velocity_m_s.windows(2) {
