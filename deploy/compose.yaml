@@ -9,7 +9,7 @@ x-shaftslam: &shaftslam
   build:
     context: ..
     dockerfile: Dockerfile
-  image: shaftslam:0.8.1
+  image: shaftslam:0.8.2
   environment:
     SHAFTSLAM__REDIS__URL: redis://redis:6379/0
     SHAFTSLAM__LOG__FORMAT: json

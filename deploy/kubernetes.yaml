@@ -1,6 +1,6 @@
 # shaftslam on Kubernetes: three replicas sharing one Redis.
 #   kubectl apply -f deploy/kubernetes.yaml
-# The image is the Dockerfile's (docker build -t shaftslam:0.8.1 .); push it to your registry
+# The image is the Dockerfile's (docker build -t shaftslam:0.8.2 .); push it to your registry
 # and put that name in `image:` below. Not runnable on the development machines or in CI (no
 # cluster, no container engine there); see deploy/README.md for what is tested instead.
 ---
@@ -30,7 +30,7 @@ spec:
         seccompProfile: {type: RuntimeDefault}
       containers:
         - name: shaftslam
-          image: shaftslam:0.8.1
+          image: shaftslam:0.8.2
           imagePullPolicy: IfNotPresent
           ports:
             - {name: http, containerPort: 8080}
