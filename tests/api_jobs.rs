@@ -98,6 +98,36 @@ async fn async_flag_gives_a_job_whose_result_equals_the_synchronous_one() {
     s.stop().await.unwrap();
 }
 
+/// Identical jobs queued behind one another: the first computes the study, the others take
+/// its result from the cache when their turn comes (each of 16 identical jobs used to compute
+/// it again; found by a review).
+#[tokio::test]
+async fn an_identical_job_queued_behind_another_is_answered_from_its_result() {
+    let mut settings = settings();
+    settings.jobs.max_running = 1;
+    let s = start(settings).await;
+    let mut req = big_sweep(2);
+    req["async"] = true.into();
+    let mut locations = Vec::new();
+    for _ in 0..3 {
+        let res = s.post_json("/v1/studies/impact-sweep", &req).send().await.unwrap();
+        assert_eq!(res.status(), 202, "the first is still running: each is a job");
+        locations.push(res.headers()["location"].to_str().unwrap().to_string());
+    }
+    let mut results = Vec::new();
+    for (i, location) in locations.iter().enumerate() {
+        let done = wait_for(&s.client, &s.url(location), "success", state_is("succeeded")).await;
+        // Only the first computed its events.
+        let computed = done["progress"]["events_done"].as_u64().unwrap();
+        assert_eq!(computed, if i == 0 { 4000 } else { 0 }, "job {i}: {done}");
+        assert_eq!(done["progress"]["fraction"], 1.0);
+        let res = s.client.get(s.url(done["result_url"].as_str().unwrap())).send().await.unwrap();
+        results.push(res.bytes().await.unwrap());
+    }
+    assert!(results.iter().all(|r| r == &results[0]), "the same document, to the byte");
+    s.stop().await.unwrap();
+}
+
 #[tokio::test]
 async fn a_large_study_becomes_a_job_that_reports_progress_and_can_be_cancelled() {
     let mut settings = settings();

@@ -58,6 +58,9 @@ pub struct Inner {
     retry_after_s: u64,
     retention: Retention,
     metrics: Arc<Metrics>,
+    /// One lock per study being run by a job: identical jobs run one after the other, and each
+    /// after the first finds the first's result in the cache (see [`EmbeddedJobs::run`]).
+    studies: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
 }
 
 impl std::ops::Deref for EmbeddedJobs {
@@ -99,6 +102,7 @@ impl EmbeddedJobs {
             retry_after_s: settings.retry_after_s,
             retention: Retention::of(settings),
             metrics,
+            studies: Mutex::new(HashMap::new()),
         }));
         let expired = jobs.expire();
         if let Some(store) = &jobs.store {
@@ -284,9 +288,39 @@ impl Jobs for EmbeddedJobs {
     }
 }
 
+/// Where a job's result comes from: the cache (an identical job computed it), or the pool,
+/// under a slot.
+enum Source {
+    Cached(Bytes),
+    Slot(tokio::sync::OwnedSemaphorePermit),
+}
+
 impl EmbeddedJobs {
     async fn run(&self, job: Arc<Job>, plan: Arc<Plan>) {
-        let permit = self.pool.wait_for_slot().await;
+        // Identical jobs one after the other: the same study queued twice (16 identical jobs
+        // computed it 16 times) waits for the first, whose result is then the cache's, and
+        // takes no slot of the pool.
+        let study_id = plan.id();
+        let study = {
+            let mut studies = self.studies.lock().expect("studies lock");
+            studies.entry(study_id.clone()).or_default().clone()
+        };
+        let computing = study.lock().await;
+        let source = match self.cache.get(&study_id).await {
+            Some(json) => Source::Cached(json),
+            None => Source::Slot(self.pool.wait_for_slot().await),
+        };
+        self.run_locked(&job, plan, source).await;
+        drop(computing);
+        let mut studies = self.studies.lock().expect("studies lock");
+        // (The map's reference and ours: no other job of this study waits.)
+        if studies.get(&study_id).is_some_and(|s| Arc::ptr_eq(s, &study) && Arc::strong_count(s) == 2) {
+            studies.remove(&study_id);
+        }
+    }
+
+    /// [`EmbeddedJobs::run`] under its study's lock, from `source`.
+    async fn run_locked(&self, job: &Arc<Job>, plan: Arc<Plan>, source: Source) {
         {
             let mut record = job.record.lock().expect("job lock");
             if record.state != JobState::Queued {
@@ -298,10 +332,13 @@ impl EmbeddedJobs {
             drop(self.persist(&record));
         }
         let study_id = plan.id();
-        let out = self.pool.run_admitted(plan, job.progress.clone(), permit).await;
+        let (out, from_cache) = match source {
+            Source::Cached(json) => (Ok(json), true),
+            Source::Slot(permit) => (self.pool.run_admitted(plan, job.progress.clone(), permit).await, false),
+        };
         let elapsed = job.started.lock().expect("job lock").map_or(0.0, |s| s.elapsed().as_secs_f64());
         let mut result_written = Written::none();
-        if let Ok(json) = &out {
+        if let (Ok(json), false) = (&out, from_cache) {
             self.cache.insert(study_id, json.clone()).await;
         }
         let written = {
