@@ -1859,8 +1859,9 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                                 event_value(t, &mut integrator)
                             })
                         };
-                        // (At the root δ is 0 up to its rounding: a strike must rise from there.)
-                        (t, 0.0)
+                        // Just below 0 there: the face is coming clear, and a strike must rise
+                        // after it (a value of 0 would read as a strike at once, below).
+                        (t, -f64::MIN_POSITIVE)
                     })
                 };
                 if let Some((from_tau, from_value)) = from {
