@@ -1821,95 +1821,65 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
                 // left at its contact's end with δ > 0 — a damped release, or the end's rounding —
                 // can come clear and strike again within one step: the re-strike is an event like
                 // any other; the step is not cut where it comes clear).
-                let from = if armed[f] {
-                    Some((tau, checked_penetration(0)))
-                } else {
-                    let mut clear = None;
-                    let mut previous = (tau, checked_penetration(0));
+                //
+                // The first crossing of δ after `from` (τ and δ there) within the step, towards
+                // > 0 (`rising`: a strike) or ≤ 0 (coming clear): at the checked points first,
+                // else between them on the step's polynomial; located by regula falsi unless δ
+                // is already across at the bracket's start.
+                let crossing = |from: (f64, f64), rising: bool, integrator: &mut Integrator<'_>| {
+                    let across = |value: f64| if rising { value > 0.0 } else { value <= 0.0 };
+                    let before = |value: f64| if rising { value < 0.0 } else { value > 0.0 };
+                    let mut previous = from;
+                    let mut bracket = None;
                     for (q, &t) in checked_tau.iter().enumerate().skip(1) {
-                        let value = checked_penetration(q);
-                        if value <= 0.0 {
-                            clear = Some((previous, (t, value)));
-                            break;
-                        }
-                        previous = (t, value);
-                    }
-                    if clear.is_none() {
-                        let mut accept = |ta: f64, tb: f64| {
-                            let (fa, fb) =
-                                (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
-                            let agrees = fa > 0.0 && fb <= 0.0;
-                            if agrees {
-                                clear = Some(((ta, fa), (tb, fb)));
-                            }
-                            agrees
-                        };
-                        guides.hidden_bracket(
-                            face,
-                            candidate,
-                            Sought { span: None, ending: true, from: 0.0 },
-                            &mut accept,
-                        );
-                    }
-                    clear.map(|((ta, fa), (tb, fb))| {
-                        let t = if fa <= 0.0 {
-                            ta
-                        } else {
-                            root(ta, fa, tb, fb, 1e-15 * tb.abs().max(1.0), |t| {
-                                event_value(t, &mut integrator)
-                            })
-                        };
-                        // Just below 0 there: the face is coming clear, and a strike must rise
-                        // after it (a value of 0 would read as a strike at once, below).
-                        (t, -f64::MIN_POSITIVE)
-                    })
-                };
-                if let Some((from_tau, from_value)) = from {
-                    let mut previous = (from_tau, from_value);
-                    let mut rise = None;
-                    // (A step ends at the run's distance at the latest, so every start found
-                    // here is within the run.)
-                    for (q, &t) in checked_tau.iter().enumerate().skip(1) {
-                        if t <= from_tau {
+                        if t <= from.0 {
                             continue;
                         }
                         let value = checked_penetration(q);
-                        if value > 0.0 {
-                            rise = Some((previous, (t, value)));
+                        if across(value) {
+                            bracket = Some((previous, (t, value)));
                             break;
                         }
                         previous = (t, value);
                     }
-                    // Between the checked points: a grazing contact.
-                    if rise.is_none() {
+                    if bracket.is_none() {
                         let mut accept = |ta: f64, tb: f64| {
-                            let (fa, fb) =
-                                (event_value(ta, &mut integrator), event_value(tb, &mut integrator));
-                            let agrees = fa < 0.0 && fb > 0.0;
+                            let (fa, fb) = (event_value(ta, integrator), event_value(tb, integrator));
+                            let agrees = before(fa) && across(fb);
                             if agrees {
-                                rise = Some(((ta, fa), (tb, fb)));
+                                bracket = Some(((ta, fa), (tb, fb)));
                             }
                             agrees
                         };
-                        let from_fraction = ((from_tau - tau) / length).clamp(0.0, 1.0);
+                        let from_fraction = ((from.0 - tau) / length).clamp(0.0, 1.0);
                         guides.hidden_bracket(
                             face,
                             candidate,
-                            Sought { span: None, ending: false, from: from_fraction },
+                            Sought { span: None, ending: !rising, from: from_fraction },
                             &mut accept,
                         );
                     }
-                    if let Some(((ta, fa), (t, value))) = rise {
-                        let start = if fa >= 0.0 {
-                            ta
+                    bracket.map(|((ta, fa), (tb, fb))| {
+                        if before(fa) {
+                            root(ta, fa, tb, fb, 1e-15 * tb.abs().max(1.0), |t| event_value(t, integrator))
                         } else {
-                            root(ta, fa, t, value, 1e-15 * t.abs().max(1.0), |t| {
-                                event_value(t, &mut integrator)
-                            })
-                        };
-                        if event.is_none_or(|e| start < e.0) {
-                            event = Some((start, f));
+                            ta
                         }
+                    })
+                };
+                let from = if armed[f] {
+                    Some((tau, checked_penetration(0)))
+                } else {
+                    // Just below 0 where it comes clear: a strike must rise after it (a value of
+                    // 0 would read as a strike at once).
+                    crossing((tau, checked_penetration(0)), false, &mut integrator)
+                        .map(|clear| (clear, -f64::MIN_POSITIVE))
+                };
+                // (A step ends at the run's distance at the latest, so every start found here
+                // is within the run.)
+                if let Some(start) = from.and_then(|from| crossing(from, true, &mut integrator)) {
+                    if event.is_none_or(|e| start < e.0) {
+                        event = Some((start, f));
                     }
                 }
             }
