@@ -26,7 +26,8 @@
 
 use shaftslam::engine::compliance::{GuideSeries, Station};
 use shaftslam::engine::force::ForceLaw;
-use shaftslam::sustained::run::{run, Run, FACES};
+use shaftslam::sustained::run::{run, Run};
+use shaftslam::sustained::sides::FACES;
 use shaftslam::sustained::{SustainedLimits, SustainedRequest};
 
 /// Singularities' distance from the real axis, and the bunton's stiffness ratio `r`.

@@ -6,7 +6,8 @@ mod sustained_support;
 
 use serde_json::json;
 use shaftslam::engine::compliance::Station;
-use shaftslam::sustained::run::{run, Run, FACES};
+use shaftslam::sustained::run::{run, Run};
+use shaftslam::sustained::sides::FACES;
 use shaftslam::sustained::simulate;
 use sustained_support::{close, datum_json, normalised};
 

@@ -24,6 +24,7 @@ pub mod base;
 pub(crate) mod csv;
 pub mod events;
 pub mod parametric;
+pub mod search;
 pub mod sweep;
 pub mod table;
 pub mod units;
@@ -43,12 +44,11 @@ pub use amplification::{ComparisonInput, ComparisonModel, SDRC_CONTINUITY_FACTOR
 pub use base::{NormalisedBase, StudyBase, Target, DEFAULT_P_VALUES};
 pub use events::{EventCache, Events};
 pub use parametric::{ParametricParameter, ParametricRequest, ParametricResult, ParametricStudy};
+pub use search::{find_worst, SearchInput, SearchSettings};
 pub use sweep::{ImpactSweep, ImpactSweepRequest, ImpactSweepResult, Xi0GridInput};
 pub use table::{RatioTable, SummaryTable, SummaryTableSi};
 pub use units::{chunks, Mismatch, UnitOutput, Units};
-pub use worst_case::{
-    find_worst, SearchInput, SearchSettings, WorstCaseRequest, WorstCaseResult, WorstCaseStudy,
-};
+pub use worst_case::{WorstCaseRequest, WorstCaseResult, WorstCaseStudy};
 
 /// Bounds on the work of one study, set by whoever runs it (the service from its
 /// configuration).

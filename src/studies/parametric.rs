@@ -23,11 +23,11 @@ use utoipa::ToSchema;
 use super::amplification::{ComparisonInput, ComparisonModel};
 use super::base::{json_number, NormalisedBase, SharedInputs, StudyBase, Target};
 use super::csv::Csv;
+use super::search::{find_worst, Search, SearchInput, SearchSettings, WorstImpact};
 use super::table::{SummaryTable, SummaryTableSi};
 use super::units::{searches_of, Mismatch, UnitOutput, Units};
 use super::worst_case::{
-    amplification_of, find_worst, resolve_search, rows, with_reference, worst_case_csv, Search, SearchInput,
-    SearchSettings, WorstCaseComparison, WorstColumns, WorstImpact,
+    amplification_of, resolve_search, rows, with_reference, worst_case_csv, WorstCaseComparison, WorstColumns,
 };
 use super::{checked, count_in_range, flag, Events, Progress, StudyCost, StudyError, StudyLimits};
 use crate::case::{

@@ -20,7 +20,7 @@ use std::ops::Range;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::worst_case::Search;
+use super::search::Search;
 use super::{Events, StudyError};
 use crate::engine::Summary;
 

@@ -5,7 +5,8 @@ use super::result::{
     AdjacentSpanOverlaps, BuntonEnvelope, ContactTable, Envelopes, Regime, ReturnMap, SpanEnvelope,
     SustainedAccuracy, SustainedHistory, SustainedInputs, SustainedResult, SustainedSummary,
 };
-use super::run::{Guide, Run, FACES};
+use super::run::Run;
+use super::sides::{Guide, FACES};
 use super::SustainedError;
 use crate::case::ENGINE_VERSION;
 

@@ -18,56 +18,14 @@
 //! notice, far above what a converged contact shows (~1e-9 on the datum skip) and far below
 //! what an unrelated one does.
 
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
-
 use super::request::{NormalisedSustained, CONVERGENCE_CHECK_TOLERANCE_RATIO};
-use super::result::SustainedResult;
+use super::result::{ConvergenceCheck, SustainedResult};
 use super::SustainedError;
 use crate::numbers::six_significant;
 
 /// The relative difference beyond which two contacts, or two runs' largest bunton forces,
 /// are said to differ: 1 %.
 pub const THRESHOLD: f64 = 0.01;
-
-/// The run compared with itself at a tenth of its tolerance.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ConvergenceCheck {
-    /// The reference run's tolerance (the run's over 10).
-    pub reference_tolerance: f64,
-    /// The relative difference beyond which two contacts differ (0.01): same guide and plate,
-    /// start heights within this fraction of a span, rebound velocities and largest bunton
-    /// forces within this fraction of the larger (velocities below the impact velocity within
-    /// this fraction of it, forces within this fraction of the run's largest bunton force).
-    pub threshold: f64,
-    /// Contacts of the reference run (this run's are `summary.contacts`).
-    pub reference_contacts: usize,
-    /// Contacts from the first on that agree with the reference's.
-    pub agreeing_contacts: usize,
-    /// Hoisted distance at the start of the first contact that does not agree, m: the run's
-    /// horizon, beyond which its contacts depend on the tolerance. Absent when every contact
-    /// agrees (and both runs have as many).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub horizon_height_m: Option<f64>,
-    /// The largest relative difference of a rebound velocity or largest bunton force over the
-    /// agreeing contacts: how closely they agree.
-    pub agreeing_max_difference: f64,
-    /// The reference run's largest bunton force, N.
-    pub reference_max_bunton_force_n: f64,
-    /// Its relative difference from this run's.
-    pub max_bunton_force_difference: f64,
-    /// The reference run's regime classification.
-    pub reference_classification: String,
-    /// Whether it is this run's.
-    pub classification_agrees: bool,
-    /// The largest bunton force (within the threshold) and the classification agree: the run's
-    /// summary figures stand, whether or not every contact does.
-    pub summary_agrees: bool,
-    /// Every contact agrees, and so does the summary (`summary_agrees`).
-    pub converged: bool,
-    /// The comparison in words (what a report and the page print).
-    pub verdict: String,
-}
 
 /// Runs `case` again at a tenth of its tolerance (no histories) and compares it with its
 /// result `result`; `progress` as [`super::simulate`]'s.

@@ -20,7 +20,7 @@
 //! in one span, the higher inside a long step), except one that cannot reach the maximum
 //! already found (see [`Piece::maximum`]).
 
-use super::run::{FaceKinematics, FaceLoad, Maximum, Segment};
+use super::segment::{FaceKinematics, FaceLoad, Maximum, Segment};
 use crate::engine::force::{ContactState, ForceLaw, Stop, TENSION_TOLERANCE};
 use crate::engine::peaks::{
     brent_maximum, brent_maximum_seeded, hermite_start, parabola_start, rate_maximum,

@@ -28,7 +28,9 @@ pub mod monte_carlo;
 pub mod request;
 pub mod result;
 pub mod run;
+mod segment;
 pub mod shaft;
+pub mod sides;
 mod taylor;
 
 use std::fmt;
@@ -49,7 +51,8 @@ pub use request::{
     SustainedPhysicalInput, SustainedRequest, SustainedSkipInput,
 };
 pub use result::{ContactTable, SustainedResult};
-pub use run::{Face, Guide, Plate, Run};
+pub use run::Run;
+pub use sides::{Face, Guide, Plate};
 
 /// Why a valid run produced no result. Every bound has its own variant: a run that does not
 /// finish within its bounds is an error naming the bound, never a truncated answer.

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use utoipa::ToSchema;
 
-use super::run::Guide;
+use super::sides::Guide;
 use crate::case::{
     self, DimensionlessParameters, FieldError, GuideModelInput, GuideShape, HistoryInput, MethodInput,
     PhysicalInput, Problems, SamplingInput, Scales, SolverInput,

@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::request::Misalignment;
-use super::run::Guide;
+use super::sides::Guide;
 
 /// The guide faces' offsets, in units of the length scale `sqrt(I/A)`.
 #[derive(Debug, Clone, PartialEq)]
