@@ -46,7 +46,7 @@ pub fn sustained(path: &Path) -> ExitCode {
         Ok(request) => request,
         Err(e) => return fail(EXIT_INVALID, &format!("not a valid sustained-slamming document: {e}")),
     };
-    let normalised = match request.normalise(&SustainedLimits::default()) {
+    let normalised = match crate::sustained::normalise(&request, &SustainedLimits::default()) {
         Ok(n) => n,
         Err(errors) => {
             return fail(

@@ -122,6 +122,47 @@ async fn bad_input_names_each_field_and_its_range() {
     assert_eq!(res.status(), 422, "{}", res.text().await.unwrap());
 }
 
+/// A shaft whose guides close a plate's free play at the start is refused before any work, at
+/// its field, as a job too (it had been accepted, and the job failed as `model-not-applicable`
+/// once it ran).
+#[tokio::test]
+async fn a_misalignment_closing_the_free_play_at_the_start_is_refused_at_its_field() {
+    let s = start(settings()).await;
+    // The first seed whose shaft, at 50 mm RMS against 10 mm clearances, closes the free play
+    // at the start (found with the library's own check, so the test does not hang on a guess).
+    let with_seed = |seed: u64| {
+        let mut request = datum_skip(6.0);
+        request["misalignment"] = json!({ "rms_m": 0.05, "seed": seed });
+        request
+    };
+    let refused = (0..100)
+        .map(with_seed)
+        .find(|request| {
+            let request: SustainedRequest = serde_json::from_value(request.clone()).unwrap();
+            let case = request.normalise(&SustainedLimits::default()).unwrap();
+            shaftslam::sustained::run::check_start(&case).is_err()
+        })
+        .expect("a 50 mm RMS closes a 20 mm free play at the start for some seed below 100");
+    for asynchronous in [false, true] {
+        let mut request = refused.clone();
+        request["async"] = json!(asynchronous);
+        let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+        assert_eq!(res.status(), 422, "async {asynchronous}");
+        assert_eq!(res.headers()["content-type"], "application/problem+json");
+        let problem: Value = res.json().await.unwrap();
+        assert_eq!(problem["title"], "Invalid input", "{problem}");
+        let error = &problem["errors"][0];
+        assert_eq!(error["pointer"], "/misalignment/rms_m", "{problem}");
+        assert_eq!(error["value"], json!(0.05), "{problem}");
+        assert!(error["message"].as_str().unwrap().contains("inside guide"), "{problem}");
+        assert!(error["allowed"].as_str().unwrap().contains("clear of both at the start"), "{problem}");
+    }
+    // No job was made.
+    for state in ["queued", "running", "succeeded", "failed"] {
+        assert_eq!(s.metric(&format!("shaftslam_jobs{{state=\"{state}\"}}")).await, 0.0, "{state}");
+    }
+}
+
 #[tokio::test]
 async fn a_checked_run_carries_its_check_and_counts_both_runs_work() {
     let s = start(settings()).await;

@@ -250,7 +250,7 @@ fn a_top_plate_that_would_start_inside_the_opposite_guide_is_an_error() {
         b_m[level_0] = 0.025;
         b_m[level_0 + 1] = 0.025;
         document["misalignment"] = json!({ "a_m": vec![0.0; levels], "b_m": b_m });
-        let case = normalised(document);
+        let case = normalised(document.clone());
         let refused = |e: &SustainedError| {
             matches!(e, SustainedError::StartsInContact { plate, guide, penetration_m }
                 if plate == "top" && guide == "B" && (penetration_m - 0.005).abs() < 1e-12)
@@ -260,6 +260,13 @@ fn a_top_plate_that_would_start_inside_the_opposite_guide_is_an_error() {
         let ran = simulate(&case, &|_| true).unwrap_err();
         assert!(refused(&ran), "{model}: {ran:?}");
         assert!(ran.to_string().starts_with("the top plate starts"), "{ran}");
+        // A request's normalisation through the library's entry point names the table of the
+        // guide the plate would be inside.
+        let request: SustainedRequest = serde_json::from_value(document).unwrap();
+        let errors = shaftslam::sustained::normalise(&request, &SustainedLimits::default()).unwrap_err();
+        assert_eq!(errors.len(), 1, "{model}: {errors:?}");
+        assert_eq!(errors[0].pointer, "/misalignment/b_m", "{model}: {errors:?}");
+        assert!(errors[0].message.starts_with("the top plate starts"), "{model}: {errors:?}");
     }
 }
 

@@ -233,7 +233,7 @@ impl StudyRequest {
             StudyRequest::WorstCase(r) => Plan::WorstCase(r.normalise(&limits.studies)?),
             StudyRequest::Parametric(r) => Plan::Parametric(r.normalise(&limits.studies)?),
             StudyRequest::SustainedSlamming(r) => Plan::SustainedSlamming(Box::new(
-                r.normalise(&limits.sustained).map_err(|errors| InvalidCase { errors })?,
+                crate::sustained::normalise(r, &limits.sustained).map_err(|errors| InvalidCase { errors })?,
             )),
             StudyRequest::SustainedMonteCarlo(r) => {
                 let study = r.normalise(&limits.sustained)?;

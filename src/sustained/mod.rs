@@ -47,8 +47,8 @@ pub(crate) fn floor_to_i64(x: f64) -> i64 {
 
 pub use monte_carlo::{MonteCarloRequest, MonteCarloResult, NormalisedMonteCarlo, SeedsInput};
 pub use request::{
-    InitialInput, MisalignmentInput, NormalisedSustained, SustainedCost, SustainedLimits, SustainedModel,
-    SustainedPhysicalInput, SustainedRequest, SustainedSkipInput,
+    InitialInput, Misalignment, MisalignmentInput, NormalisedSustained, SustainedCost, SustainedLimits,
+    SustainedModel, SustainedPhysicalInput, SustainedRequest, SustainedSkipInput,
 };
 pub use result::{ContactTable, SustainedResult};
 pub use run::Run;
@@ -182,6 +182,56 @@ impl SustainedError {
             _ => false,
         }
     }
+}
+
+/// Normalises a run's request (`SustainedRequest::normalise`) and checks that the run can
+/// start ([`run::check_start`]): a misalignment that closes a plate's free play at the start —
+/// the top plate touching its first guide would already be inside the other, or the bottom
+/// plate (at the middle of its free play plus `bottom_plate_offset_m`) inside either — is a
+/// problem of the field that made it, answered with the request's other problems' form,
+/// rather than a run that is refused once it begins (as a job, after it was accepted). The
+/// service and the command line take a run through this; a Monte Carlo study checks every
+/// seed's shaft in its own normalisation, at its `rms_m`.
+pub fn normalise(
+    request: &SustainedRequest,
+    limits: &SustainedLimits,
+) -> Result<NormalisedSustained, Vec<crate::case::FieldError>> {
+    let case = request.normalise(limits)?;
+    match run::check_start(&case) {
+        Ok(()) => Ok(case),
+        Err(error) => Err(vec![start_problem(&case, &error)]),
+    }
+}
+
+/// The field a start that fails [`run::check_start`] is blamed on: the misalignment where
+/// there is one (its RMS, or the table of the guide the plate would be inside), else the
+/// bottom plate's offset (straight guides close no free play).
+fn start_problem(case: &NormalisedSustained, error: &SustainedError) -> crate::case::FieldError {
+    let guide = match error {
+        SustainedError::StartsInContact { guide, .. } => guide.as_str(),
+        _ => "",
+    };
+    let clear = format!(
+        "guides that leave each plate clear of both at the start (clearances {} m and {} m: the top plate \
+         touching guide {} clear of the other, the bottom plate at the middle of its free play plus \
+         bottom_plate_offset_m clear of either)",
+        case.clearance_a_m,
+        case.clearance_b_m,
+        case.first_impact_guide.name()
+    );
+    let (pointer, value) = match &case.misalignment {
+        Misalignment::Generated { rms_m, .. } => {
+            ("/misalignment/rms_m".to_string(), serde_json::json!(rms_m))
+        }
+        Misalignment::Table { a_m, b_m, .. } => {
+            let (name, values) = if guide == "A" { ("a_m", a_m) } else { ("b_m", b_m) };
+            (format!("/misalignment/{name}"), serde_json::json!(values))
+        }
+        Misalignment::None => {
+            ("/initial/bottom_plate_offset_m".to_string(), serde_json::json!(case.bottom_plate_offset_m))
+        }
+    };
+    crate::case::FieldError { pointer, value, allowed: clear, message: error.to_string() }
 }
 
 /// Runs `case` and assembles its result document.

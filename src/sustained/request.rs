@@ -519,7 +519,9 @@ fn bunton_levels(xi0: f64, spacing_spans: f64, spans: f64) -> (i64, i64) {
 
 impl SustainedRequest {
     /// Fills in defaults, reduces the physical inputs and checks everything against the
-    /// model's domain and `limits`: every problem is reported.
+    /// model's domain and `limits`: every problem is reported. Whether the shaft lets the run
+    /// start (no plate inside a misaligned guide) is the run's own check, which
+    /// `sustained::normalise` adds: what the service and the command line call.
     pub fn normalise(&self, limits: &SustainedLimits) -> Result<NormalisedSustained, Vec<FieldError>> {
         let mut problems = Problems::default();
         let mut warnings = Vec::new();
