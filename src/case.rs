@@ -334,7 +334,7 @@ impl Problems {
                 self.push(pointer, Value::Null, allowed, "required");
                 None
             }
-            Some(v) if v.is_finite() && ok(v) => Some(v),
+            Some(v) if v.is_finite() && ok(v) => Some(crate::numbers::fold_negative_zero(v)),
             Some(v) => {
                 self.push(pointer, json!(v), allowed, "out of range");
                 None

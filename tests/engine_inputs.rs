@@ -208,6 +208,15 @@ fn ids_are_stable_and_distinguish_cases() {
     assert_eq!(history.tau.len(), 200);
     assert!(history.columns().iter().all(|(_, c)| c.len() == 200));
     assert_eq!(result.history_si.unwrap().time_s.len(), 200);
+    // −0 is 0: the same case, one id (the ids hash the normalised numbers' bits).
+    let zeros = |zero: f64| {
+        let mut parameters = valid_dimensionless();
+        parameters["p"] = json!(zero);
+        parameters["xi0"] = json!(zero);
+        case(json!({ "dimensionless": parameters })).normalise(&Limits::default()).unwrap()
+    };
+    assert_eq!(zeros(-0.0).id(), zeros(0.0).id());
+    assert_eq!(simulate(&zeros(-0.0)).unwrap().summary, simulate(&zeros(0.0)).unwrap().summary);
 }
 
 /// Sizes each valid alone whose combination leaves floating point (schemathesis sent 5e-324

@@ -103,6 +103,18 @@ fn ids_are_stable_and_distinguish_requests() {
     explicit["contact_damping_ratio"] = 0.0.into();
     explicit["initial"] = json!({ "bottom_plate_offset_m": 0.0, "bottom_plate_velocity_m_s": 0.0 });
     assert_eq!(normalised(explicit).id(), a.id());
+    // −0 is 0 (the same run; the ids hash bits): offsets, velocities, damping, table entries.
+    let mut negative_zeros = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+    negative_zeros["contact_damping_ratio"] = json!(-0.0);
+    negative_zeros["initial"] = json!({ "bottom_plate_offset_m": -0.0, "bottom_plate_velocity_m_s": -0.0 });
+    assert!(negative_zeros.to_string().contains("-0.0"), "the document carries −0: {negative_zeros}");
+    assert_eq!(normalised(negative_zeros).id(), a.id());
+    // An RMS of 0 is straight guides, whatever its seed.
+    for seed in [1, 2] {
+        let mut unmisaligned = datum_json("rigid_skip", 0.3, 0.01, 10.0);
+        unmisaligned["misalignment"] = json!({ "rms_m": 0.0, "seed": seed });
+        assert_eq!(normalised(unmisaligned).id(), a.id(), "seed {seed}");
+    }
     for changed in [datum_json("corner", 0.3, 0.01, 10.0), datum_json("rigid_skip", 0.3, 0.011, 10.0)] {
         assert_ne!(normalised(changed).id(), a.id());
     }

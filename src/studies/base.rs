@@ -246,7 +246,7 @@ pub(crate) fn resolve_p_values(
                     ok = false;
                 }
             }
-            ok.then(|| values.to_vec())
+            ok.then(|| values.iter().map(|&p| crate::numbers::fold_negative_zero(p)).collect())
         }
         None => Some(match base_p {
             Some(p) if base.has_axial_load() => vec![p],

@@ -258,7 +258,7 @@ fn resolve_values(
             ok = false;
         }
     }
-    ok.then_some(values)
+    ok.then(|| values.into_iter().map(crate::numbers::fold_negative_zero).collect())
 }
 
 impl ParametricRequest {

@@ -94,7 +94,7 @@ pub(crate) fn resolve_xi0_grid(
                     ok = false;
                 }
             }
-            ok.then(|| values.clone())
+            ok.then(|| values.iter().map(|&x| crate::numbers::fold_negative_zero(x)).collect())
         }
         (None, true) => {
             let start = problems.number("/xi0/start", grid.start, in_span, "0 ≤ start < 1");

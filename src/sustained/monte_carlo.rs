@@ -182,7 +182,9 @@ impl MonteCarloRequest {
         };
         let max = limits.max_misalignment_rms_m;
         let rms = match self.rms_m {
-            Some(r) if r.is_finite() && (0.0..=max).contains(&r) => Some(r),
+            Some(r) if r.is_finite() && (0.0..=max).contains(&r) => {
+                Some(crate::numbers::fold_negative_zero(r))
+            }
             Some(r) => {
                 push("/rms_m", json!(r), &format!("0 ≤ rms_m ≤ {max}"), "out of range");
                 None

@@ -1045,7 +1045,14 @@ impl SustainedRequest {
                     None
                 }
             };
-            return Some(Misalignment::Generated { rms_m: rms?, seed: seed? });
+            let (rms_m, seed) = (rms?, seed?);
+            // An RMS of 0 is straight guides whatever the seed: one shaft, so one id and one
+            // cached result (every offset a seed draws is 0 there).
+            return Some(if rms_m == 0.0 {
+                Misalignment::None
+            } else {
+                Misalignment::Generated { rms_m, seed }
+            });
         }
         let mut table_of = |name: &str, values: &Option<Vec<f64>>| -> Option<Vec<f64>> {
             let pointer = format!("/misalignment/{name}");
@@ -1080,7 +1087,7 @@ impl SustainedRequest {
                     ok = false;
                 }
             }
-            ok.then(|| values.clone())
+            ok.then(|| values.iter().map(|&v| crate::numbers::fold_negative_zero(v)).collect())
         };
         let a = table_of("a_m", &input.a_m);
         let b = table_of("b_m", &input.b_m);
