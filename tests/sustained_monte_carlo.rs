@@ -59,6 +59,14 @@ fn bad_studies_name_their_fields() {
     for expected in ["/rms_m", "/seeds", "/run/misalignment", "/run/physical/clearance_a_m"] {
         assert!(pointers.contains(&expected), "{expected} missing from {pointers:?}");
     }
+    // A seed listed twice would count one shaft twice in the distribution.
+    let document =
+        json!({ "run": datum_json("rigid_skip", 0.3, 0.01, 5.0), "seeds": [3, 5, 3], "rms_m": 0.002 });
+    let request: MonteCarloRequest = serde_json::from_value(document).unwrap();
+    let invalid = request.normalise(&SustainedLimits::default()).unwrap_err();
+    assert_eq!(invalid.errors.len(), 1, "{invalid:?}");
+    assert_eq!(invalid.errors[0].pointer, "/seeds/2");
+    assert!(invalid.errors[0].message.contains("seed 3 is given twice"), "{invalid:?}");
 }
 
 #[test]

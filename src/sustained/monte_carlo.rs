@@ -30,7 +30,7 @@ use crate::studies::{Events, ProgressShare, StudyError};
 pub enum SeedsInput {
     /// The seeds `0..count`.
     Count(u64),
-    /// These seeds, in this order.
+    /// These seeds, in this order, each once.
     List(Vec<u64>),
 }
 
@@ -196,7 +196,27 @@ impl MonteCarloRequest {
         };
         let seeds: Option<Vec<u64>> = match &self.seeds {
             Some(SeedsInput::Count(n)) if *n >= 1 && *n <= MAX_SEEDS as u64 => Some((0..*n).collect()),
-            Some(SeedsInput::List(list)) if !list.is_empty() && list.len() <= MAX_SEEDS => Some(list.clone()),
+            Some(SeedsInput::List(list)) if !list.is_empty() && list.len() <= MAX_SEEDS => {
+                // A seed given twice is one shaft counted twice: the distribution would weigh
+                // it double (a list is a sample of shafts, each drawn once).
+                let mut first_at = std::collections::HashMap::with_capacity(list.len());
+                let repeated = list
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, &seed)| first_at.insert(seed, i).map(|first| (first, i, seed)));
+                match repeated {
+                    None => Some(list.clone()),
+                    Some((first, i, seed)) => {
+                        push(
+                            &format!("/seeds/{i}"),
+                            json!(seed),
+                            "distinct seeds (each seed is one shaft)",
+                            &format!("seed {seed} is given twice, at /seeds/{first} and /seeds/{i}"),
+                        );
+                        None
+                    }
+                }
+            }
             other => {
                 push(
                     "/seeds",
