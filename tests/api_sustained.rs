@@ -120,6 +120,33 @@ async fn bad_input_names_each_field_and_its_range() {
     request["physical"]["clearance_c_m"] = json!(0.01);
     let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
     assert_eq!(res.status(), 422, "{}", res.text().await.unwrap());
+
+    // A misspelt `async`: the members the route accepts are listed, `async` among them (the
+    // body's parser takes `async` off before the request's own, which lists only its fields).
+    let mut request = datum_skip(6.0);
+    request["asynch"] = json!(true);
+    let res = s.post_json("/v1/sustained-slamming", &request).send().await.unwrap();
+    assert_eq!(res.status(), 422);
+    let problem: Value = res.json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "/asynch", "{problem}");
+    for text in [&problem["errors"][0]["message"], &problem["detail"]] {
+        let text = text.as_str().unwrap();
+        assert!(text.contains("expected one of `physical`") && text.contains(", `async`"), "{text}");
+    }
+    // Unknown members deeper down are the request's alone.
+    let mut request = datum_skip(6.0);
+    request["physical"]["asynch"] = json!(true);
+    let problem: Value =
+        s.post_json("/v1/sustained-slamming", &request).send().await.unwrap().json().await.unwrap();
+    assert!(!problem["detail"].as_str().unwrap().contains("`async`"), "{problem}");
+
+    // A seed beyond 2⁶⁴ − 1 (JSON reads it as a floating-point number): the range is said.
+    let mut request = datum_skip(6.0);
+    request["misalignment"]["seed"] = serde_json::from_str::<Value>("18446744073709551616").unwrap();
+    let problem: Value =
+        s.post_json("/v1/sustained-slamming", &request).send().await.unwrap().json().await.unwrap();
+    assert_eq!(problem["errors"][0]["pointer"], "/misalignment/seed", "{problem}");
+    assert!(problem["detail"].as_str().unwrap().contains("0 ≤ n ≤ 18446744073709551615"), "{problem}");
 }
 
 /// A shaft whose guides close a plate's free play at the start is refused before any work, at

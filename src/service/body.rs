@@ -130,9 +130,11 @@ fn plain_message(error: &serde_json::Error) -> String {
     for (rust, json) in [
         ("expected f64", "expected a number"),
         ("expected f32", "expected a number"),
-        ("expected u64", "expected a whole number ≥ 0"),
-        ("expected u32", "expected a whole number ≥ 0"),
-        ("expected usize", "expected a whole number ≥ 0"),
+        // (The bounds said, since the commonest miss is a seed beyond 2⁶⁴ − 1, which JSON
+        // reads as a floating-point number.)
+        ("expected u64", "expected a whole number 0 ≤ n ≤ 18446744073709551615"),
+        ("expected u32", "expected a whole number 0 ≤ n ≤ 4294967295"),
+        ("expected usize", "expected a whole number 0 ≤ n ≤ 18446744073709551615"),
         ("expected i64", "expected a whole number"),
         ("expected a boolean", "expected true or false"),
     ] {

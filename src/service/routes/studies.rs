@@ -113,8 +113,31 @@ impl<R: DeserializeOwned + serde::Serialize> StudyBody<R> {
     #[allow(clippy::result_large_err)]
     fn parse(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Self, ApiError> {
         let (body, run_async) = split_async(body)?;
-        Ok(StudyBody { request: body::parse_document(headers, body)?, run_async })
+        let request = body::parse_document(headers, body).map_err(with_async_listed)?;
+        Ok(StudyBody { request, run_async })
     }
+}
+
+/// An unknown member at the top of a study's body is answered with the members the route
+/// accepts: the request's, which serde lists, and `async`, which parsing took off first and
+/// serde never saw (a client that misspelt `async` would not learn its name).
+fn with_async_listed(mut error: ApiError) -> ApiError {
+    let top_level = |pointer: &str| pointer.len() > 1 && !pointer[1..].contains('/');
+    let list_async = |text: &mut String| {
+        if text.starts_with("unknown field") && text.contains(", expected one of ") {
+            // The list ends the message; the detail adds ` (at /…)` after it.
+            let end = text.find(" (at /").unwrap_or(text.len());
+            text.insert_str(end, ", `async`");
+        }
+    };
+    let problem = &mut *error.problem;
+    if let Some([only]) = problem.errors.as_deref_mut() {
+        if top_level(&only.pointer) {
+            list_async(&mut only.message);
+            list_async(&mut problem.detail);
+        }
+    }
+    error
 }
 
 impl<R: ToSchema> PartialSchema for StudyBody<R> {
