@@ -1259,7 +1259,7 @@ export interface components {
              */
             amplification?: boolean | null;
             compare_with?: null | components["schemas"]["ComparisonInput"];
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. A study whose result is already held is answered at once either way (200, `X-Cache: hit`): there is nothing left to run. */
             async?: boolean;
         };
         /**
@@ -1567,7 +1567,7 @@ export interface components {
              * @description Bins of the histogram of the largest bunton force (default 20; 1 ≤ bins ≤ 1000).
              */
             histogram_bins?: number | null;
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. A study whose result is already held is answered at once either way (200, `X-Cache: hit`): there is nothing left to run. */
             async?: boolean;
         };
         /** @description The distribution of the largest bunton force over the seeds. */
@@ -1783,7 +1783,7 @@ export interface components {
              */
             amplification?: boolean | null;
             compare_with?: null | components["schemas"]["ComparisonInput"];
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. A study whose result is already held is answered at once either way (200, `X-Cache: hit`): there is nothing left to run. */
             async?: boolean;
         };
         /**
@@ -2806,7 +2806,7 @@ export interface components {
              *     least 1e-12. Not in a Monte Carlo study's `run` (its answer is the distribution).
              */
             convergence_check?: boolean | null;
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. A study whose result is already held is answered at once either way (200, `X-Cache: hit`): there is nothing left to run. */
             async?: boolean;
         } & (unknown | unknown);
         /** @description The result of a sustained-slamming run. */
@@ -3016,7 +3016,7 @@ export interface components {
             /** @description Also report each worst value over the worst value at `p = 0` (default false). */
             amplification?: boolean | null;
             compare_with?: null | components["schemas"]["ComparisonInput"];
-            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. */
+            /** @description Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` (default false: a job only when the study is expected to need more than `studies.max_sync_events` events). The same as `?async=true`; the query wins. A study whose result is already held is answered at once either way (200, `X-Cache: hit`): there is nothing left to run. */
             async?: boolean;
         };
         /** @description Worst cases: one row per `(p, target)`, `p` major. */
@@ -3882,7 +3882,8 @@ export interface operations {
             query?: {
                 /**
                  * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-                 *     The same as `"async": true` at the top level of the body.
+                 *     The same as `"async": true` at the top level of the body. A study whose result is
+                 *     already held is answered at once either way (200, `X-Cache: hit`).
                  */
                 async?: boolean;
             };
@@ -4021,7 +4022,8 @@ export interface operations {
             query?: {
                 /**
                  * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-                 *     The same as `"async": true` at the top level of the body.
+                 *     The same as `"async": true` at the top level of the body. A study whose result is
+                 *     already held is answered at once either way (200, `X-Cache: hit`).
                  */
                 async?: boolean;
             };
@@ -4160,7 +4162,8 @@ export interface operations {
             query?: {
                 /**
                  * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-                 *     The same as `"async": true` at the top level of the body.
+                 *     The same as `"async": true` at the top level of the body. A study whose result is
+                 *     already held is answered at once either way (200, `X-Cache: hit`).
                  */
                 async?: boolean;
             };
@@ -4299,7 +4302,8 @@ export interface operations {
             query?: {
                 /**
                  * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-                 *     The same as `"async": true` at the top level of the body.
+                 *     The same as `"async": true` at the top level of the body. A study whose result is
+                 *     already held is answered at once either way (200, `X-Cache: hit`).
                  */
                 async?: boolean;
             };
@@ -4590,7 +4594,8 @@ export interface operations {
             query?: {
                 /**
                  * @description `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-                 *     The same as `"async": true` at the top level of the body.
+                 *     The same as `"async": true` at the top level of the body. A study whose result is
+                 *     already held is answered at once either way (200, `X-Cache: hit`).
                  */
                 async?: boolean;
             };

@@ -46,7 +46,8 @@ pub struct IfNoneMatch {
 #[serde(deny_unknown_fields)]
 pub struct StudyQuery {
     /// `true`: run the study as a job whatever its size (202 with `Location: /v1/jobs/{id}`).
-    /// The same as `"async": true` at the top level of the body.
+    /// The same as `"async": true` at the top level of the body. A study whose result is
+    /// already held is answered at once either way (200, `X-Cache: hit`).
     #[serde(rename = "async")]
     #[param(rename = "async")]
     pub run_async: Option<bool>,
@@ -149,7 +150,9 @@ impl<R: ToSchema> PartialSchema for StudyBody<R> {
                 .description(Some(
                     "Run the study as a job whatever its size: 202 with `Location: /v1/jobs/<id>` \
                      (default false: a job only when the study is expected to need more than \
-                     `studies.max_sync_events` events). The same as `?async=true`; the query wins.",
+                     `studies.max_sync_events` events). The same as `?async=true`; the query wins. \
+                     A study whose result is already held is answered at once either way (200, \
+                     `X-Cache: hit`): there is nothing left to run.",
                 ))
                 .build();
             object.properties.insert("async".to_string(), flag.into());
