@@ -253,6 +253,44 @@ fn plates_closer_than_a_span_on_one_guide_are_an_error_not_a_number() {
 /// the bottom plate's start alone and ran such a case with the top plate inside B and no
 /// force on it (found by a review). Both models, and the check a Monte Carlo study makes of
 /// every seed before it runs (`check_start`), refuse it naming the plate and the guide.
+/// Guides whose offsets close the free play at a level the plates reach later in the run (the
+/// faces would cross there: no plate passes between them) are refused before the run, at
+/// that level's entry of the table; narrowed but open, the run goes through.
+#[test]
+fn guides_that_close_the_free_play_along_the_run_are_an_error() {
+    // (The rigid skip's table starts two levels lower, at its bottom plate's.)
+    for (model, levels, level_0) in [("rigid_skip", 14, 2), ("corner", 12, 0)] {
+        let shaft = |b_m_at_level_6: f64| {
+            let mut document = datum_json(model, 0.0, 0.01, 10.0);
+            let mut b_m = vec![0.0; levels];
+            b_m[level_0 + 6] = b_m_at_level_6;
+            document["misalignment"] = json!({ "a_m": vec![0.0; levels], "b_m": b_m });
+            document
+        };
+        // 20 mm of free play, guide B 21 mm towards A at level 6.
+        let closed = normalised(shaft(0.021));
+        let refused = |e: &SustainedError| {
+            matches!(e, SustainedError::FreePlayClosed { level: 6, free_play_m }
+                if (free_play_m + 0.001).abs() < 1e-12)
+        };
+        let checked = shaftslam::sustained::run::check_start(&closed).unwrap_err();
+        assert!(refused(&checked), "{model}: {checked:?}");
+        let ran = simulate(&closed, &|_| true).unwrap_err();
+        assert!(refused(&ran), "{model}: {ran:?}");
+        assert!(ran.is_model_limit());
+        let request: SustainedRequest = serde_json::from_value(shaft(0.021)).unwrap();
+        let errors = shaftslam::sustained::normalise(&request, &SustainedLimits::default()).unwrap_err();
+        assert_eq!(errors.len(), 1, "{model}: {errors:?}");
+        assert_eq!(errors[0].pointer, format!("/misalignment/b_m/{}", level_0 + 6), "{model}");
+        assert_eq!(errors[0].value, json!(0.021), "{model}");
+        assert!(errors[0].message.contains("close the free play at bunton level 6"), "{errors:?}");
+        // Narrowed to 5 mm there, the run passes it.
+        let narrowed = normalised(shaft(0.015));
+        let result = simulate(&narrowed, &|_| true).unwrap();
+        assert!(result.summary.contacts > 0, "{model}");
+    }
+}
+
 #[test]
 fn a_top_plate_that_would_start_inside_the_opposite_guide_is_an_error() {
     // (The rigid skip's table starts two levels lower, at its bottom plate's.)

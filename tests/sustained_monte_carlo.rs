@@ -83,16 +83,15 @@ fn a_seed_whose_guides_reach_into_the_free_play_is_refused_before_the_study_runs
     assert_eq!(invalid.errors.len(), 1);
     let error = &invalid.errors[0];
     assert_eq!(error.pointer, "/rms_m");
-    assert!(error.message.starts_with("seed ") && error.message.contains("inside guide"), "{error:?}");
-    // The seed named is one whose single run does fail to start.
-    let seed: u64 = error.message["seed ".len()..].split(':').next().unwrap().parse().unwrap();
+    assert!(error.message.starts_with("seed "), "{error:?}");
+    // The seed named is one whose single run does fail to start, for the reason given (at
+    // 7 mm RMS against 20 mm of free play most seeds' guides close it somewhere in 10 spans).
+    let (seed, reason) = error.message["seed ".len()..].split_once(": ").unwrap();
     let mut document = datum_json("rigid_skip", 0.0, 0.01, 10.0);
-    document["misalignment"] = json!({ "rms_m": 0.007, "seed": seed });
-    let single = simulate(&normalised(document), &|_| true);
-    assert!(
-        matches!(single, Err(shaftslam::sustained::SustainedError::StartsInContact { .. })),
-        "{single:?}"
-    );
+    document["misalignment"] = json!({ "rms_m": 0.007, "seed": seed.parse::<u64>().unwrap() });
+    let single = simulate(&normalised(document), &|_| true).unwrap_err();
+    assert!(single.is_model_limit(), "{single:?}");
+    assert_eq!(single.to_string(), reason);
     // At 2 mm every seed starts.
     assert!(study(0.002).is_ok());
 }

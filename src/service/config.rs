@@ -343,6 +343,7 @@ impl Settings {
             max_steps_per_span: self.sustained.max_steps_per_span,
             max_history_points: self.limits.max_history_points,
             max_fourier_terms: self.limits.max_fourier_terms,
+            max_study_events: self.studies.max_events,
             ..crate::sustained::SustainedLimits::default()
         }
     }

@@ -236,22 +236,7 @@ impl StudyRequest {
                 crate::sustained::normalise(r, &limits.sustained).map_err(|errors| InvalidCase { errors })?,
             )),
             StudyRequest::SustainedMonteCarlo(r) => {
-                let study = r.normalise(&limits.sustained)?;
-                let events = study.unit_costs().iter().sum::<usize>();
-                if events > limits.studies.max_events {
-                    // The studies' bound on work per request, in the same unit (single events).
-                    return Err(InvalidCase {
-                        errors: vec![crate::case::FieldError {
-                            pointer: String::new(),
-                            value: serde_json::json!(events),
-                            allowed: format!("at most {} events per study", limits.studies.max_events),
-                            message: "the Monte Carlo study needs more work (in single events' worth) than \
-                                      this service computes in one study; use fewer seeds or spans"
-                                .into(),
-                        }],
-                    });
-                }
-                Plan::SustainedMonteCarlo(Box::new(study))
+                Plan::SustainedMonteCarlo(Box::new(r.normalise(&limits.sustained)?))
             }
         })
     }

@@ -107,6 +107,15 @@ pub enum SustainedError {
         /// Its penetration, m.
         penetration_m: f64,
     },
+    /// The guides' offsets close the free play at a bunton level a plate passes: guide B's face
+    /// reaches guide A's or beyond it (`C_A + C_B + e_A − e_B ≤ 0`), where no plate can pass
+    /// between them.
+    FreePlayClosed {
+        /// The bunton level (0: the bunton below the first impact).
+        level: i64,
+        /// The free play there, m (≤ 0).
+        free_play_m: f64,
+    },
     /// A non-finite number appeared (a defect: reported rather than returned).
     NonFinite {
         /// What it was.
@@ -155,7 +164,15 @@ impl fmt::Display for SustainedError {
             ),
             SustainedError::StartsInContact { plate, guide, penetration_m } => write!(
                 f,
-                "the {plate} plate starts {penetration_m:e} m inside guide {guide} (misalignment larger than its free play)"
+                "the {plate} plate starts {} m inside guide {guide} (misalignment larger than its free play)",
+                crate::numbers::six_significant(*penetration_m)
+            ),
+            SustainedError::FreePlayClosed { level, free_play_m } => write!(
+                f,
+                "the guides' offsets close the free play at bunton level {level}: guide B's face is {} m past \
+                 guide A's there (the clearances plus guide A's offset less guide B's), so no plate can pass \
+                 between them (misalignment larger than the clearances allow)",
+                crate::numbers::six_significant(-free_play_m)
             ),
             SustainedError::NonFinite { what } => {
                 write!(f, "the computation produced a non-finite {what}; no result is returned")
@@ -177,7 +194,9 @@ impl SustainedError {
     /// must change (the skip's geometry, the misalignment), not the bounds.
     pub fn is_model_limit(&self) -> bool {
         match self {
-            SustainedError::TwoPlatesOnOneSpan { .. } | SustainedError::StartsInContact { .. } => true,
+            SustainedError::TwoPlatesOnOneSpan { .. }
+            | SustainedError::StartsInContact { .. }
+            | SustainedError::FreePlayClosed { .. } => true,
             SustainedError::ReferenceRun { error, .. } => error.is_model_limit(),
             _ => false,
         }
@@ -185,10 +204,11 @@ impl SustainedError {
 }
 
 /// Normalises a run's request (`SustainedRequest::normalise`) and checks that the run can
-/// start ([`run::check_start`]): a misalignment that closes a plate's free play at the start —
-/// the top plate touching its first guide would already be inside the other, or the bottom
-/// plate (at the middle of its free play plus `bottom_plate_offset_m`) inside either — is a
-/// problem of the field that made it, answered with the request's other problems' form,
+/// start ([`run::check_start`]): a misalignment that closes the free play at a bunton level
+/// the plates pass, or a plate's free play at the start — the top plate touching its first
+/// guide would already be inside the other, or the bottom plate (at the middle of its free
+/// play plus `bottom_plate_offset_m`) inside either — is a problem of the field that made it,
+/// answered with the request's other problems' form,
 /// rather than a run that is refused once it begins (as a job, after it was accepted). The
 /// service and the command line take a run through this; a Monte Carlo study checks every
 /// seed's shaft in its own normalisation, at its `rms_m`.
@@ -203,18 +223,20 @@ pub fn normalise(
     }
 }
 
-/// The field a start that fails [`run::check_start`] is blamed on: the misalignment where
-/// there is one (its RMS, or the table of the guide the plate would be inside), else the
-/// bottom plate's offset (straight guides close no free play).
+/// The field a shaft that fails [`run::check_start`] is blamed on: the misalignment where
+/// there is one (its RMS, or the table of the guide a plate would be inside — at the level
+/// where the free play closes), else the bottom plate's offset (straight guides close no free
+/// play).
 fn start_problem(case: &NormalisedSustained, error: &SustainedError) -> crate::case::FieldError {
-    let guide = match error {
-        SustainedError::StartsInContact { guide, .. } => guide.as_str(),
-        _ => "",
+    let (guide, level) = match error {
+        SustainedError::StartsInContact { guide, .. } => (guide.as_str(), None),
+        SustainedError::FreePlayClosed { level, .. } => ("B", Some(*level)),
+        _ => ("", None),
     };
-    let clear = format!(
-        "guides that leave each plate clear of both at the start (clearances {} m and {} m: the top plate \
-         touching guide {} clear of the other, the bottom plate at the middle of its free play plus \
-         bottom_plate_offset_m clear of either)",
+    let allowed = format!(
+        "guides that leave the free play open at every bunton level the plates pass and each plate clear of \
+         both at the start (clearances {} m and {} m: the top plate touching guide {} clear of the other, the \
+         bottom plate at the middle of its free play plus bottom_plate_offset_m clear of either)",
         case.clearance_a_m,
         case.clearance_b_m,
         case.first_impact_guide.name()
@@ -223,15 +245,18 @@ fn start_problem(case: &NormalisedSustained, error: &SustainedError) -> crate::c
         Misalignment::Generated { rms_m, .. } => {
             ("/misalignment/rms_m".to_string(), serde_json::json!(rms_m))
         }
-        Misalignment::Table { a_m, b_m, .. } => {
+        Misalignment::Table { first_level, a_m, b_m } => {
             let (name, values) = if guide == "A" { ("a_m", a_m) } else { ("b_m", b_m) };
-            (format!("/misalignment/{name}"), serde_json::json!(values))
+            match level.map(|level| (level - first_level) as usize).filter(|&i| i < values.len()) {
+                Some(i) => (format!("/misalignment/{name}/{i}"), serde_json::json!(values[i])),
+                None => (format!("/misalignment/{name}"), serde_json::json!(values)),
+            }
         }
         Misalignment::None => {
             ("/initial/bottom_plate_offset_m".to_string(), serde_json::json!(case.bottom_plate_offset_m))
         }
     };
-    crate::case::FieldError { pointer, value, allowed: clear, message: error.to_string() }
+    crate::case::FieldError { pointer, value, allowed, message: error.to_string() }
 }
 
 /// Runs `case` and assembles its result document.

@@ -284,6 +284,22 @@ impl MonteCarloRequest {
         match (base, rms, seeds, bins) {
             (Some(base), Some(rms_m), Some(seeds), Some(histogram_bins)) if errors.is_empty() => {
                 let study = NormalisedMonteCarlo { base, rms_m, seeds, histogram_bins };
+                // The studies' bound on work per request, in their unit (single events), before
+                // the seeds' shafts are looked at: that look visits every bunton level of every
+                // seed, so its own work follows the study's size.
+                let events = study.unit_costs().iter().sum::<usize>();
+                if events > limits.max_study_events {
+                    return Err(InvalidCase {
+                        errors: vec![FieldError {
+                            pointer: String::new(),
+                            value: json!(events),
+                            allowed: format!("at most {} events per study", limits.max_study_events),
+                            message: "the Monte Carlo study needs more work (in single events' worth) than \
+                                      this service computes in one study; use fewer seeds or spans"
+                                .into(),
+                        }],
+                    });
+                }
                 // Every seed's shaft must let the run start (a guide reaching into a plate's
                 // free play is an invalid start). Checked here for all seeds — a few
                 // microseconds each — rather than failing the whole study at that seed.
@@ -295,8 +311,9 @@ impl MonteCarloRequest {
                                 pointer: "/rms_m".to_string(),
                                 value: json!(rms_m),
                                 allowed: format!(
-                                    "an RMS at which no seed's guides reach into a plate's free play at the \
-                                     start (clearances {} m and {} m)",
+                                    "an RMS at which no seed's guides close the free play at a bunton level \
+                                     the plates pass or reach into a plate's at the start (clearances {} m \
+                                     and {} m)",
                                     c.clearance_a_m, c.clearance_b_m
                                 ),
                                 message: format!("seed {}: {e}", study.seeds[unit]),

@@ -261,6 +261,10 @@ pub struct SustainedLimits {
     pub max_fourier_terms: usize,
     /// Largest misalignment RMS, m (default 0.1: far beyond any installed shaft).
     pub max_misalignment_rms_m: f64,
+    /// Most work a Monte Carlo study may need, in single events' worth (default 1 000 000, the
+    /// studies' `max_events`, which the service sets it to). Checked before every seed's shaft
+    /// is, so that the checks' own work (every bunton level of every seed) follows it.
+    pub max_study_events: usize,
 }
 
 impl Default for SustainedLimits {
@@ -274,6 +278,7 @@ impl Default for SustainedLimits {
             max_history_points: 10_000,
             max_fourier_terms: 1000,
             max_misalignment_rms_m: 0.1,
+            max_study_events: 1_000_000,
         }
     }
 }

@@ -70,7 +70,7 @@
 //! steps are deep in contact or well clear).
 
 use super::maxima::{self, Node};
-use super::request::{NormalisedSustained, SustainedModel};
+use super::request::{Misalignment, NormalisedSustained, SustainedModel};
 pub use super::segment::{FaceKinematics, FaceLoad, Maximum, Segment};
 use super::shaft::Shaft;
 use super::sides::{Face, Guide, Plate, FACES};
@@ -954,9 +954,35 @@ fn clear_of_guides(
     Ok(())
 }
 
+/// `Err` when the guides close the free play at a bunton level either plate passes (from the
+/// level below its start to the one above its end): the faces would cross there.
+fn free_play_open(
+    case: &NormalisedSustained,
+    shaft: &Shaft,
+    clearance: [f64; 2],
+) -> Result<(), SustainedError> {
+    let starts = match case.model {
+        SustainedModel::Corner => vec![case.first_impact.xi0],
+        SustainedModel::RigidSkip => {
+            vec![case.first_impact.xi0, case.first_impact.xi0 - case.plate_spacing_spans()]
+        }
+    };
+    let mut levels: Vec<i64> =
+        starts.iter().flat_map(|&xi| xi.floor() as i64..=(xi + case.spans).floor() as i64 + 1).collect();
+    levels.sort_unstable();
+    levels.dedup();
+    match shaft.narrowest_free_play(clearance, levels) {
+        Some((level, free_play)) if free_play <= 0.0 => {
+            Err(SustainedError::FreePlayClosed { level, free_play_m: free_play * case.scales.length_m })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Whether `case` can start: `Err` when a plate would start inside a guide (a misalignment
-/// reaching into the free play), the check [`run`] makes first, here without running — so
-/// that a Monte Carlo study can look at every seed's shaft before it starts.
+/// reaching into the free play), or the guides close the free play anywhere the plates pass —
+/// the checks [`run`] makes first, here without running, so that a Monte Carlo study can look
+/// at every seed's shaft before it starts (and a run's request be refused at its field).
 pub fn check_start(case: &NormalisedSustained) -> Result<(), SustainedError> {
     let length = case.scales.length_m;
     let clearance = [case.clearance_a_m / length, case.clearance_b_m / length];
@@ -971,6 +997,10 @@ pub fn check_start(case: &NormalisedSustained) -> Result<(), SustainedError> {
     if case.model == SustainedModel::RigidSkip {
         let xi_bottom = xi_top - case.plate_spacing_spans();
         bottom_plate_start(case, &near(xi_bottom), xi_bottom, clearance, length)?;
+    }
+    if case.misalignment != Misalignment::None {
+        let (lowest, highest) = case.bunton_levels();
+        free_play_open(case, &Shaft::new(&case.misalignment, lowest, highest, length), clearance)?;
     }
     Ok(())
 }
@@ -1055,6 +1085,7 @@ pub fn run(case: &NormalisedSustained, progress: &dyn Fn(f64) -> bool) -> Result
         z[1] = bottom_plate_start(case, &shaft, xi0[1], clearance, length)?;
         z[3] = case.bottom_plate_velocity_m_s / velocity;
     }
+    free_play_open(case, &shaft, clearance)?;
     let mut next_crossing = [xi0[0].floor() as i64 + 1, xi0[1].floor() as i64 + 1];
     let mut active = [false; 4];
     let mut armed = [true; 4];

@@ -112,6 +112,25 @@ impl Shaft {
             .fold(0.0, f64::max)
     }
 
+    /// The narrowest free play between the two guides' faces at levels `levels`: the level and
+    /// `C_A + C_B + e_A − e_B` there (dimensionless; `clearance` is `[C_A, C_B]`), the distance
+    /// from guide B's face to guide A's. The faces are straight between levels, so nowhere
+    /// between two levels is it narrower than at one of them. `None` for no levels.
+    pub fn narrowest_free_play(
+        &self,
+        clearance: [f64; 2],
+        levels: impl IntoIterator<Item = i64>,
+    ) -> Option<(i64, f64)> {
+        levels
+            .into_iter()
+            .map(|level| {
+                let free_play = clearance[0] + clearance[1] + self.at_level(Guide::A, level)
+                    - self.at_level(Guide::B, level);
+                (level, free_play)
+            })
+            .reduce(|narrowest, this| if this.1 < narrowest.1 { this } else { narrowest })
+    }
+
     /// The offset at `xi` on the span containing it.
     #[inline]
     pub fn at(&self, guide: Guide, xi: f64) -> (f64, f64) {
