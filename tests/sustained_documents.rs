@@ -179,3 +179,31 @@ fn the_hoisted_distance_is_the_distance_asked_for() {
         assert_eq!(r.summary.hoisted_distance_m, spans * 6.1);
     }
 }
+
+/// The report marks what belongs to a guide in that guide's colour in every plot, as the page
+/// does: guide A green, guide B gold; the plates blue and red (the envelopes' dots had taken
+/// the plates' colours). And its model notes point to the count of shared buntons where the
+/// report has one.
+#[test]
+fn the_report_colours_each_guide_as_the_page_does() {
+    let mut document = datum_json("rigid_skip", 0.0, 0.01, 3.0);
+    document["history"] = json!({ "points": 400 });
+    let r = simulate(&normalised(document), &|_| true).unwrap();
+    assert!(r.contacts.guide.iter().any(|g| g == "A") && r.contacts.guide.iter().any(|g| g == "B"));
+    let report = shaftslam::report::sustained(&r, "2026-01-01").to_lowercase();
+    let (green, gold, blue, red) = ("#2e8b3a", "#b8860b", "#1f4e9c", "#c43c1c");
+    // (A plot's title is drawn inside its SVG.)
+    let figure = |title: &str| {
+        let svgs: Vec<&str> = report.split("<svg").skip(1).map(|s| &s[..s.find("</svg>").unwrap()]).collect();
+        let mut with_title = svgs.into_iter().filter(|svg| svg.contains(&title.to_lowercase()));
+        let svg = with_title.next().unwrap_or_else(|| panic!("a figure titled {title}"));
+        assert!(with_title.next().is_none(), "one figure titled {title}");
+        svg
+    };
+    for title in ["Envelope per bunton level", "Largest bending moment per span"] {
+        let svg = figure(title);
+        assert!(svg.contains(green) && svg.contains(gold), "{title}: the guides' colours");
+        assert!(!svg.contains(blue) && !svg.contains(red), "{title}: not the plates' colours");
+    }
+    assert!(report.contains("(counted under results)"));
+}

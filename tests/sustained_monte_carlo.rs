@@ -36,6 +36,9 @@ fn units_run_anywhere_assemble_to_the_same_result() {
     assert_eq!(whole.seeds, vec![0, 1, 2, 3, 4, 5]);
     assert_eq!(whole.histogram.counts.iter().sum::<usize>(), 6);
     assert!(whole.quantiles.value_n.windows(2).all(|w| w[0] <= w[1]));
+    // The study's report has no count of shared buntons, and its model notes point to none.
+    let report = shaftslam::report::monte_carlo(&whole, "2026-01-01");
+    assert!(report.contains("shared bunton") && !report.contains("(counted"), "the model notes");
     assert!((0.0..=1.0).contains(&whole.fraction_growing));
     // Each seed's value is that of the single run with the same misalignment.
     for (i, &seed) in whole.seeds.iter().enumerate().take(2) {

@@ -35,8 +35,12 @@ pub struct Plot<'a> {
     /// Vertical dashed lines (e.g. buntons at integer spans), in x units.
     pub markers: Vec<f64>,
     /// Point sets drawn as dots (scatter: a return map, contacts marked on a path), after the
-    /// curves, in the palette's following colours.
+    /// curves, in the palette's following colours unless `point_colours` says.
     pub points: Vec<Series<'a>>,
+    /// The palette index of each point set, when a set stands for something with a colour of
+    /// its own elsewhere (guides A and B are green and orange on the page and in every plot
+    /// of the report); empty: the colours after the curves'.
+    pub point_colours: Vec<usize>,
     /// Curves drawn dashed, after the others: what the data is read against (the guide faces,
     /// an identity line), not data of their own.
     pub references: Vec<Reference<'a>>,
@@ -144,15 +148,17 @@ enum Sample {
     Dot(RGBColor),
 }
 
+/// The colour of point set `i` of `plot` (see [`Plot::point_colours`]).
+fn point_colour(plot: &Plot<'_>, i: usize) -> RGBColor {
+    let index = plot.point_colours.get(i).copied().unwrap_or(plot.series.len() + i);
+    PALETTE[index % PALETTE.len()]
+}
+
 /// The legend's entries: every labelled curve, reference and point set, in drawing order.
 fn legend_entries<'p>(plot: &'p Plot<'_>) -> Vec<(Sample, &'p str)> {
     let series = plot.series.iter().enumerate().map(|(i, s)| (Sample::Line(PALETTE[i % PALETTE.len()]), s));
     let references = plot.references.iter().map(|r| (Sample::Dashed(reference_colour(r)), &r.curve));
-    let points = plot
-        .points
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (Sample::Dot(PALETTE[(plot.series.len() + i) % PALETTE.len()]), s));
+    let points = plot.points.iter().enumerate().map(|(i, s)| (Sample::Dot(point_colour(plot, i)), s));
     series
         .chain(references)
         .chain(points)
@@ -292,7 +298,7 @@ fn draw(plot: &Plot<'_>, out: &mut String) -> Result<(), String> {
         }
     }
     for (i, s) in plot.points.iter().enumerate() {
-        let colour = PALETTE[(plot.series.len() + i) % PALETTE.len()];
+        let colour = point_colour(plot, i);
         let shown: Vec<(f64, f64)> = finite(s).into_iter().filter(|(_, y)| (y0..=y1).contains(y)).collect();
         // A few dots are drawn larger, to be found on the curves they mark; many stay small, not
         // to merge into a blot.

@@ -9,6 +9,11 @@ use crate::case::{DimensionlessParameters, GuideModelInput, GuideShape, Scales};
 use crate::sustained::result::{ContactTable, SustainedHistory, SustainedInputs};
 use crate::sustained::{request::Misalignment, MonteCarloResult, SustainedModel, SustainedResult};
 
+/// The palette colours of guides A and B (green and gold), wherever a plot marks something of
+/// one guide (its contacts, its envelopes): the page's colours for them (`GUIDE_A`, `GUIDE_B`
+/// of frontend/src/sustained.ts), and apart from the plates' (blue and red).
+const GUIDE_COLOURS: [usize; 2] = [2, 4];
+
 /// Contact rows printed (the CSV has them all).
 const MAX_CONTACT_ROWS: usize = 60;
 
@@ -17,8 +22,10 @@ const MAX_CONTACT_ROWS: usize = 60;
 /// merge into a band). The page's free-play view opens on the same spans.
 const FREE_PLAY_SPANS: f64 = 5.0;
 
-/// The sustained model in a few lines.
-fn model_lines(model: SustainedModel, guide_model: GuideModelInput) -> Vec<String> {
+/// The sustained model in a few lines. `overlaps_counted`: the report counts the times two
+/// plates shared a bunton (a run's does, in its results above; a Monte Carlo study's has no
+/// such count, so it does not point to one).
+fn model_lines(model: SustainedModel, guide_model: GuideModelInput, overlaps_counted: bool) -> Vec<String> {
     let skip = match model {
         SustainedModel::Corner => {
             "Model corner: one degree of freedom, the top slipper plate with the effective mass \
@@ -43,10 +50,12 @@ fn model_lines(model: SustainedModel, guide_model: GuideModelInput) -> Vec<Strin
              beam on elastic buntons, axial compression p·P_cr, {axial}); the guide is massless, so the \
              contact force is the single-event force law at the plate's penetration and position."
         ),
-        "Free flight between contacts; every contact start and end located. Two plates on adjacent spans \
-         of one guide are not coupled through their shared bunton (counted below). No friction; damping \
-         only through the optional contact dashpot (ζ = 0: the thesis' undamped model)."
-            .into(),
+        format!(
+            "Free flight between contacts; every contact start and end located. Two plates on adjacent \
+             spans of one guide are not coupled through their shared bunton{}. No friction; damping only \
+             through the optional contact dashpot (ζ = 0: the thesis' undamped model).",
+            if overlaps_counted { " (counted under Results)" } else { "" }
+        ),
     ]
 }
 
@@ -75,7 +84,7 @@ struct Paths<'a> {
     /// The guide faces: two when both plates meet the same faces, else two per plate.
     faces: Vec<Face>,
     /// (label, heights, positions) of the contact starts on each guide.
-    contacts: Vec<(&'static str, Vec<f64>, Vec<f64>)>,
+    contacts: Vec<(&'static str, usize, Vec<f64>, Vec<f64>)>,
 }
 
 /// A guide face where a plate meets it, in mm against height.
@@ -154,9 +163,9 @@ impl<'a> Paths<'a> {
                         ))
                     })
                     .unzip();
-                (label, x, y)
+                (label, side, x, y)
             })
-            .filter(|(_, x, _): &(_, Vec<f64>, _)| !x.is_empty())
+            .filter(|(_, _, x, _): &(_, _, Vec<f64>, _)| !x.is_empty())
             .collect();
         Paths { height: &h.height_m, plates, faces, contacts }
     }
@@ -201,11 +210,12 @@ impl<'a> Paths<'a> {
             points: self
                 .contacts
                 .iter()
-                .map(|(label, x, y)| {
+                .map(|(label, _, x, y)| {
                     let k = x.partition_point(|&z| z <= end);
                     Series { label: (*label).into(), x: &x[..k], y: y[..k].to_vec() }
                 })
                 .collect(),
+            point_colours: self.contacts.iter().map(|&(_, side, _, _)| GUIDE_COLOURS[side]).collect(),
             y_range,
             markers: Vec::new(),
         }
@@ -442,6 +452,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                     y: e.buntons.guide_b_max_bunton_force_n.iter().map(|f| f * 1e-3).collect(),
                 },
             ],
+            point_colours: GUIDE_COLOURS.to_vec(),
             ..Default::default()
         },
         "The largest force on each bunton level of each guide over the run (0 where never loaded).".into(),
@@ -466,6 +477,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
                     y: e.spans.guide_b_max_bending_moment_n_m.iter().map(|m| m * 1e-3).collect(),
                 },
             ],
+            point_colours: GUIDE_COLOURS.to_vec(),
             ..Default::default()
         },
         "The largest bending moment in each span of each guide over the run.".into(),
@@ -579,7 +591,7 @@ pub fn sustained(r: &SustainedResult, generated: &str) -> String {
         page.list(&r.warnings);
     }
     page.h2("Model, assumptions and accuracy");
-    page.list(&model_lines(r.model, r.inputs.guide_model));
+    page.list(&model_lines(r.model, r.inputs.guide_model, true));
     let a = &r.accuracy;
     page.note(&format!(
         "Accuracy: {} at local tolerance {}, {} steps ({} rejected), {} force-law solves; estimated \
@@ -673,7 +685,7 @@ pub fn monte_carlo(r: &MonteCarloResult, generated: &str) -> String {
         ),
     ]);
     page.h2("Model and assumptions");
-    page.list(&model_lines(r.model, r.inputs.guide_model));
+    page.list(&model_lines(r.model, r.inputs.guide_model, false));
     page.note(&format!(
         "Each seed is one sustained-slamming run of the same shaft with its own generated misalignment \
          (independent Gaussian offsets per bunton level and guide, RMS {} mm); a run is classified by the \
