@@ -22,7 +22,7 @@ import {
 } from "./form";
 import { clearPlots, format, plots as drawPlots, watchSizes, type PlotSpec, type Series } from "./plot";
 import { PRESETS, type CaseDoc } from "./presets";
-import { initSustained, runMonteCarloBody, runSustainedBody, showMonteCarlo, showSustained, writeMonteCarlo, writeSustained, type MonteCarloResult, type SustainedResult } from "./sustained";
+import { initSustained, markStale, runMonteCarloBody, runSustainedBody, showMonteCarlo, showSustained, writeMonteCarlo, writeSustained, type MonteCarloResult, type SustainedResult } from "./sustained";
 
 type Schemas = components["schemas"];
 type SimulationResult = Schemas["SimulationResult"];
@@ -591,11 +591,15 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
     current.studyKind = kind;
   }
   const status = $(statusOf(kind));
-  // The page's one progress bar, beside the form that started the job.
+  // The page's one progress bar, right under the form that started the job (its button and
+  // status line), in view: at a desktop's width the sustained panel's results column starts
+  // far above the Monte Carlo form (and above the end of the long run form).
   const box = $("job");
-  if (sustainedPanel) $("sustained-job-slot").append(box);
-  else $("study-form").after(box);
+  $(sustained ? "sustained-form" : kind === "sustained-monte-carlo" ? "monte-carlo-form" : "study-form").after(box);
   box.hidden = false;
+  // (Scrolled into view once its first state is written in, which makes it its height.)
+  let shown = false;
+  const what = sustained ? "The run" : kind === "sustained-monte-carlo" ? "The Monte Carlo study" : "The study";
   $("job-id").textContent = id;
   const progress = $("job-progress") as HTMLProgressElement;
   const url = new URL(location.href);
@@ -625,6 +629,12 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
       (remaining !== null && remaining !== undefined && job.state === "running" ? ` · about ${format(remaining)} s remaining` : "");
     const done = ["succeeded", "failed", "cancelled", "interrupted"].includes(job.state);
     $("job-cancel").hidden = done;
+    if (!shown) {
+      box.scrollIntoView({ block: "nearest" });
+      shown = true;
+    }
+    // The status line beside the form says what the job is doing (the bar beside it, how far).
+    if (!done) status.textContent = `${what} is ${job.state === "queued" ? "queued" : "running"} as a job: ${Math.round(progress.value * 100)} % done…`;
     if (done) {
       if (job.state === "succeeded") {
         const { data, response } = await api.GET("/v1/jobs/{id}/result", { params: { path: { id } } });
@@ -638,9 +648,14 @@ async function followJob(id: string, kind: StudyKind, first?: JobStatus, body?: 
             status.textContent =
               "Job finished. The link carried no request: the form shows the page's defaults, not this job's inputs (they are in the result's JSON and report).";
           }
-        } else status.textContent = `The job's result could not be read (${response.status}).`;
-      } else if (job.error) status.textContent = `Job ${job.state}: ${job.error.title}: ${job.error.detail}`;
-      else status.textContent = `Job ${job.state}.`;
+        } else {
+          status.textContent = `The job's result could not be read (${response.status}).`;
+          staleAfterJob(kind, "The job's result could not be read.");
+        }
+      } else {
+        status.textContent = job.error ? `Job ${job.state}: ${job.error.title}: ${job.error.detail}` : `Job ${job.state}.`;
+        staleAfterJob(kind, `The job of the form's inputs ended ${job.state}.`);
+      }
       return;
     }
     job = undefined;
@@ -658,6 +673,13 @@ async function cancelJob(): Promise<void> {
   $("job-text").textContent = `${Math.round(($("job-progress") as HTMLProgressElement).value * 100)} % done when cancelled`;
   $("job-cancel").hidden = true;
   $(statusOf(current.jobKind)).textContent = "Job cancelled and deleted.";
+  staleAfterJob(current.jobKind, "The job of the form's inputs was cancelled.");
+}
+
+/** A sustained run's or Monte Carlo study's job ended without a result: the one shown is older. */
+function staleAfterJob(kind: StudyKind | undefined, why: string): void {
+  if (kind === "sustained-slamming") markStale("sustained-result", why);
+  else if (kind === "sustained-monte-carlo") markStale("monte-carlo-result", why);
 }
 
 /** The status line beside the form that starts a job of `kind`. */

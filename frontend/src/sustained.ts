@@ -231,25 +231,31 @@ async function run(body: Record<string, unknown>): Promise<void> {
   if (notNumbers.length) {
     status.textContent = "Some fields are not numbers.";
     showErrors($("sustained-form"), $("sustained-errors"), `${notNumbers.length} field${notNumbers.length > 1 ? "s" : ""} to correct`, notNumbers);
+    markStale("sustained-result", "The run was not started: some fields are not numbers.");
     return;
   }
   status.textContent = "Running…";
   $("run-sustained").setAttribute("aria-busy", "true");
+  const before = current.result;
   try {
     const { status: code, data, cache } = await ctx.post(body);
     if (code === 202) {
       current.body = body;
       await ctx.followJob((data as { id: string }).id, data, body);
-      return;
-    }
-    if (code === 200) {
+    } else if (code === 200) {
       status.textContent = `Done (${cache === "hit" ? "from the cache" : "computed now"}).`;
       showSustained(data as SustainedResult, body, undefined, cache);
+    } else {
+      ctx.reportProblem(data, code);
+      markStale("sustained-result", "The service refused the run of the form's inputs.");
       return;
     }
-    ctx.reportProblem(data, code);
+    // The result is above the form (the results column's top, or below both forms on a
+    // phone): bring it into view when it arrives.
+    if (current.result !== before) bringIntoView($("sustained-result"));
   } catch (e) {
     status.textContent = `The service did not answer: ${String(e)}`;
+    markStale("sustained-result", "The run of the form's inputs failed.");
   } finally {
     $("run-sustained").removeAttribute("aria-busy");
   }
@@ -268,10 +274,13 @@ async function runMonteCarlo(body: Record<string, unknown>): Promise<void> {
   if (notNumbers.length) {
     status.textContent = "Some fields are not numbers.";
     showErrors(forms, $("monte-carlo-errors"), `${notNumbers.length} field${notNumbers.length > 1 ? "s" : ""} to correct`, notNumbers);
+    markStale("monte-carlo-result", "The study was not started: some fields are not numbers.");
     return;
   }
-  status.textContent = "Starting…";
+  // (Its job's progress then says in this line how far it is: main.ts' followJob.)
+  status.textContent = "Starting the study…";
   $("run-monte-carlo").setAttribute("aria-busy", "true");
+  const before = study.result;
   try {
     const { status: code, data } = await ctx.postMonteCarlo(body);
     if (code === 202 || code === 200) {
@@ -281,16 +290,55 @@ async function runMonteCarlo(body: Record<string, unknown>): Promise<void> {
         status.textContent = "Done (from the cache).";
         showMonteCarlo(data as MonteCarloResult, undefined, body);
       }
-      // On a phone the result is below the forms: bring it into view.
-      if (!$("monte-carlo-result").hidden && window.matchMedia("(max-width: 900px)").matches) $("monte-carlo-result").scrollIntoView({ block: "start" });
+      // The result is far above the form at a desktop's width (the results column's top),
+      // below both forms on a phone: bring it into view when it arrives.
+      if (study.result !== before) bringIntoView($("monte-carlo-result"));
       return;
     }
     ctx.reportMonteCarloProblem(data, code);
+    markStale("monte-carlo-result", "The service refused the study of the forms' inputs.");
   } catch (e) {
     status.textContent = `The service did not answer: ${String(e)}`;
+    markStale("monte-carlo-result", "The study of the forms' inputs failed.");
   } finally {
     $("run-monte-carlo").removeAttribute("aria-busy");
   }
+}
+
+/** Scrolls `el` to the viewport's top unless its top is in view already. */
+function bringIntoView(el: HTMLElement): void {
+  if (el.hidden) return;
+  const top = el.getBoundingClientRect().top;
+  if (top < 0 || top > window.innerHeight * 0.75) el.scrollIntoView({ block: "start" });
+}
+
+/**
+ * Marks the result `id` on the page (the run's or the Monte Carlo study's) as belonging to
+ * earlier inputs than the form's, `why` (a later run of its form was refused or failed): a
+ * note at its top, the rest dimmed, until the next result of that form replaces it.
+ */
+export function markStale(id: "sustained-result" | "monte-carlo-result", why: string): void {
+  const el = $(id);
+  if (el.hidden) return;
+  let note = el.querySelector<HTMLElement>(":scope > .stale-note");
+  if (!note) {
+    note = document.createElement("p");
+    note.className = "stale-note";
+    note.id = `${id}-stale`;
+    note.dataset.testid = `${id}-stale`;
+    el.prepend(note);
+  }
+  note.textContent = `${why} Shown below is still the previous ${id === "sustained-result" ? "run" : "study"}, of its own inputs, not the form's: its link, downloads and report are that one's.`;
+  note.hidden = false;
+  el.classList.add("stale");
+}
+
+/** The result `id` is the form's again (a new result of it is shown). */
+function clearStale(id: "sustained-result" | "monte-carlo-result"): void {
+  const el = $(id);
+  el.classList.remove("stale");
+  const note = el.querySelector<HTMLElement>(":scope > .stale-note");
+  if (note) note.hidden = true;
 }
 
 export type MonteCarloResult = Schemas["MonteCarloResult"];
@@ -309,6 +357,7 @@ export function showMonteCarlo(s: MonteCarloResult, jobId: string | undefined, b
   // one that runs it again, so the address bar never names another study.
   if (!jobId && study.body) history.replaceState(null, "", ctx.monteCarloLink(study.body));
   $("monte-carlo-result").hidden = false;
+  clearStale("monte-carlo-result");
   $("sustained-empty").hidden = true;
   $("monte-carlo-id").textContent = s.id;
   $("monte-carlo-engine").textContent = s.engine_version;
@@ -381,6 +430,7 @@ export function showSustained(r: SustainedResult, body: Record<string, unknown> 
   current.jobId = jobId;
   $("sustained-empty").hidden = true;
   $("sustained-result").hidden = false;
+  clearStale("sustained-result");
   $("sustained-id").textContent = r.id;
   $("sustained-engine").textContent = r.engine_version;
   $("engine-version").textContent = r.engine_version;

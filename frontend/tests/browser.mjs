@@ -130,6 +130,14 @@ async function messagesAt(sel) {
   }, sel);
 }
 
+/** The stale-result note of `sel` (`#sustained-result`, `#monte-carlo-result`) when shown, else null. */
+async function staleNote(sel) {
+  return page.evaluate((sel) => {
+    const note = document.querySelector(`${sel} > .stale-note`);
+    return note && !note.hidden && !note.closest("[hidden]") && note.getBoundingClientRect().height > 0 ? note.textContent : null;
+  }, sel);
+}
+
 try {
   context = await chromium.launchPersistentContext(profile, {
     executablePath,
@@ -508,22 +516,34 @@ try {
   });
 
   await step("sustained-field-error-and-job", async () => {
+    // A run of 5 spans, its result the form's (the result comes into view when it arrives).
+    await page.fill("#u-spans", "5");
+    const before = await page.textContent("#sustained-id");
+    await page.click("#run-sustained");
+    await page.waitForFunction((before) => document.getElementById("sustained-id").textContent !== before, before, { timeout: T });
+    assert((await staleNote("#sustained-result")) === null, "a fresh result is marked stale");
+    await page.waitForFunction(() => { const r = document.getElementById("sustained-result").getBoundingClientRect(); return r.top >= 0 && r.top < innerHeight; }, null, { timeout: T });
     // A clearance out of range: the service's problem names /physical/clearance_a_m.
     await page.fill("#u-physical-clearance_a_m", "-0.01");
     await page.click("#run-sustained");
     await page.waitForSelector('#u-physical-clearance_a_m[aria-invalid="true"]', { timeout: T });
     const info = await messagesAt("#u-physical-clearance_a_m");
     assert(info.messages.length === 1 && info.sameRow && info.focused === "u-physical-clearance_a_m", `message at the field: ${JSON.stringify(info)}`);
-    // As a job: the progress bar beside the sustained form, then its result and report link.
+    // The 5 spans' result still shown is said to be the previous inputs', not the form's.
+    const stale = await staleNote("#sustained-result");
+    assert(stale?.includes("previous"), `the refused run left the previous result unmarked: ${stale}`);
+    // As a job: the progress bar under the sustained form, in view, then its result and report link.
     await page.fill("#u-physical-clearance_a_m", "0.01");
     await page.fill("#u-spans", String(3 + (Date.now() % 997) / 1000));
     await page.check("#u-async");
     await page.click("#run-sustained");
-    await page.waitForSelector("#sustained-job-slot #job:not([hidden])", { timeout: T });
+    await page.waitForSelector("#sustained-form + #job:not([hidden])", { timeout: T });
     // (The report link is shown for a run answered at once too: wait for the job's end.)
     await page.waitForFunction(() => ["succeeded", "failed", "cancelled"].includes(document.getElementById("job-state")?.textContent ?? ""), null, { timeout: 60_000 });
     const state = await page.textContent("#job-state");
     assert(state === "succeeded", `sustained job ${state}`);
+    await page.waitForFunction(() => !document.querySelector("#sustained-result.stale"), null, { timeout: T });
+    assert((await staleNote("#sustained-result")) === null, "the job's result is still marked stale");
     await page.waitForFunction(() => document.getElementById("sustained-report")?.getAttribute("href")?.includes("/v1/jobs/"), null, { timeout: T });
     const report = await fetch(new URL(await page.getAttribute("#sustained-report", "href"), base));
     assert(report.status === 200 && (await report.text()).includes("Sustained slamming report"), `sustained report ${report.status}`);
@@ -549,6 +569,17 @@ try {
     await page.selectOption("#sustained-preset", "datum-skip");
     await page.fill("#u-spans", "3");
     await page.check("#u-convergence_check");
+    // Each checkbox of the run form has its label beside it (on its line), at both widths.
+    for (const width of [1280, 390]) {
+      await page.setViewportSize({ width, height: width === 390 ? 844 : 900 });
+      const boxes = await page.evaluate(() => ["u-async", "u-convergence_check"].map((id) => {
+        const box = document.getElementById(id).getBoundingClientRect();
+        const label = document.querySelector(`label[for="${id}"]`).getBoundingClientRect();
+        return { id, beside: label.left >= box.right && label.top < box.bottom && label.bottom > box.top };
+      }));
+      assert(boxes.every((b) => b.beside), `at ${width} px a checkbox's label is not beside it: ${JSON.stringify(boxes)}`);
+    }
+    await page.setViewportSize({ width: 1280, height: 900 });
     const before = await page.textContent("#sustained-id");
     await page.click("#run-sustained");
     await page.waitForFunction((before) => document.getElementById("sustained-id").textContent !== before, before, { timeout: T });
@@ -568,7 +599,22 @@ try {
     await page.fill("#mc-seeds", "6");
     await page.fill("#mc-rms_m", "0.002");
     await page.click("#run-monte-carlo");
+    // While its job runs (at 1280 px), its progress and cancel button are under the form, in
+    // view, and the form's status line says that the study runs and how far it is.
+    await page.waitForFunction(() => {
+      const box = document.querySelector("#monte-carlo-form + #job");
+      if (!box || box.hidden || !["queued", "running"].includes(document.getElementById("job-state").textContent)) return false;
+      const status = document.getElementById("monte-carlo-status").textContent;
+      const inside = (el) => { const r = el.getBoundingClientRect(); return r.height > 0 && r.top >= 0 && r.bottom <= innerHeight; };
+      return inside(box) && inside(document.getElementById("job-cancel")) && /Monte Carlo study is (running|queued) as a job: \d+ %/.test(status);
+    }, null, { timeout: 60_000, polling: "raf" }).catch(async (e) => {
+      const said = await page.evaluate(() => ({ status: document.getElementById("monte-carlo-status").textContent, job: document.getElementById("job").getBoundingClientRect().top, after: document.getElementById("job").previousElementSibling?.id }));
+      throw new Error(`the running study's progress was not in view beside its form: ${JSON.stringify(said)} (${e.message.split("\n")[0]})`);
+    });
     await page.waitForFunction(() => !document.getElementById("monte-carlo-result").hidden && document.querySelector("#monte-carlo-tables table"), null, { timeout: 60_000 });
+    // Its result, at the top of the results column, is brought into view.
+    await page.waitForFunction(() => { const r = document.getElementById("monte-carlo-result").getBoundingClientRect(); return r.top >= 0 && r.top < innerHeight; }, null, { timeout: T })
+      .catch(async () => { throw new Error(`the study's result is not in view: its top at ${await page.evaluate(() => document.getElementById("monte-carlo-result").getBoundingClientRect().top)} px`); });
     const { status, json } = await api("/v1/studies/sustained-monte-carlo", { run: datumSkip({ p: 0.0, spans: 2 }), seeds: 6, rms_m: 0.002 });
     assert(status === 200, `API answered ${status}`);
     const shown = await page.evaluate(() => ({
@@ -577,7 +623,7 @@ try {
       growing: document.querySelector('[data-testid="mc-growing"]').textContent,
       report: document.getElementById("monte-carlo-report").getAttribute("href"),
       canvases: document.querySelectorAll("#monte-carlo-plots canvas").length,
-      slot: !!document.querySelector("#sustained-job-slot #job"),
+      slot: !!document.querySelector("#monte-carlo-form + #job"),
     }));
     assert(shown.id === json.id, `page shows id ${shown.id}, the API ${json.id}`);
     const growing = json.classification.filter((c) => c === "growing").length;
@@ -619,6 +665,9 @@ try {
     const [rms, span] = [await messagesAt("#mc-rms_m"), await messagesAt("#u-physical-span_m")];
     assert(rms.messages.length === 1 && rms.messages[0].includes("0.1") && rms.sameRow, `rms: ${JSON.stringify(rms)}`);
     assert(span.messages.length === 1 && span.sameRow, `span: ${JSON.stringify(span)}`);
+    // The study still shown is said to be the previous inputs', not the forms'.
+    const stale = await staleNote("#monte-carlo-result");
+    assert(stale?.includes("previous"), `the refused study left the previous result unmarked: ${stale}`);
     await page.fill("#u-physical-span_m", "6.1");
     await page.fill("#mc-rms_m", "0.002");
     // A run from the run form clears the study's problems too.
