@@ -462,6 +462,7 @@ function renderSummary(r: SustainedResult): void {
     ["max_bending_moment_n_m", "Largest bending moment", `${format(s.max_bending_moment_n_m / 1e3)} kN·m`, s.max_bending_moment_n_m],
     ["max_impact_velocity_m_s", "Largest impact velocity", `${format(s.max_impact_velocity_m_s)} m/s`, s.max_impact_velocity_m_s],
     ["hoisted_distance_m", "Hoisted distance", `${format(s.hoisted_distance_m)} m`, s.hoisted_distance_m],
+    ["misalignment", "Guide misalignment", misalignmentText(r.inputs.misalignment)],
     ["classification", "Regime", g.classification],
     ["criterion", "Criterion", g.criterion],
     ...(r.convergence_check ? [["convergence", "Convergence check", r.convergence_check.verdict] as [string, string, string]] : []),
@@ -485,6 +486,18 @@ function renderSummary(r: SustainedResult): void {
     if (key === "classification") td.className = `regime regime-${text}`;
     tr.append(td);
     body.append(tr);
+  }
+}
+
+/** The shaft a run was on, in words (the result's own inputs, not the form's). */
+function misalignmentText(m: Schemas["Misalignment"]): string {
+  switch (m.kind) {
+    case "none":
+      return "none (straight guides)";
+    case "generated":
+      return `${format(m.rms_m * 1e3)} mm RMS, seed ${m.seed}`;
+    case "table":
+      return `a table of ${m.a_m.length} bunton levels from level ${m.first_level}`;
   }
 }
 

@@ -712,6 +712,9 @@ try {
     assert(status === 200, `API answered ${status}`);
     const shown = await page.textContent("#sustained-id");
     assert(shown === json.id, `page shows id ${shown}, the API ${json.id}`);
+    // The summary says which shaft the run was on.
+    const shaft = await page.textContent('[data-testid="sus-misalignment"]');
+    assert(shaft === "2 mm RMS, seed 7", `the summary's misalignment: ${shaft}`);
     // A table is typed into a text area, one offset a line or separated by commas; text in
     // it is said at that field by the page, naming the field.
     await page.check('input[name="misalignment"][value="table"]');
