@@ -70,7 +70,7 @@
 //! steps are deep in contact or well clear).
 
 use super::maxima::{self, Node};
-use super::request::{Misalignment, NormalisedSustained, SustainedModel};
+use super::request::{NormalisedSustained, SustainedModel};
 pub use super::segment::{FaceKinematics, FaceLoad, Maximum, Segment};
 use super::shaft::Shaft;
 use super::sides::{Face, Guide, Plate, FACES};
@@ -986,23 +986,16 @@ fn free_play_open(
 pub fn check_start(case: &NormalisedSustained) -> Result<(), SustainedError> {
     let length = case.scales.length_m;
     let clearance = [case.clearance_a_m / length, case.clearance_b_m / length];
-    // Only the two levels around each plate: a generated level's offsets depend on the seed
-    // and the level alone (`shaft`), so these are the run's own.
-    let near = |xi: f64| {
-        let level = xi.floor() as i64;
-        Shaft::new(&case.misalignment, level, level + 1, length)
-    };
+    // The run's own shaft, and the same checks in the same order as `run` makes them.
+    let (lowest, highest) = case.bunton_levels();
+    let shaft = Shaft::new(&case.misalignment, lowest, highest, length);
     let xi_top = case.first_impact.xi0;
-    top_plate_start(case, &near(xi_top), xi_top, clearance, length)?;
+    top_plate_start(case, &shaft, xi_top, clearance, length)?;
     if case.model == SustainedModel::RigidSkip {
         let xi_bottom = xi_top - case.plate_spacing_spans();
-        bottom_plate_start(case, &near(xi_bottom), xi_bottom, clearance, length)?;
+        bottom_plate_start(case, &shaft, xi_bottom, clearance, length)?;
     }
-    if case.misalignment != Misalignment::None {
-        let (lowest, highest) = case.bunton_levels();
-        free_play_open(case, &Shaft::new(&case.misalignment, lowest, highest, length), clearance)?;
-    }
-    Ok(())
+    free_play_open(case, &shaft, clearance)
 }
 
 /// Runs `case`. See the module documentation.
